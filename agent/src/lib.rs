@@ -1,0 +1,16 @@
+//! One UAV's onboard software: its local map, its A* planner, the paper's coordination
+//! rules and the geometric controller.
+//!
+//! # Layout
+//! Sans-io core (plain functions of their inputs; no bus, no clock):
+//! - [`controller`]: the Lee–Leok–McClamroch geometric controller on SE(3) (SPEC §3).
+//! - [`astar`]: 6-connected A* over the grid with a Manhattan heuristic.
+//! - [`local_map`]: obstacles remembered once sensed, unknown cells assumed free.
+//! - [`prediction`]: a neighbour's next cell from its observed moves.
+//! - [`coordination`]: priorities, claims, waits and the stalemate rule (SPEC §4).
+
+pub mod astar;
+pub mod controller;
+pub mod coordination;
+pub mod local_map;
+pub mod prediction;

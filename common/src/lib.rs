@@ -1,0 +1,22 @@
+//! Types shared by every process of the swarm: geometry on SO(3), the grid, the
+//! vehicle/controller/simulation parameters with the paper's defaults, the scenario
+//! file, and the wire protocol.
+//!
+//! # Layout
+//! - [`geometry`]: hat/vee maps, the SO(3) exponential, orthogonality checks.
+//! - [`grid`]: cells, the room and its obstacle occupancy.
+//! - [`params`]: typed `[vehicle]`, `[controller]`, `[sim]`, `[sensing]`, `[policy]` tables.
+//!   Every default lives here, once.
+//! - [`state`]: the rigid-body state and the thrust/moment command.
+//! - [`scenario`]: the TOML scenario file (SPEC §5), its validation and the seeded draw.
+//!
+//! Nothing in this crate does I/O except [`scenario::Scenario::load`], which reads a file.
+
+pub mod geometry;
+pub mod grid;
+pub mod params;
+pub mod scenario;
+pub mod state;
+
+/// Standard gravity g [m/s²] (SPEC §2).
+pub const GRAVITY: f64 = 9.81;

@@ -1,0 +1,167 @@
+//! Typed parameter tables of the scenario file (SPEC §5). Each default is the paper's
+//! (or Lee 2010's) value, stated once here; the doc of each field gives unit and range.
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::GRAVITY;
+
+/// `[vehicle]`: the quadrotor's physical parameters (Lee 2010, used by the paper).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VehicleParams {
+    /// Total mass m [kg], > 0. Default 4.34.
+    pub mass: f64,
+    /// Principal moments of inertia, J = diag(inertia) [kg·m²], each > 0.
+    /// Default [0.0820, 0.0845, 0.1377].
+    pub inertia: [f64; 3],
+    /// Distance d from the centre of mass to each rotor [m], > 0. Default 0.315.
+    pub arm: f64,
+    /// Rotor torque-to-thrust coefficient c_τf [m], > 0: τ_i = (−1)^i c_τf f_i. Default 8.004e-4.
+    pub torque_coeff: f64,
+    /// Radius of the sphere used for collision checks [m], > 0 and below half a cell.
+    /// Default 0.3 (a little under the arm plus rotor).
+    pub radius: f64,
+    /// Largest thrust one rotor produces [N], > 0; `inf` switches saturation off (Lee 2010's
+    /// published runs have no rotor limits). Default: thrust-to-weight 2.5 split over four
+    /// rotors, 2.5·m·g/4.
+    pub max_rotor_thrust: Option<f64>,
+}
+
+impl Default for VehicleParams {
+    fn default() -> Self {
+        Self { mass: 4.34, inertia: [0.0820, 0.0845, 0.1377], arm: 0.315, torque_coeff: 8.004e-4, radius: 0.3, max_rotor_thrust: None }
+    }
+}
+
+impl VehicleParams {
+    /// Thrust-to-weight ratio behind the default rotor limit.
+    pub const DEFAULT_THRUST_TO_WEIGHT: f64 = 2.5;
+
+    /// The inertia matrix J.
+    pub fn inertia_matrix(&self) -> Matrix3<f64> {
+        Matrix3::from_diagonal(&Vector3::from(self.inertia))
+    }
+
+    /// Per-rotor thrust limit [N] in force (possibly `inf`).
+    pub fn rotor_limit(&self) -> f64 {
+        self.max_rotor_thrust.unwrap_or(Self::DEFAULT_THRUST_TO_WEIGHT * self.mass * GRAVITY / 4.0)
+    }
+}
+
+/// `[controller]`: gains of the geometric controller (SPEC §3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerGains {
+    /// Position gain k_x [N/m], > 0. Default 25 (the paper).
+    pub kx: f64,
+    /// Velocity gain k_v [N·s/m], > 0. Default 40.
+    pub kv: f64,
+    /// Attitude gain k_R [N·m], > 0. Default 50.
+    #[serde(rename = "kR")]
+    pub k_r: f64,
+    /// Angular-velocity gain k_Ω [N·m·s], > 0. Default 2.5.
+    #[serde(rename = "kOmega")]
+    pub k_omega: f64,
+    /// Desired heading b1d in the world frame (normalised on use; must not be vertical).
+    /// Default e1.
+    pub heading: [f64; 3],
+}
+
+impl Default for ControllerGains {
+    fn default() -> Self {
+        Self { kx: 25.0, kv: 40.0, k_r: 50.0, k_omega: 2.5, heading: [1.0, 0.0, 0.0] }
+    }
+}
+
+impl ControllerGains {
+    /// Lee 2010's own gains for its m = 4.34 kg vehicle: k_x = 16 m, k_v = 5.6 m,
+    /// k_R = 8.81, k_Ω = 2.54.
+    pub fn lee2010(mass: f64) -> Self {
+        Self { kx: 16.0 * mass, kv: 5.6 * mass, k_r: 8.81, k_omega: 2.54, heading: [1.0, 0.0, 0.0] }
+    }
+}
+
+/// `[sim]`: clocks and end conditions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimParams {
+    /// Physics step [s], > 0. Default 0.001 (1 kHz).
+    pub dt: f64,
+    /// Control rate [Hz], > 0, must divide the physics rate 1/dt. Default 100.
+    pub control_hz: f64,
+    /// The run ends as a timeout after this much simulated time [s]. Default 600.
+    pub max_time: f64,
+    /// The run ends as a deadlock when no UAV has entered a new cell for this long [s]
+    /// of simulated time while some have not arrived. Default 60.
+    pub deadlock_time: f64,
+    /// A UAV occupies a cell once its distance to the centre is below this [m] (and its
+    /// speed below 0.1 m/s). Default 0.05.
+    pub arrive_tol: f64,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self { dt: 0.001, control_hz: 100.0, max_time: 600.0, deadlock_time: 60.0, arrive_tol: 0.05 }
+    }
+}
+
+impl SimParams {
+    /// Speed below which a UAV counts as settled in a cell [m/s] (SPEC §4).
+    pub const ARRIVE_SPEED: f64 = 0.1;
+
+    /// Physics steps per control tick (1/(dt·control_hz), validated to be a whole number).
+    pub fn steps_per_tick(&self) -> u32 {
+        (1.0 / (self.dt * self.control_hz)).round() as u32
+    }
+
+    /// Control period [s].
+    pub fn tick_period(&self) -> f64 {
+        self.dt * self.steps_per_tick() as f64
+    }
+}
+
+/// `[sensing]`: what a UAV perceives.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensingParams {
+    /// Sensing radius [m], > 0: obstacle cells whose centre and UAVs whose position lie
+    /// within it are observed. Default 3 (the paper's Fig. 3).
+    pub range: f64,
+}
+
+impl Default for SensingParams {
+    fn default() -> Self {
+        Self { range: 3.0 }
+    }
+}
+
+/// The coordination policy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyKind {
+    /// The paper's turn-based priorities with the goal + e1 stalemate rule.
+    Paper,
+}
+
+/// `[policy]`: the coordination rules (SPEC §4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PolicyParams {
+    pub kind: PolicyKind,
+    /// A UAV that has waited more than this many turns takes the temporary goal
+    /// goal + e1. Default 2 (the paper).
+    pub max_wait: u32,
+    /// Length of one turn [s] of simulated time, > 0: a UAV settled in a cell and
+    /// blocked waits one turn before it decides again. Default 1.
+    pub turn_time: f64,
+    /// A UAV reports itself stuck after this many consecutive waits with no move,
+    /// temporary goals included. Default 20.
+    pub stuck_after: u32,
+}
+
+impl Default for PolicyParams {
+    fn default() -> Self {
+        Self { kind: PolicyKind::Paper, max_wait: 2, turn_time: 1.0, stuck_after: 20 }
+    }
+}

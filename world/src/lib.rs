@@ -1,0 +1,18 @@
+//! The world: it integrates every UAV's rigid body, detects collisions and decides what
+//! each UAV can sense.
+//!
+//! # Layout
+//! Sans-io core (plain functions of their inputs; no bus, no clock):
+//! - [`mixer`]: (f, M) ↔ four rotor thrusts, with per-rotor saturation.
+//! - [`dynamics`]: the rigid-body equations of SPEC §2 (z up).
+//! - [`integrator`]: a Lie-group integrator that keeps R on SO(3) by construction.
+//! - [`fleet`]: many UAVs stepped together under zero-order-hold commands.
+//! - [`collision`]: UAV spheres against each other, obstacle cells and the room's walls.
+//! - [`sensing`]: what each UAV observes within its range, through a spatial index.
+
+pub mod collision;
+pub mod dynamics;
+pub mod fleet;
+pub mod integrator;
+pub mod mixer;
+pub mod sensing;
