@@ -7,6 +7,7 @@
 //! - [`grid`]: cells, the room and its obstacle occupancy.
 //! - [`params`]: typed `[vehicle]`, `[controller]`, `[sim]`, `[sensing]`, `[policy]` tables.
 //!   Every default lives here, once.
+//! - [`intent`]: what a UAV broadcasts to its neighbours (claims, priority, mode).
 //! - [`state`]: the rigid-body state and the thrust/moment command.
 //! - [`scenario`]: the TOML scenario file (SPEC §5), its validation and the seeded draw.
 //!
@@ -14,6 +15,7 @@
 
 pub mod geometry;
 pub mod grid;
+pub mod intent;
 pub mod params;
 pub mod scenario;
 pub mod state;
