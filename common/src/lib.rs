@@ -3,22 +3,30 @@
 //! file, and the wire protocol.
 //!
 //! # Layout
+//! - [`bus`] (feature `bus`): zenoh session settings and the telemetry init.
 //! - [`geometry`]: hat/vee maps, the SO(3) exponential, orthogonality checks.
 //! - [`grid`]: cells, the room and its obstacle occupancy.
 //! - [`params`]: typed `[vehicle]`, `[controller]`, `[sim]`, `[sensing]`, `[policy]` tables.
 //!   Every default lives here, once.
 //! - [`intent`]: what a UAV broadcasts to its neighbours (claims, priority, mode).
+//! - [`protocol`]: the versioned wire messages and key expressions.
 //! - [`state`]: the rigid-body state and the thrust/moment command.
+//! - [`summary`]: `summary.json`, as the world writes it and `launch` and tests read it.
 //! - [`scenario`]: the TOML scenario file (SPEC §5), its validation and the seeded draw.
 //!
-//! Nothing in this crate does I/O except [`scenario::Scenario::load`], which reads a file.
+//! Nothing in this crate does I/O except [`scenario::Scenario::load`], which reads a file,
+//! and the `bus` module, which only the process crates enable.
 
+#[cfg(feature = "bus")]
+pub mod bus;
 pub mod geometry;
 pub mod grid;
 pub mod intent;
 pub mod params;
+pub mod protocol;
 pub mod scenario;
 pub mod state;
+pub mod summary;
 
 /// Standard gravity g [m/s²] (SPEC §2).
 pub const GRAVITY: f64 = 9.81;

@@ -9,6 +9,14 @@
 //! - [`fleet`]: many UAVs stepped together under zero-order-hold commands.
 //! - [`collision`]: UAV spheres against each other, obstacle cells and the room's walls.
 //! - [`sensing`]: what each UAV observes within its range, through a spatial index.
+//! - [`sim`]: the world tick by tick: observations out, commands in, physics, bookkeeping,
+//!   end conditions.
+//!
+//! Process shell:
+//! - [`registry`]: which agent flies which UAV (join handshake, liveliness).
+//! - [`runtime`]: the zenoh session, the lockstep and real-time clocks.
+//! - [`output`]: `trajectory.csv` and `summary.json`.
+//! - [`cli`]: the process's arguments; `src/main.rs` is only `main`.
 
 pub mod collision;
 pub mod dynamics;

@@ -1,0 +1,386 @@
+//! The paper's decision logic (SPEC §4, paper §IV-C) as a pure state machine, one per UAV:
+//! which cell to fly to next, when to wait, and the goal + e1 stalemate rule.
+//!
+//! Each control tick the agent passes a [`CoordInput`] (its state, its remembered obstacles,
+//! the neighbours it senses with the intents the world relayed, the predicted cells) and
+//! gets back the cell centre to fly to, the [`Intent`] to broadcast and what happened.
+//!
+//! # States
+//! - **Holding** at cell c (not the goal). It decides at once after entering a cell, and
+//!   after a wait only once `time ≥ time of the wait + policy.turn_time`: waiting counts
+//!   turns, not ticks. Deciding: plan A* from c to the current goal (the temporary one if
+//!   active) through cells not blocked, where a cell is blocked when it is a known
+//!   obstacle, the cell of any neighbour, one of its [`Intent::held_cells`], one of the
+//!   `predicted` cells, or the proposal of a neighbour that outranks us. A path gives
+//!   `next = path[1]`, which it **proposes**; no path (the goal held by a neighbour, say)
+//!   is a **wait**.
+//! - **Proposing** `next`, decided at tick t0. From the next tick on, once every neighbour
+//!   that publishes intents has one stamped `intent_tick ≥ t0`, it checks: `next` must not
+//!   be the cell of, held by, or targeted by any neighbour, nor proposed by one that
+//!   outranks us, and planning again with what it now knows must still give `next` as the
+//!   first step. Then it **commits** (Moving); otherwise the proposal is lost: a wait.
+//!   Intents that stay older than t0 for a whole turn also lose the proposal.
+//! - **Moving** from c to `next`: it holds both cells. Once settled in `next`
+//!   (‖x − centre‖ < `arrive_tol`, ‖v‖ < [`SimParams::ARRIVE_SPEED`]) it occupies `next`,
+//!   counts a move, restores the real goal if a temporary one was active, and either has
+//!   arrived or decides again in the same tick.
+//! - **Arrived** in its real goal: it holds that cell for good (the paper's UAVs stay).
+//!
+//! A UAV begins Holding at its start cell, or Arrived at time 0 when start = goal.
+//!
+//! # Waits and the stalemate rule
+//! A wait counts one turn. After more than `policy.max_wait` consecutive waits, with no
+//! temporary goal active, the goal moves temporarily to goal + e1 until the UAV has made
+//! one move. When goal + e1 lies outside the room or in a known obstacle the rule cannot
+//! apply: that is the paper's failure, reported as [`StuckReason::TemporaryGoalOutOfRoom`]
+//! or [`StuckReason::TemporaryGoalInObstacle`]; the UAV keeps trying each turn, since
+//! another UAV may still move away. Other reasons, by precedence: no path to the current
+//! goal through known obstacles alone gives [`StuckReason::NoPath`] (checked first);
+//! `policy.stuck_after` consecutive waits with no more specific reason give
+//! [`StuckReason::NoProgress`]. A `Stuck` event is emitted when the reason changes; a
+//! commit ends the stall (consecutive waits back to 0, stuck cleared). A temporary goal that
+//! is the UAV's own cell (its goal is the −x neighbour of where it stands) needs no move: it
+//! is restored at the next decision, which then plans for the real goal again.
+//!
+//! # Why two UAVs never claim the same cell
+//! The world runs in lockstep: the observation at tick t carries every neighbour's intent
+//! of tick t − 1. Suppose A commits to X at tick t_A and B at t_B ≥ t_A. A commit at t comes
+//! from a proposal published at every tick from its proposal tick up to t − 1, and checks
+//! the other's intent of tick t − 1. If t_B > t_A, B's check sees A's intent of tick
+//! t_B − 1 ≥ t_A, which holds X as its target (or, if A has flown on, A is gone from X).
+//! If t_B = t_A, each sees the other proposing X at t_A − 1, and only the one that outranks
+//! the other may commit. A target is also never a cell any neighbour holds, so no two UAVs
+//! swap cells through each other. The argument needs the two to see each other: the sensing
+//! range must cover two cells (two UAVs that may contest a cell are at most two cells
+//! apart). A neighbour that publishes no intent is treated as an obstacle at its cell.
+//!
+//! # Turns between neighbours
+//! Neighbours decide in the same ticks and do not see each other's fresh proposals when
+//! they plan, so two UAVs meeting head-on in a corridor would sidestep together, back and
+//! forth, forever. The re-planning check at commit time breaks that symmetry in the order
+//! of priority: the lower-ranked UAV, now seeing the higher one's proposal, gives up its
+//! step when that proposal changes its plan, and the higher one moves first: the paper's
+//! "each UAV takes a turn to move".
+//!
+//! Decisions iterate neighbours in the order given and sorted cell lists; nothing depends
+//! on a hash order.
+
+use nalgebra::Vector3;
+use swarm_common::grid::{Cell, Room};
+use swarm_common::intent::{Intent, Mode, StuckReason, UavId};
+use swarm_common::params::{PolicyParams, SimParams};
+
+use crate::astar::Planner;
+use crate::local_map::LocalMap;
+
+/// One sensed neighbour, as the world relayed it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NeighbourView {
+    pub id: UavId,
+    /// The cell containing its position (`None` outside the room).
+    pub cell: Option<Cell>,
+    /// Its latest relayed intent, if any has arrived.
+    pub intent: Option<Intent>,
+    /// The tick at which `intent` was published.
+    pub intent_tick: u64,
+}
+
+/// What the coordinator sees at one control tick.
+#[derive(Debug, Clone, Copy)]
+pub struct CoordInput<'a> {
+    pub tick: u64,
+    /// Simulated time [s].
+    pub time: f64,
+    /// Position [m], world frame.
+    pub position: Vector3<f64>,
+    /// Velocity [m/s], world frame.
+    pub velocity: Vector3<f64>,
+    pub map: &'a LocalMap,
+    pub neighbours: &'a [NeighbourView],
+    /// Predicted next cells of neighbours (see [`crate::prediction`]), avoided when planning.
+    pub predicted: &'a [Cell],
+}
+
+/// The coordinator's answer for one tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoordOutput {
+    /// The cell whose centre the controller flies to.
+    pub setpoint: Cell,
+    /// The claim to broadcast, stamped with this tick by the caller.
+    pub intent: Intent,
+    pub events: Vec<CoordEvent>,
+}
+
+/// Something worth logging or counting that happened during a tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CoordEvent {
+    /// Settled in a new cell.
+    Entered(Cell),
+    /// The cell entered is the real goal.
+    ArrivedAtGoal,
+    /// Waited a turn; `turns` is the number of consecutive waits so far.
+    Waited { turns: u32 },
+    /// The stalemate rule moved the goal temporarily to `goal`.
+    TemporaryGoal { goal: Cell },
+    /// The real goal is the goal again.
+    GoalRestored,
+    /// The UAV reports it cannot make progress (emitted when the reason changes).
+    Stuck(StuckReason),
+    /// Committed to fly to this cell.
+    Committed(Cell),
+}
+
+/// Counters for the run summary (SPEC §6).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CoordStats {
+    pub moves: u32,
+    pub waits: u32,
+    pub temporary_goals: u32,
+    /// The cells occupied, in order, start first.
+    pub path: Vec<Cell>,
+    /// Simulated time [s] of settling in the goal.
+    pub arrival_time: Option<f64>,
+    /// Why the UAV is stuck right now (cleared by its next commit).
+    pub stuck: Option<StuckReason>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Holding { cell: Cell },
+    Proposing { cell: Cell, next: Cell, tick: u64, time: f64 },
+    Moving { from: Cell, to: Cell },
+    Arrived { cell: Cell },
+}
+
+/// One UAV's coordination state.
+#[derive(Debug, Clone)]
+pub struct Coordinator {
+    id: UavId,
+    rank: u32,
+    room: Room,
+    policy: PolicyParams,
+    arrive_tol: f64,
+    goal: Cell,
+    temporary_goal: Option<Cell>,
+    phase: Phase,
+    consecutive_waits: u32,
+    /// Earliest time of the next decision while Holding.
+    decide_at: f64,
+    stats: CoordStats,
+    planner: Planner,
+}
+
+impl Coordinator {
+    /// A UAV at `start` heading for `goal` (both cells of `room`); `rank` 0 is the highest
+    /// priority, ties broken by the lower id.
+    pub fn new(
+        id: UavId,
+        rank: u32,
+        room: Room,
+        start: Cell,
+        goal: Cell,
+        policy: PolicyParams,
+        arrive_tol: f64,
+    ) -> Self {
+        let arrived = start == goal;
+        let phase = if arrived { Phase::Arrived { cell: start } } else { Phase::Holding { cell: start } };
+        let stats = CoordStats { path: vec![start], arrival_time: arrived.then_some(0.0), ..CoordStats::default() };
+        Self {
+            id,
+            rank,
+            room,
+            policy,
+            arrive_tol,
+            goal,
+            temporary_goal: None,
+            phase,
+            consecutive_waits: 0,
+            decide_at: f64::NEG_INFINITY,
+            stats,
+            planner: Planner::new(room),
+        }
+    }
+
+    pub fn id(&self) -> UavId {
+        self.id
+    }
+
+    /// The real goal.
+    pub fn goal(&self) -> Cell {
+        self.goal
+    }
+
+    /// The goal planned for right now: the temporary one while active.
+    pub fn current_goal(&self) -> Cell {
+        self.temporary_goal.unwrap_or(self.goal)
+    }
+
+    pub fn stats(&self) -> &CoordStats {
+        &self.stats
+    }
+
+    /// The cell whose centre the controller should fly to.
+    pub fn setpoint(&self) -> Cell {
+        match self.phase {
+            Phase::Holding { cell } | Phase::Proposing { cell, .. } | Phase::Arrived { cell } => cell,
+            Phase::Moving { to, .. } => to,
+        }
+    }
+
+    /// The claim this UAV makes right now (what [`Coordinator::step`] last returned, or the
+    /// initial claim before the first step).
+    pub fn intent(&self) -> Intent {
+        let holding = self.stats.stuck.map_or(Mode::Holding, Mode::Stuck);
+        let (occupied, target, proposal, mode) = match self.phase {
+            Phase::Holding { cell } => (cell, None, None, holding),
+            Phase::Proposing { cell, next, .. } => (cell, None, Some(next), holding),
+            Phase::Moving { from, to } => (from, Some(to), None, Mode::Moving),
+            Phase::Arrived { cell } => (cell, None, None, Mode::Arrived),
+        };
+        Intent { rank: self.rank, occupied, target, proposal, mode }
+    }
+
+    /// Advances the state machine by one control tick.
+    pub fn step(&mut self, input: &CoordInput) -> CoordOutput {
+        let mut events = Vec::new();
+        if let Phase::Moving { to, .. } = self.phase {
+            if self.settled_in(to, input) {
+                self.enter(to, input.time, &mut events);
+            }
+        }
+        match self.phase {
+            Phase::Holding { cell } if input.time >= self.decide_at => self.decide(cell, input, &mut events),
+            Phase::Proposing { cell, next, tick, time } if input.tick > tick => {
+                self.confirm(cell, next, tick, time, input, &mut events)
+            }
+            _ => {}
+        }
+        CoordOutput { setpoint: self.setpoint(), intent: self.intent(), events }
+    }
+
+    fn settled_in(&self, cell: Cell, input: &CoordInput) -> bool {
+        (input.position - self.room.centre(cell)).norm() < self.arrive_tol
+            && input.velocity.norm() < SimParams::ARRIVE_SPEED
+    }
+
+    fn enter(&mut self, cell: Cell, time: f64, events: &mut Vec<CoordEvent>) {
+        self.stats.moves += 1;
+        self.stats.path.push(cell);
+        events.push(CoordEvent::Entered(cell));
+        if self.temporary_goal.take().is_some() {
+            events.push(CoordEvent::GoalRestored);
+        }
+        if cell == self.goal {
+            self.phase = Phase::Arrived { cell };
+            self.stats.arrival_time = Some(time);
+            events.push(CoordEvent::ArrivedAtGoal);
+        } else {
+            self.phase = Phase::Holding { cell };
+            self.decide_at = time;
+        }
+    }
+
+    fn decide(&mut self, cell: Cell, input: &CoordInput, events: &mut Vec<CoordEvent>) {
+        if self.temporary_goal == Some(cell) {
+            self.temporary_goal = None;
+            events.push(CoordEvent::GoalRestored);
+        }
+        match self.first_step(cell, input) {
+            Some(next) => self.phase = Phase::Proposing { cell, next, tick: input.tick, time: input.time },
+            None => self.wait(cell, input, events),
+        }
+    }
+
+    fn confirm(
+        &mut self,
+        cell: Cell,
+        next: Cell,
+        t0: u64,
+        proposed_at: f64,
+        input: &CoordInput,
+        events: &mut Vec<CoordEvent>,
+    ) {
+        let others = || input.neighbours.iter().filter(|n| n.id != self.id);
+        let fresh = others().all(|n| n.intent.is_none() || n.intent_tick >= t0);
+        if !fresh {
+            if input.time >= proposed_at + self.policy.turn_time {
+                self.wait(cell, input, events);
+            }
+            return;
+        }
+        let me = self.intent();
+        let contested = others().any(|n| {
+            n.cell == Some(next)
+                || n.intent.is_some_and(|i| {
+                    i.held_cells().any(|c| c == next) || (i.proposal == Some(next) && i.outranks(n.id, &me, self.id))
+                })
+        });
+        if contested || self.first_step(cell, input) != Some(next) {
+            self.wait(cell, input, events);
+        } else {
+            self.phase = Phase::Moving { from: cell, to: next };
+            self.consecutive_waits = 0;
+            self.stats.stuck = None;
+            events.push(CoordEvent::Committed(next));
+        }
+    }
+
+    /// The first step of a path from `cell` to the current goal around everything in the
+    /// way, or `None` when there is no such path.
+    fn first_step(&mut self, cell: Cell, input: &CoordInput) -> Option<Cell> {
+        let me = self.intent();
+        let mut in_the_way: Vec<Cell> = input.predicted.to_vec();
+        for n in input.neighbours.iter().filter(|n| n.id != self.id) {
+            in_the_way.extend(n.cell);
+            if let Some(i) = n.intent {
+                in_the_way.extend(i.held_cells());
+                if i.outranks(n.id, &me, self.id) {
+                    in_the_way.extend(i.proposal);
+                }
+            }
+        }
+        in_the_way.sort_unstable();
+        in_the_way.dedup();
+        let map = input.map;
+        let blocked = |c: Cell| map.is_known_obstacle(c) || in_the_way.binary_search(&c).is_ok();
+        let path = self.planner.plan(cell, self.current_goal(), blocked).ok()?;
+        path.get(1).copied()
+    }
+
+    fn wait(&mut self, cell: Cell, input: &CoordInput, events: &mut Vec<CoordEvent>) {
+        self.phase = Phase::Holding { cell };
+        self.decide_at = input.time + self.policy.turn_time;
+        self.stats.waits += 1;
+        self.consecutive_waits += 1;
+        events.push(CoordEvent::Waited { turns: self.consecutive_waits });
+
+        let map = input.map;
+        let reason = if self.planner.plan(cell, self.current_goal(), |c| map.is_known_obstacle(c)).is_err() {
+            Some(StuckReason::NoPath)
+        } else if self.consecutive_waits > self.policy.max_wait && self.temporary_goal.is_none() {
+            let candidate = self.goal.step(0, 1);
+            if !self.room.contains(candidate) {
+                Some(StuckReason::TemporaryGoalOutOfRoom)
+            } else if map.is_known_obstacle(candidate) {
+                Some(StuckReason::TemporaryGoalInObstacle)
+            } else {
+                self.temporary_goal = Some(candidate);
+                self.stats.temporary_goals += 1;
+                events.push(CoordEvent::TemporaryGoal { goal: candidate });
+                None
+            }
+        } else {
+            None
+        };
+        let reason = reason.or_else(|| {
+            let no_progress = self.consecutive_waits >= self.policy.stuck_after;
+            no_progress.then_some(self.stats.stuck.unwrap_or(StuckReason::NoProgress))
+        });
+        if let Some(reason) = reason {
+            if self.stats.stuck != Some(reason) {
+                self.stats.stuck = Some(reason);
+                events.push(CoordEvent::Stuck(reason));
+            }
+        }
+    }
+}

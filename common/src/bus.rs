@@ -1,0 +1,119 @@
+//! Zenoh session settings shared by the world and the agents, and the one telemetry init.
+//!
+//! Defaults favour explicit, predictable networking: multicast and gossip scouting are off,
+//! the world listens on one endpoint as a router and agents connect to it as clients. A
+//! zenoh JSON5 file passed with `--zenoh-config` is the base instead, so the same binaries
+//! run across machines (agents connecting to the world or to zenoh routers); an explicit
+//! `--endpoint` still overrides its listen/connect list.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use zenoh::Config;
+
+/// Where a process meets the bus.
+#[derive(Debug, Clone, Default)]
+pub struct BusOptions {
+    /// A zenoh endpoint such as `tcp/127.0.0.1:7447`.
+    pub endpoint: Option<String>,
+    /// A zenoh JSON5 configuration file used as the base configuration.
+    pub config_file: Option<PathBuf>,
+}
+
+/// The endpoint used when none is given.
+pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
+
+fn base(opts: &BusOptions) -> Result<(Config, bool)> {
+    match &opts.config_file {
+        Some(path) => {
+            let config = Config::from_file(path)
+                .map_err(|e| anyhow::anyhow!("{e}"))
+                .with_context(|| format!("reading zenoh config {}", path.display()))?;
+            Ok((config, true))
+        }
+        None => {
+            let mut config = Config::default();
+            set(&mut config, "scouting/multicast/enabled", "false")?;
+            set(&mut config, "scouting/gossip/enabled", "false")?;
+            Ok((config, false))
+        }
+    }
+}
+
+fn set(config: &mut Config, key: &str, json5: &str) -> Result<()> {
+    config.insert_json5(key, json5).map_err(|e| anyhow::anyhow!("zenoh config `{key}` = {json5}: {e}"))
+}
+
+fn endpoint_list(endpoint: &str) -> Result<String> {
+    anyhow::ensure!(
+        endpoint.contains('/') && !endpoint.contains('"'),
+        "endpoint {endpoint:?} is not a zenoh locator such as tcp/127.0.0.1:7447"
+    );
+    Ok(format!("[\"{endpoint}\"]"))
+}
+
+/// The world's session: a router listening on the endpoint.
+pub fn world_config(opts: &BusOptions) -> Result<Config> {
+    let (mut config, from_file) = base(opts)?;
+    if !from_file {
+        set(&mut config, "mode", "\"router\"")?;
+    }
+    if let Some(endpoint) = opts.endpoint.as_deref().or((!from_file).then_some(DEFAULT_ENDPOINT)) {
+        set(&mut config, "listen/endpoints", &endpoint_list(endpoint)?)?;
+    }
+    Ok(config)
+}
+
+/// An agent's session: a client connecting to the endpoint, retrying for `connect_timeout`
+/// so that agents may start before the world.
+pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Config> {
+    let (mut config, from_file) = base(opts)?;
+    if !from_file {
+        set(&mut config, "mode", "\"client\"")?;
+    }
+    if let Some(endpoint) = opts.endpoint.as_deref().or((!from_file).then_some(DEFAULT_ENDPOINT)) {
+        set(&mut config, "connect/endpoints", &endpoint_list(endpoint)?)?;
+    }
+    set(&mut config, "connect/timeout_ms", &connect_timeout.as_millis().to_string())?;
+    Ok(config)
+}
+
+/// Opens a session, with the endpoint in the error when it fails.
+pub async fn open(config: Config, what: &str) -> Result<zenoh::Session> {
+    zenoh::open(config).await.map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("opening the {what}'s zenoh session"))
+}
+
+/// Logs to stderr; `RUST_LOG` overrides the default of `info` for this project and `warn`
+/// for zenoh.
+pub fn init_tracing() {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info,zenoh=warn,zenoh_transport=warn"));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_listen_and_connect_on_the_default_endpoint_with_scouting_off() {
+        let world = world_config(&BusOptions::default()).unwrap();
+        assert_eq!(world.get_json("mode").unwrap(), "\"router\"");
+        assert!(world.get_json("listen/endpoints").unwrap().contains("127.0.0.1:7447"));
+        assert_eq!(world.get_json("scouting/multicast/enabled").unwrap(), "false");
+        let agent = agent_config(&BusOptions::default(), Duration::from_secs(3)).unwrap();
+        assert_eq!(agent.get_json("mode").unwrap(), "\"client\"");
+        assert_eq!(agent.get_json("connect/timeout_ms").unwrap(), "3000");
+    }
+
+    #[test]
+    fn a_malformed_endpoint_is_refused_with_an_example() {
+        let opts = BusOptions { endpoint: Some("127.0.0.1".into()), config_file: None };
+        let err = world_config(&opts).unwrap_err().to_string();
+        assert!(err.contains("tcp/127.0.0.1:7447"), "{err}");
+        let opts = BusOptions { endpoint: None, config_file: Some("/nonexistent/z.json5".into()) };
+        let err = format!("{:#}", world_config(&opts).unwrap_err());
+        assert!(err.contains("/nonexistent/z.json5"), "{err}");
+    }
+}

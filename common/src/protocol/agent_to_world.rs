@@ -1,0 +1,87 @@
+//! Agent → world, on `swarm/<run>/uav/<id>/cmd`: the thrust/moment command for one tick,
+//! with the intent the world relays to the UAVs in range.
+
+use serde::{Deserialize, Serialize};
+
+use crate::intent::{Intent, UavId};
+use crate::state::Wrench;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum AgentToWorld {
+    Command(Command),
+    /// The agent is leaving on purpose (it was told the run ended, or it is shutting down).
+    Leave { id: UavId, reason: String },
+}
+
+/// One tick's command from one agent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Command {
+    pub id: UavId,
+    /// The observation tick this command answers.
+    pub tick: u64,
+    /// Collective thrust f [N].
+    pub thrust: f64,
+    /// Body moment M [N·m].
+    pub moment: [f64; 3],
+    /// The position set-point x_d the controller flies to [m] (for the trajectory file).
+    pub setpoint: [f64; 3],
+    pub intent: Intent,
+    /// Turns waited so far.
+    pub waits: u32,
+    /// Temporary goals taken so far.
+    pub temporary_goals: u32,
+}
+
+impl Command {
+    pub fn wrench(&self) -> Wrench {
+        Wrench { thrust: self.thrust, moment: self.moment.into() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Cell;
+    use crate::intent::{Mode, StuckReason};
+    use crate::protocol::{decode, encode, golden::hex};
+
+    #[test]
+    fn command_golden_bytes() {
+        let cmd = AgentToWorld::Command(Command {
+            id: 3,
+            tick: 1,
+            thrust: 42.5754,
+            moment: [0.0, -0.5, 0.0],
+            setpoint: [1.5, 0.5, 0.5],
+            intent: Intent {
+                rank: 3,
+                occupied: Cell::new(1, 0, 0),
+                target: Some(Cell::new(2, 0, 0)),
+                proposal: None,
+                mode: Mode::Moving,
+            },
+            waits: 2,
+            temporary_goals: 1,
+        });
+        let bytes = encode(&cmd);
+        assert_eq!(decode::<AgentToWorld>(&bytes), Ok(cmd));
+        let zero = "0000000000000000";
+        let half = "000000000000e03f";
+        let expected = [
+            "01", "00", "03", "01",
+            "280f0bb5a6494540", // thrust 42.5754
+            zero, "000000000000e0bf", zero,
+            "000000000000f83f", half, half,
+            "03", "020000", "01", "040000", "00", "01", // intent: Moving is variant 1
+            "02", "01",
+        ]
+        .concat();
+        assert_eq!(hex(&bytes), expected);
+        let stuck = Intent { mode: Mode::Stuck(StuckReason::TemporaryGoalOutOfRoom), ..Intent {
+            rank: 0, occupied: Cell::new(0, 0, 0), target: None, proposal: None, mode: Mode::Holding } };
+        // envelope, rank 0, occupied [0,0,0], no target, no proposal, Stuck (3) of TemporaryGoalOutOfRoom (1)
+        assert_eq!(hex(&encode(&stuck)), ["01", "00", "000000", "00", "00", "03", "01"].concat());
+        let leave = AgentToWorld::Leave { id: 1, reason: "bye".into() };
+        assert_eq!(hex(&encode(&leave)), "01010103627965");
+    }
+}

@@ -1,0 +1,108 @@
+//! The join handshake: an agent asks the world's `join` queryable for a UAV (a given id or
+//! any free one) and receives everything its onboard software needs, or a refusal that says why.
+
+use serde::{Deserialize, Serialize};
+
+use crate::grid::{Cell, Room};
+use crate::intent::UavId;
+use crate::params::{ControllerGains, PolicyParams, VehicleParams};
+
+/// Agent → world, as the payload of a query on `swarm/<run>/join`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hello {
+    /// The protocol version the agent speaks; it is also in the envelope, and repeated here
+    /// so that a world can explain a mismatch even when the envelope layout changed.
+    pub protocol: u16,
+    /// The UAV the agent wants to fly, or `None` for any free one.
+    pub requested: Option<UavId>,
+}
+
+/// World → agent, the reply to a [`Hello`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum JoinReply {
+    Welcome(AgentConfig),
+    Refused { reason: String },
+}
+
+/// What one agent is told when it joins: its UAV, its mission and its parameters. It is
+/// told nothing about obstacles or other UAVs: those it learns only by observation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentConfig {
+    pub id: UavId,
+    /// Priority rank (0 highest).
+    pub rank: u32,
+    pub room_size: [u32; 3],
+    pub cell: f64,
+    pub start: Cell,
+    pub goal: Cell,
+    pub vehicle: VehicleParams,
+    pub controller: ControllerGains,
+    pub policy: PolicyParams,
+    /// SimParams::arrive_tol [m].
+    pub arrive_tol: f64,
+    /// Control period [s] (simulated time between ticks).
+    pub tick_period: f64,
+}
+
+impl AgentConfig {
+    pub fn room(&self) -> Room {
+        Room { size: self.room_size, cell: self.cell }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::{decode, encode, golden::hex};
+
+    #[test]
+    fn hello_golden_bytes() {
+        let bytes = encode(&Hello { protocol: 1, requested: Some(3) });
+        assert_eq!(hex(&bytes), "0101" /* envelope v1, protocol 1 */.to_owned() + "0103");
+        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "010100");
+    }
+
+    #[test]
+    fn welcome_golden_bytes_and_round_trip() {
+        let config = AgentConfig {
+            id: 2,
+            rank: 2,
+            room_size: [12, 12, 12],
+            cell: 1.0,
+            start: Cell::new(0, 1, 0),
+            goal: Cell::new(11, 10, 5),
+            vehicle: VehicleParams::default(),
+            controller: ControllerGains::default(),
+            policy: PolicyParams::default(),
+            arrive_tol: 0.05,
+            tick_period: 0.01,
+        };
+        let reply = JoinReply::Welcome(config);
+        let bytes = encode(&reply);
+        assert_eq!(decode::<JoinReply>(&bytes), Ok(reply));
+        assert_eq!(
+            hex(&bytes),
+            concat!(
+                "01",                 // envelope version
+                "00",                 // Welcome
+                "02", "02",           // id, rank
+                "0c0c0c",             // room size
+                "000000000000f03f",   // cell = 1.0
+                "000200", "16140a",   // start [0,1,0], goal [11,10,5] (zigzag)
+                "5c8fc2f5285c1140",   // mass 4.34
+                "cba145b6f3fdb43f", "6f1283c0caa1b53f", "aa60545227a0c13f", // inertia
+                "295c8fc2f528d43f",   // arm 0.315
+                "c39a6fe93d3a4a3f",   // torque_coeff 8.004e-4
+                "333333333333d33f",   // radius 0.3
+                "00",                 // max_rotor_thrust None
+                "0000000000003940", "0000000000004440", "0000000000004940", "0000000000000440", // gains
+                "000000000000f03f", "0000000000000000", "0000000000000000", // heading e1
+                "00", "02", "000000000000f03f", "14", // policy: paper, max_wait 2, turn_time 1, stuck_after 20
+                "9a9999999999a93f",   // arrive_tol 0.05
+                "7b14ae47e17a843f",   // tick_period 0.01
+            )
+        );
+        let refused = JoinReply::Refused { reason: "no".into() };
+        assert_eq!(hex(&encode(&refused)), "0101026e6f");
+    }
+}

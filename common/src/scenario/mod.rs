@@ -1,0 +1,169 @@
+//! The TOML scenario file (SPEC §5): what room, which obstacles, which UAVs with which
+//! starts, goals and initial states, and every parameter table.
+//!
+//! [`Scenario::from_toml_str`] parses the file with serde (unknown keys are errors naming the
+//! key and line), then validates it; a [`Scenario`] that exists is one the world and the agents
+//! can run without further checks. Every rejection is a [`ScenarioError::Invalid`] naming the
+//! key by its TOML path (`uav[2].goal`, `sim.control_hz`, ...) and saying what is wrong.
+//!
+//! # Layout
+//! - `file`: the raw serde tables, exactly as written.
+//! - `validate`: checks on the room, the obstacles and the parameter tables.
+//! - `uavs`: the `[[uav]]` tables checked and turned into [`UavSetup`]s.
+//! - `random`: the seeded draw behind `[random]`.
+//!
+//! # Limits
+//! A room has at most [`MAX_AXIS_CELLS`] cells along each axis and [`MAX_ROOM_CELLS`] in all:
+//! the world and every agent hold dense per-cell maps of the room, and these bounds keep one
+//! such map within tens of megabytes.
+//!
+//! # What is allowed on purpose
+//! - A UAV whose start is another UAV's goal: that is the paper's stalemate, which the
+//!   coordination rules must resolve (or report).
+//! - A UAV whose start equals its own goal: it arrives at once and hovers (Lee 2010's
+//!   recovery case is such a UAV with an attitude override).
+//! - An initial `position` away from the start cell's centre, as long as it lies in the room
+//!   and not in an obstacle: the controller first flies to the start cell.
+//! - `vehicle.max_rotor_thrust = inf`: rotors without an upper limit (Lee 2010's runs).
+
+mod file;
+mod random;
+mod uavs;
+mod validate;
+
+use std::io;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::grid::{Cell, Occupancy, Room};
+use crate::params::{ControllerGains, PolicyParams, SensingParams, SimParams, VehicleParams};
+use crate::state::RigidBodyState;
+
+/// Most cells a room may have along one axis.
+pub const MAX_AXIS_CELLS: u32 = 4096;
+/// Most cells a room may have in all (2²⁴; a dense map of bytes is then 16 MiB).
+pub const MAX_ROOM_CELLS: u64 = 1 << 24;
+
+/// A validated scenario: everything a run needs, with every default filled in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    /// Seed of the `[random]` draw and of anything else random in a run.
+    pub seed: u64,
+    pub room: Room,
+    /// The `[[obstacle]]` boxes as written, in file order (error messages and viewers name
+    /// them by index).
+    pub obstacle_boxes: Vec<ObstacleBox>,
+    /// The union of the boxes: the ground truth the world senses from.
+    pub obstacles: Occupancy,
+    /// One per UAV; `uavs[i].id == i`.
+    pub uavs: Vec<UavSetup>,
+    pub vehicle: VehicleParams,
+    pub controller: ControllerGains,
+    pub sim: SimParams,
+    pub sensing: SensingParams,
+    pub policy: PolicyParams,
+}
+
+/// An `[[obstacle]]` table: the box of cells `min ≤ (i, j, k) < max` (min inclusive, max
+/// exclusive), which must be non-empty and lie inside the room.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleBox {
+    pub min: [i32; 3],
+    pub max: [i32; 3],
+}
+
+impl ObstacleBox {
+    pub fn contains(&self, c: Cell) -> bool {
+        (0..3).all(|a| self.min[a] <= c.0[a] && c.0[a] < self.max[a])
+    }
+
+    /// Every cell of the box, x fastest.
+    pub fn cells(&self) -> impl Iterator<Item = Cell> + '_ {
+        let [x0, y0, z0] = self.min;
+        let [x1, y1, z1] = self.max;
+        (z0..z1).flat_map(move |k| (y0..y1).flat_map(move |j| (x0..x1).map(move |i| Cell::new(i, j, k))))
+    }
+}
+
+impl std::fmt::Display for ObstacleBox {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "min {}, max {}", Cell(self.min), Cell(self.max))
+    }
+}
+
+/// One UAV: its id (its index in the file or the draw), where it starts, where it must go,
+/// and its initial rigid-body state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UavSetup {
+    pub id: u32,
+    pub start: Cell,
+    pub goal: Cell,
+    /// At rest at the start cell's centre with R = I unless the file overrides it. An
+    /// attitude from the file is the nearest rotation to the matrix written (it is within
+    /// 1e-6 of it), so the integrator starts exactly on SO(3).
+    pub initial: RigidBodyState,
+}
+
+/// Why a scenario could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("cannot read scenario file {}: {source}", path.display())]
+    Io { path: PathBuf, source: io::Error },
+    /// toml's own message: it names the key, the line and the column.
+    #[error("cannot parse scenario: {0}")]
+    Parse(String),
+    /// A value that parses but cannot be run; `key` is its TOML path.
+    #[error("invalid scenario: `{key}`: {reason}")]
+    Invalid { key: String, reason: String },
+}
+
+impl ScenarioError {
+    pub(crate) fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
+        ScenarioError::Invalid { key: key.into(), reason: reason.into() }
+    }
+}
+
+impl Scenario {
+    /// Parses and validates a scenario file's text.
+    pub fn from_toml_str(text: &str) -> Result<Scenario, ScenarioError> {
+        let file: file::ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse(e.to_string()))?;
+        let room = validate::room(&file.room)?;
+        let obstacles = validate::obstacles(&room, &file.obstacle)?;
+        validate::vehicle(&room, &file.vehicle)?;
+        validate::controller(&file.controller)?;
+        validate::sim(&room, &file.sim)?;
+        validate::sensing(&file.sensing)?;
+        validate::policy(&file.policy)?;
+        let uavs = uavs::setups(&file, &obstacles)?;
+        Ok(Scenario {
+            name: file.name,
+            seed: file.seed,
+            room,
+            obstacle_boxes: file.obstacle,
+            obstacles,
+            uavs,
+            vehicle: file.vehicle,
+            controller: file.controller,
+            sim: file.sim,
+            sensing: file.sensing,
+            policy: file.policy,
+        })
+    }
+
+    /// Reads, parses and validates the scenario file at `path`.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| ScenarioError::Io { path: path.to_path_buf(), source })?;
+        Self::from_toml_str(&text)
+    }
+
+    pub fn uav_count(&self) -> usize {
+        self.uavs.len()
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,233 @@
+//! Checks on the room, the obstacles and the parameter tables: every value the world, the
+//! controller or the coordination rules divide by, take a root of, or loop over must be
+//! finite and in range, so that a run never starts from a file that cannot work.
+
+use nalgebra::Vector3;
+
+use super::file::RoomFile;
+use super::{ObstacleBox, ScenarioError, MAX_AXIS_CELLS, MAX_ROOM_CELLS};
+use crate::grid::{Occupancy, Room};
+use crate::params::{ControllerGains, PolicyParams, SensingParams, SimParams, VehicleParams};
+use crate::GRAVITY;
+
+/// Tolerance on 1/(dt·control_hz) being a whole number, relative.
+const STEP_RATIO_TOLERANCE: f64 = 1e-9;
+
+/// A heading within this angle [rad] of e3 (sine of the angle) is treated as vertical: the
+/// controller's b2c = b3c × b1d would be nearly zero at hover and its direction dominated
+/// by rounding.
+const MIN_HEADING_TILT: f64 = 1e-6;
+
+/// `key` must be finite and > 0.
+fn positive(key: &str, value: f64) -> Result<(), ScenarioError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid(key, format!("must be a finite number > 0, got {value}")))
+    }
+}
+
+pub(super) fn room(file: &RoomFile) -> Result<Room, ScenarioError> {
+    let size = file.size;
+    if size.contains(&0) {
+        return Err(ScenarioError::invalid(
+            "room.size",
+            format!("{size:?} is empty: every axis needs at least 1 cell"),
+        ));
+    }
+    if let Some(axis) = size.iter().position(|&s| s > MAX_AXIS_CELLS) {
+        return Err(ScenarioError::invalid(
+            "room.size",
+            format!("{size:?} has {} cells along {}, more than the limit of {MAX_AXIS_CELLS}", size[axis], AXES[axis]),
+        ));
+    }
+    let total: u64 = size.iter().map(|&s| s as u64).product();
+    if total > MAX_ROOM_CELLS {
+        return Err(ScenarioError::invalid(
+            "room.size",
+            format!("{size:?} has {total} cells, more than the limit of {MAX_ROOM_CELLS}"),
+        ));
+    }
+    positive("room.cell", file.cell)?;
+    Ok(Room { size, cell: file.cell })
+}
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// Checks every box and returns their union.
+pub(super) fn obstacles(room: &Room, boxes: &[ObstacleBox]) -> Result<Occupancy, ScenarioError> {
+    let mut occupancy = Occupancy::empty(*room);
+    for (i, b) in boxes.iter().enumerate() {
+        if let Some(axis) = (0..3).find(|&a| b.min[a] >= b.max[a]) {
+            return Err(ScenarioError::invalid(
+                format!("obstacle[{i}].max"),
+                format!(
+                    "the box ({b}) is empty along {}: max must exceed min on every axis (max is exclusive)",
+                    AXES[axis]
+                ),
+            ));
+        }
+        if let Some(axis) = (0..3).find(|&a| b.min[a] < 0) {
+            return Err(ScenarioError::invalid(
+                format!("obstacle[{i}].min"),
+                format!("the box ({b}) reaches outside the room along {}: min must be ≥ 0", AXES[axis]),
+            ));
+        }
+        if let Some(axis) = (0..3).find(|&a| b.max[a] as i64 > room.size[a] as i64) {
+            return Err(ScenarioError::invalid(
+                format!("obstacle[{i}].max"),
+                format!(
+                    "the box ({b}) reaches outside the room of size {:?} along {}: max must be ≤ {}",
+                    room.size, AXES[axis], room.size[axis]
+                ),
+            ));
+        }
+        b.cells().for_each(|c| occupancy.block(c));
+    }
+    Ok(occupancy)
+}
+
+pub(super) fn vehicle(room: &Room, v: &VehicleParams) -> Result<(), ScenarioError> {
+    positive("vehicle.mass", v.mass)?;
+    for (axis, &j) in v.inertia.iter().enumerate() {
+        if !(j.is_finite() && j > 0.0) {
+            return Err(ScenarioError::invalid(
+                "vehicle.inertia",
+                format!("J{axis}{axis} must be a finite number > 0, got {j}", axis = axis + 1),
+            ));
+        }
+    }
+    positive("vehicle.arm", v.arm)?;
+    positive("vehicle.torque_coeff", v.torque_coeff)?;
+    positive("vehicle.radius", v.radius)?;
+    if v.radius >= room.cell / 2.0 {
+        return Err(ScenarioError::invalid(
+            "vehicle.radius",
+            format!(
+                "{} m does not fit in a cell of {} m: the radius must be below half a cell ({} m)",
+                v.radius,
+                room.cell,
+                room.cell / 2.0
+            ),
+        ));
+    }
+    if let Some(limit) = v.max_rotor_thrust {
+        if limit.is_nan() || limit <= 0.0 {
+            return Err(ScenarioError::invalid(
+                "vehicle.max_rotor_thrust",
+                format!("must be > 0 (or inf for rotors without a limit), got {limit}"),
+            ));
+        }
+    }
+    let weight = v.mass * GRAVITY;
+    if 4.0 * v.rotor_limit() < weight {
+        return Err(ScenarioError::invalid(
+            "vehicle.max_rotor_thrust",
+            format!(
+                "the UAV cannot hover: 4 rotors × {} N lift less than m·g = {weight} N; each rotor needs at least {} N",
+                v.rotor_limit(),
+                weight / 4.0
+            ),
+        ));
+    }
+    Ok(())
+}
+
+pub(super) fn controller(c: &ControllerGains) -> Result<(), ScenarioError> {
+    positive("controller.kx", c.kx)?;
+    positive("controller.kv", c.kv)?;
+    positive("controller.kR", c.k_r)?;
+    positive("controller.kOmega", c.k_omega)?;
+    let heading = Vector3::from(c.heading);
+    if !heading.iter().all(|h| h.is_finite()) || heading.norm() == 0.0 {
+        return Err(ScenarioError::invalid(
+            "controller.heading",
+            format!("must be a finite, non-zero direction, got {:?}", c.heading),
+        ));
+    }
+    if heading.xy().norm() <= MIN_HEADING_TILT * heading.norm() {
+        return Err(ScenarioError::invalid(
+            "controller.heading",
+            format!(
+                "{:?} is vertical (parallel to e3): the desired heading b1d needs a horizontal part, since \
+                 b2c = b3c × b1d vanishes at hover otherwise",
+                c.heading
+            ),
+        ));
+    }
+    Ok(())
+}
+
+pub(super) fn sim(room: &Room, s: &SimParams) -> Result<(), ScenarioError> {
+    positive("sim.dt", s.dt)?;
+    positive("sim.control_hz", s.control_hz)?;
+    positive("sim.max_time", s.max_time)?;
+    positive("sim.deadlock_time", s.deadlock_time)?;
+    positive("sim.arrive_tol", s.arrive_tol)?;
+    if s.arrive_tol >= room.cell / 2.0 {
+        return Err(ScenarioError::invalid(
+            "sim.arrive_tol",
+            format!(
+                "{} m would let a UAV occupy two cells at once: it must be below half a cell ({} m)",
+                s.arrive_tol,
+                room.cell / 2.0
+            ),
+        ));
+    }
+    control_rate(s)
+}
+
+/// The control period must be a whole number of physics steps (SPEC §2: commands are held
+/// for exactly that many steps).
+fn control_rate(s: &SimParams) -> Result<(), ScenarioError> {
+    let physics_hz = 1.0 / s.dt;
+    let ratio = 1.0 / (s.dt * s.control_hz);
+    let steps = ratio.round();
+    let rate_for = |n: f64| physics_hz / n;
+    if ratio < 1.0 - STEP_RATIO_TOLERANCE {
+        return Err(ScenarioError::invalid(
+            "sim.control_hz",
+            format!(
+                "{} Hz is faster than the physics rate 1/dt = {physics_hz} Hz; the fastest valid control rate is \
+                 {physics_hz} Hz (1 physics step per tick)",
+                s.control_hz
+            ),
+        ));
+    }
+    if steps > u32::MAX as f64 {
+        return Err(ScenarioError::invalid(
+            "sim.control_hz",
+            format!("{} Hz means {ratio} physics steps per control tick, more than {}", s.control_hz, u32::MAX),
+        ));
+    }
+    if (ratio - steps).abs() > STEP_RATIO_TOLERANCE * ratio {
+        let (below, above) = (ratio.floor(), ratio.ceil());
+        return Err(ScenarioError::invalid(
+            "sim.control_hz",
+            format!(
+                "{} Hz does not divide the physics rate 1/dt = {physics_hz} Hz (1/(dt·control_hz) = {ratio} is not a \
+                 whole number); the nearest valid control rates are {} Hz ({below} steps per tick) and {} Hz \
+                 ({above} steps per tick)",
+                s.control_hz,
+                rate_for(below),
+                rate_for(above)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+pub(super) fn sensing(s: &SensingParams) -> Result<(), ScenarioError> {
+    positive("sensing.range", s.range)
+}
+
+pub(super) fn policy(p: &PolicyParams) -> Result<(), ScenarioError> {
+    positive("policy.turn_time", p.turn_time)?;
+    if p.stuck_after == 0 {
+        return Err(ScenarioError::invalid(
+            "policy.stuck_after",
+            "must be at least 1: a UAV would report itself stuck before its first wait",
+        ));
+    }
+    Ok(())
+}

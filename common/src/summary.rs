@@ -1,0 +1,131 @@
+//! `summary.json` (SPEC §6): what a run leaves behind, read by `launch`, by tests and by
+//! people. The SPEC's keys keep their names; the extra keys after them say how the run went.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::grid::Cell;
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    Success,
+    Deadlock,
+    Collision,
+    Timeout,
+    Aborted,
+}
+
+impl Status {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Success => "success",
+            Status::Deadlock => "deadlock",
+            Status::Collision => "collision",
+            Status::Timeout => "timeout",
+            Status::Aborted => "aborted",
+        }
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub status: Status,
+    pub scenario: String,
+    pub seed: u64,
+    pub sim_time_s: f64,
+    /// Wall time from the first tick to the end of the run [s].
+    pub wall_time_s: f64,
+    /// Wall time from launch (or the world's start) to the first tick [s].
+    pub startup_s: f64,
+    pub ticks: u64,
+    pub collisions: Vec<CollisionRecord>,
+    /// Smallest distance between two UAV centres over the run [m]; null with one UAV.
+    pub min_separation_m: Option<f64>,
+    /// World publishes every observation → every command back, per tick [µs].
+    pub tick_rtt_us: Percentiles,
+    pub uavs: Vec<UavSummary>,
+    /// A sentence on why the run ended.
+    pub reason: String,
+    pub run_id: String,
+    /// "lockstep" or "realtime".
+    pub clock: String,
+    /// Commands that arrived after their tick was integrated (real-time mode) or not at all
+    /// before the lockstep deadline.
+    pub late_commands: u64,
+    /// Messages dropped, by reason.
+    pub rejected_messages: BTreeMap<String, u64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UavSummary {
+    pub id: u32,
+    pub start: Cell,
+    pub goal: Cell,
+    pub reached: bool,
+    pub arrival_time_s: Option<f64>,
+    pub moves: u32,
+    pub waits: u32,
+    pub temporary_goals: u32,
+    /// The cells it occupied, in order, start first.
+    pub path: Vec<Cell>,
+    /// Why it reported it could make no progress, if it did (last report).
+    pub stuck: Option<String>,
+    /// Control ticks in which at least one rotor saturated.
+    pub saturated_ticks: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CollisionRecord {
+    pub time_s: f64,
+    /// "uav", "obstacle" or "boundary".
+    pub kind: String,
+    pub uavs: Vec<u32>,
+    pub cell: Option<Cell>,
+    /// Centre distance (uav), or distance from the centre to the box or wall [m].
+    pub distance_m: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    pub p50: f64,
+    pub p99: f64,
+}
+
+impl Percentiles {
+    /// Nearest-rank percentiles of `samples` (sorted in place); zeros when empty.
+    pub fn of(samples: &mut [f64]) -> Self {
+        if samples.is_empty() {
+            return Self::default();
+        }
+        samples.sort_by(f64::total_cmp);
+        let rank = |p: f64| samples[((p * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1];
+        Self { p50: rank(0.50), p99: rank(0.99) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_rank_percentiles() {
+        let mut v: Vec<f64> = (1..=100).rev().map(f64::from).collect();
+        assert_eq!(Percentiles::of(&mut v), Percentiles { p50: 50.0, p99: 99.0 });
+        assert_eq!(Percentiles::of(&mut [7.0]), Percentiles { p50: 7.0, p99: 7.0 });
+        assert_eq!(Percentiles::of(&mut []), Percentiles::default());
+    }
+
+    #[test]
+    fn status_serialises_as_the_spec_words() {
+        assert_eq!(serde_json::to_string(&Status::Deadlock).unwrap(), "\"deadlock\"");
+    }
+}

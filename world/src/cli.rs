@@ -1,0 +1,91 @@
+//! Command-line arguments of the world process (also `launch world`).
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Args;
+use swarm_common::bus::BusOptions;
+use swarm_common::protocol::keys::RunId;
+
+use crate::runtime::{ClockMode, WorldOptions};
+
+#[derive(Debug, Clone, Args)]
+pub struct WorldArgs {
+    /// Scenario file (TOML, SPEC §5).
+    pub scenario: PathBuf,
+    /// Output folder for summary.json and trajectory.csv.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Run id: namespaces every key, so several runs can share a network.
+    #[arg(long, default_value = "swarm", value_parser = RunId::new)]
+    pub run: RunId,
+    /// Zenoh endpoint to listen on [default: tcp/127.0.0.1:7447, or the config file's].
+    #[arg(long)]
+    pub endpoint: Option<String>,
+    /// Zenoh JSON5 configuration file to start from.
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// Tick on the wall clock instead of in lockstep.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Real-time speed factor (2 = twice as fast as real time).
+    #[arg(long, default_value_t = 1.0, requires = "realtime", value_parser = positive_f64)]
+    pub speed: f64,
+    /// Lockstep: seconds one tick waits for the agents' commands before holding the last ones.
+    #[arg(long, default_value_t = 2.0, value_parser = positive_f64)]
+    pub tick_timeout: f64,
+    /// Seconds to wait for every UAV to have an agent.
+    #[arg(long, default_value_t = 30.0, value_parser = positive_f64)]
+    pub join_timeout: f64,
+    /// Unix time at which a launcher started the run (for startup_s).
+    #[arg(long, hide = true)]
+    pub launched_at: Option<f64>,
+    /// Print progress as JSON lines on stdout.
+    #[arg(long)]
+    pub progress: bool,
+}
+
+fn positive_f64(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{s} must be a positive, finite number"))
+    }
+}
+
+impl WorldArgs {
+    pub fn options(&self) -> WorldOptions {
+        WorldOptions {
+            scenario: self.scenario.clone(),
+            out: self.out.clone(),
+            run_id: self.run.clone(),
+            bus: BusOptions { endpoint: self.endpoint.clone(), config_file: self.zenoh_config.clone() },
+            clock: if self.realtime { ClockMode::Realtime { speed: self.speed } } else { ClockMode::Lockstep },
+            tick_timeout: Duration::from_secs_f64(self.tick_timeout),
+            join_timeout: Duration::from_secs_f64(self.join_timeout),
+            launched_at: self.launched_at,
+            progress: self.progress,
+        }
+    }
+}
+
+/// Runs the world process to completion and returns its exit code: 0 success, 1 a run that
+/// ended otherwise (deadlock, collision, timeout, aborted), 2 an error before or during the run.
+pub fn main_with(args: WorldArgs) -> i32 {
+    swarm_common::bus::init_tracing();
+    let runtime = match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: cannot start the async runtime: {e}");
+            return 2;
+        }
+    };
+    match runtime.block_on(crate::runtime::run(args.options())) {
+        Ok(summary) => crate::runtime::exit_code(summary.status),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            2
+        }
+    }
+}

@@ -1,0 +1,392 @@
+//! The world process: loads a scenario, opens the bus, admits agents, runs the clock and
+//! writes the run's files. The simulation itself is [`crate::sim::WorldSim`]; this file
+//! only moves its inputs and outputs over zenoh.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::{bail, Context, Result};
+use swarm_common::bus::{self, BusOptions};
+use swarm_common::intent::UavId;
+use swarm_common::protocol::keys::RunId;
+use swarm_common::protocol::{
+    self, AgentConfig, AgentToWorld, Command, Hello, JoinReply, RunEnd, WorldToAgent,
+};
+use swarm_common::scenario::Scenario;
+use swarm_common::summary::{Percentiles, Status, Summary};
+use tokio::sync::mpsc;
+use tracing::{info, warn};
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::SampleKind;
+
+use crate::output::{self, TrajectoryWriter};
+use crate::registry::Registry;
+use crate::sim::WorldSim;
+
+/// How the world's clock runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ClockMode {
+    /// Each tick waits for every live agent's command (with a deadline): reproducible.
+    Lockstep,
+    /// Ticks follow the wall clock, `speed` times real time; the latest command is applied.
+    Realtime { speed: f64 },
+}
+
+#[derive(Debug, Clone)]
+pub struct WorldOptions {
+    pub scenario: PathBuf,
+    pub out: PathBuf,
+    pub run_id: RunId,
+    pub bus: BusOptions,
+    pub clock: ClockMode,
+    /// Lockstep: how long one tick waits for commands before it holds the last ones.
+    pub tick_timeout: Duration,
+    /// How long the world waits for all agents to join before it gives up.
+    pub join_timeout: Duration,
+    /// Unix time [s] at which the launcher started, for `startup_s`.
+    pub launched_at: Option<f64>,
+    /// Print progress as JSON lines on stdout (for `launch`).
+    pub progress: bool,
+}
+
+/// An event from the bus, funnelled into the clock loop.
+enum BusEvent {
+    Command(Command),
+    Rejected(&'static str),
+    Liveliness { id: UavId, alive: bool },
+}
+
+fn unix_now() -> f64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
+}
+
+fn agent_config(scenario: &Scenario, id: UavId) -> AgentConfig {
+    let uav = &scenario.uavs[id as usize];
+    AgentConfig {
+        id,
+        rank: id,
+        room_size: scenario.room.size,
+        cell: scenario.room.cell,
+        start: uav.start,
+        goal: uav.goal,
+        vehicle: scenario.vehicle.clone(),
+        controller: scenario.controller.clone(),
+        policy: scenario.policy.clone(),
+        arrive_tol: scenario.sim.arrive_tol,
+        tick_period: scenario.sim.tick_period(),
+    }
+}
+
+/// Runs one world to the end of its scenario and returns the summary it wrote.
+pub async fn run(opts: WorldOptions) -> Result<Summary> {
+    let process_start = unix_now();
+    let scenario = Scenario::load(&opts.scenario)?;
+    output::prepare_dir(&opts.out)?;
+    let n = scenario.uav_count();
+    let run = opts.run_id.clone();
+
+    let session = bus::open(bus::world_config(&opts.bus)?, "world").await?;
+    let _alive = session.liveliness().declare_token(run.world_alive()).await.map_err(anyhow::Error::from_boxed)?;
+
+    let registry = Arc::new(Mutex::new(Registry::new(n)));
+    let (events_tx, mut events) = mpsc::unbounded_channel::<BusEvent>();
+
+    // Joins: answered from the registry, with the agent's configuration.
+    let queryable = session.declare_queryable(run.join()).await.map_err(anyhow::Error::from_boxed)?;
+    let join_registry = registry.clone();
+    let join_scenario = scenario.clone();
+    let join_events = events_tx.clone();
+    tokio::spawn(async move {
+        while let Ok(query) = queryable.recv_async().await {
+            let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
+            let reply = match protocol::decode::<Hello>(&bytes) {
+                Ok(hello) => match join_registry.lock().expect("registry lock").join(&hello, Instant::now()) {
+                    Ok(id) => {
+                        info!(uav = id, "agent joined");
+                        JoinReply::Welcome(agent_config(&join_scenario, id))
+                    }
+                    Err(reason) => {
+                        warn!(%reason, "join refused");
+                        JoinReply::Refused { reason }
+                    }
+                },
+                Err(e) => {
+                    let _ = join_events.send(BusEvent::Rejected(e.reason()));
+                    JoinReply::Refused { reason: format!("join request refused: {e}") }
+                }
+            };
+            if let Err(e) = query.reply(query.key_expr().clone(), protocol::encode(&reply)).await {
+                warn!("could not answer a join: {e}");
+            }
+        }
+    });
+
+    // Liveliness of the agents.
+    let liveliness =
+        session.liveliness().declare_subscriber(run.uav_alive_all()).history(true).await.map_err(anyhow::Error::from_boxed)?;
+    let live_run = run.clone();
+    let live_events = events_tx.clone();
+    tokio::spawn(async move {
+        while let Ok(sample) = liveliness.recv_async().await {
+            if let Some(id) = live_run.uav_of_key(sample.key_expr().as_str()) {
+                let alive = sample.kind() == SampleKind::Put;
+                let _ = live_events.send(BusEvent::Liveliness { id, alive });
+            }
+        }
+    });
+
+    // Commands from every agent, checked before they reach the simulation.
+    let commands = session.declare_subscriber(run.cmd_all()).await.map_err(anyhow::Error::from_boxed)?;
+    let cmd_run = run.clone();
+    let cmd_events = events_tx.clone();
+    tokio::spawn(async move {
+        while let Ok(sample) = commands.recv_async().await {
+            let key_id = cmd_run.uav_of_key(sample.key_expr().as_str());
+            let event = match (protocol::decode::<AgentToWorld>(&sample.payload().to_bytes()), key_id) {
+                (Ok(AgentToWorld::Command(c)), Some(id)) if c.id == id && (id as usize) < n => BusEvent::Command(c),
+                (Ok(AgentToWorld::Command(_)), _) => BusEvent::Rejected("id_mismatch"),
+                (Ok(AgentToWorld::Leave { id, reason }), _) => {
+                    info!(uav = id, %reason, "agent left");
+                    continue;
+                }
+                (Err(e), _) => BusEvent::Rejected(e.reason()),
+            };
+            if cmd_events.send(event).is_err() {
+                break;
+            }
+        }
+    });
+
+    let mut publishers = Vec::with_capacity(n);
+    for id in 0..n as UavId {
+        publishers.push(
+            session
+                .declare_publisher(run.obs(id))
+                .congestion_control(CongestionControl::Block)
+                .priority(Priority::RealTime)
+                .express(true)
+                .await
+                .map_err(anyhow::Error::from_boxed)?,
+        );
+    }
+
+    let mut rejected: BTreeMap<String, u64> = BTreeMap::new();
+    let mut reject = |reason: &str| *rejected.entry(reason.to_owned()).or_insert(0) += 1;
+
+    // Readiness: every UAV has a live agent (its subscriber is declared before its token).
+    let deadline = tokio::time::Instant::now() + opts.join_timeout;
+    info!(run = %run, uavs = n, "waiting for agents");
+    while registry.lock().expect("registry lock").alive_count() < n {
+        match tokio::time::timeout_at(deadline, events.recv()).await {
+            Ok(Some(BusEvent::Liveliness { id, alive })) => registry.lock().expect("registry lock").liveliness(id, alive),
+            Ok(Some(BusEvent::Rejected(reason))) => reject(reason),
+            Ok(Some(BusEvent::Command(_))) => {}
+            Ok(None) => bail!("the bus tasks stopped before the agents joined"),
+            Err(_) => {
+                let alive = registry.lock().expect("registry lock").alive_count();
+                bail!(
+                    "only {alive} of {n} agents joined run {run} within {:.1} s: start one agent per UAV \
+                     (`agent --run {run} --endpoint <endpoint>`), or check that they reach the world's endpoint",
+                    opts.join_timeout.as_secs_f64()
+                );
+            }
+        }
+    }
+    info!("all {n} agents alive; starting the clock");
+
+    let mut sim = WorldSim::new(&scenario);
+    let mut trajectory = TrajectoryWriter::create(&opts.out)?;
+    let first_tick = Instant::now();
+    let startup_s = unix_now() - opts.launched_at.unwrap_or(process_start);
+    let mut rtts: Vec<f64> = Vec::new();
+    let mut late_commands = 0u64;
+    let mut last_progress = Instant::now();
+    let tick_period = scenario.sim.tick_period();
+    let mut realtime_ticker = match opts.clock {
+        ClockMode::Realtime { speed } => {
+            let mut t = tokio::time::interval(Duration::from_secs_f64(tick_period / speed));
+            t.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+            Some(t)
+        }
+        ClockMode::Lockstep => None,
+    };
+    let (stop_tx, mut stop) = tokio::sync::watch::channel(false);
+    tokio::spawn(async move {
+        shutdown_signal().await;
+        let _ = stop_tx.send(true);
+    });
+    let interrupted = "the world was interrupted (SIGINT/SIGTERM)";
+
+    while sim.ending().is_none() {
+        if *stop.borrow() {
+            sim.abort(interrupted.into());
+            break;
+        }
+        let tick = sim.tick();
+        let observations = sim.observations();
+        let published = Instant::now();
+        for (id, obs) in observations.iter().enumerate() {
+            if registry.lock().expect("registry lock").is_alive(id as UavId) {
+                publishers[id].put(protocol::encode(&WorldToAgent::Observation(obs.clone()))).await.map_err(anyhow::Error::from_boxed)?;
+            }
+        }
+        match realtime_ticker.as_mut() {
+            None => {
+                // Lockstep: wait for this tick's command from every live agent.
+                let mut answered = vec![false; n];
+                let tick_deadline = tokio::time::Instant::now() + opts.tick_timeout;
+                let mut resend = tokio::time::interval_at(
+                    tokio::time::Instant::now() + Duration::from_millis(100),
+                    Duration::from_millis(100),
+                );
+                loop {
+                    let pending: Vec<usize> = {
+                        let reg = registry.lock().expect("registry lock");
+                        (0..n).filter(|&i| !answered[i] && reg.is_alive(i as UavId)).collect()
+                    };
+                    if pending.is_empty() {
+                        break;
+                    }
+                    tokio::select! {
+                        event = events.recv() => match event {
+                            Some(BusEvent::Command(c)) if c.tick == tick => {
+                                answered[c.id as usize] = true;
+                                sim.set_command(c);
+                            }
+                            Some(BusEvent::Command(c)) if c.tick < tick => reject("stale_tick"),
+                            Some(BusEvent::Command(_)) => reject("future_tick"),
+                            Some(BusEvent::Rejected(reason)) => reject(reason),
+                            Some(BusEvent::Liveliness { id, alive }) => {
+                                registry.lock().expect("registry lock").liveliness(id, alive);
+                                if !alive {
+                                    warn!(uav = id, tick, "agent lost; holding its last command");
+                                }
+                            }
+                            None => bail!("the bus tasks stopped"),
+                        },
+                        _ = resend.tick() => {
+                            // An observation published before the agent's subscription had
+                            // propagated is lost; publishing it again is harmless because an
+                            // agent answers a repeated tick with the same command.
+                            for &i in &pending {
+                                publishers[i].put(protocol::encode(&WorldToAgent::Observation(observations[i].clone())))
+                                    .await.map_err(anyhow::Error::from_boxed)?;
+                            }
+                        }
+                        _ = tokio::time::sleep_until(tick_deadline) => {
+                            late_commands += pending.len() as u64;
+                            warn!(tick, ?pending, "lockstep deadline passed; holding the last commands");
+                            break;
+                        }
+                        _ = stop.changed() => {
+                            sim.abort(interrupted.into());
+                            break;
+                        }
+                    }
+                }
+                rtts.push(published.elapsed().as_secs_f64() * 1e6);
+            }
+            Some(ticker) => {
+                // Real time: apply whatever arrives until the next wall-clock tick.
+                loop {
+                    tokio::select! {
+                        event = events.recv() => match event {
+                            Some(BusEvent::Command(c)) => {
+                                let newer = sim.command(c.id).is_none_or(|held| c.tick >= held.tick);
+                                if c.tick > tick { reject("future_tick") } else if newer { sim.set_command(c) } else { reject("stale_tick") }
+                            }
+                            Some(BusEvent::Rejected(reason)) => reject(reason),
+                            Some(BusEvent::Liveliness { id, alive }) => registry.lock().expect("registry lock").liveliness(id, alive),
+                            None => bail!("the bus tasks stopped"),
+                        },
+                        _ = ticker.tick() => break,
+                        _ = stop.changed() => {
+                            sim.abort(interrupted.into());
+                            break;
+                        }
+                    }
+                }
+                let reg = registry.lock().expect("registry lock");
+                let answered: Vec<bool> =
+                    (0..n).map(|i| sim.command(i as UavId).is_some_and(|c| c.tick == tick) || !reg.is_alive(i as UavId)).collect();
+                drop(reg);
+                late_commands += answered.iter().filter(|a| !**a).count() as u64;
+                if answered.iter().all(|a| *a) {
+                    rtts.push(published.elapsed().as_secs_f64() * 1e6);
+                }
+            }
+        }
+        if sim.ending().is_some() {
+            break;
+        }
+        let rows = sim.advance();
+        trajectory.write(&rows)?;
+        if opts.progress && last_progress.elapsed() > Duration::from_millis(200) {
+            last_progress = Instant::now();
+            let arrived = sim.uav_summaries().iter().filter(|u| u.reached).count();
+            println!(
+                "{{\"progress\":{{\"sim_time_s\":{},\"max_time_s\":{},\"arrived\":{arrived},\"uavs\":{n}}}}}",
+                sim.time(),
+                scenario.sim.max_time
+            );
+        }
+    }
+
+    let ending = sim.ending().cloned().expect("the loop ends with an ending");
+    for (id, publisher) in publishers.iter().enumerate() {
+        let end = WorldToAgent::End(RunEnd { tick: sim.tick(), status: ending.status.as_str().into() });
+        if let Err(e) = publisher.put(protocol::encode(&end)).await {
+            warn!(uav = id, "could not tell the agent the run ended: {e}");
+        }
+    }
+    trajectory.finish()?;
+    let summary = Summary {
+        status: ending.status,
+        scenario: scenario.name.clone(),
+        seed: scenario.seed,
+        sim_time_s: sim.time(),
+        wall_time_s: first_tick.elapsed().as_secs_f64(),
+        startup_s,
+        ticks: sim.tick(),
+        collisions: sim.collisions().to_vec(),
+        min_separation_m: sim.min_separation(),
+        tick_rtt_us: Percentiles::of(&mut rtts),
+        uavs: sim.uav_summaries(),
+        reason: ending.reason.clone(),
+        run_id: run.to_string(),
+        clock: match opts.clock {
+            ClockMode::Lockstep => "lockstep".into(),
+            ClockMode::Realtime { .. } => "realtime".into(),
+        },
+        late_commands,
+        rejected_messages: rejected,
+    };
+    output::write_summary(&opts.out, &summary)?;
+    info!(status = %summary.status, reason = %summary.reason, "run ended");
+    session.close().await.map_err(anyhow::Error::from_boxed)?;
+    Ok(summary)
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
+        tokio::select! {
+            _ = ctrl_c => {}
+            _ = term.recv() => {}
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = ctrl_c.await;
+}
+
+/// Exit code of the world process for a finished run: 0 on success, 1 otherwise.
+pub fn exit_code(status: Status) -> i32 {
+    match status {
+        Status::Success => 0,
+        Status::Deadlock | Status::Collision | Status::Timeout | Status::Aborted => 1,
+    }
+}

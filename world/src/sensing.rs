@@ -1,0 +1,337 @@
+//! What each UAV observes (SPEC §4): the obstacle cells whose centre lies within `range` of its
+//! position and the other UAVs within `range`. "Within" is inclusive: a centre at exactly
+//! `range` is seen.
+//!
+//! Both searches cost what a UAV's neighbourhood holds, not what the room or the fleet holds:
+//! UAVs go through a [`NeighbourGrid`] (a uniform grid hash with buckets as large as the range, so
+//! every neighbour sits in one of the 27 buckets around a UAV's own), and obstacles are looked
+//! up only in the cells of the sensing ball, column by column.
+
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hash, Hasher};
+
+use nalgebra::Vector3;
+use swarm_common::grid::{Cell, Occupancy};
+
+/// What one UAV perceives this tick. Plain data, sorted, so that runs are reproducible.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Perception {
+    /// Obstacle cells whose centre is within range, in ascending [`Cell`] order.
+    pub obstacles: Vec<Cell>,
+    /// Ids of the other UAVs within range, ascending.
+    pub neighbours: Vec<usize>,
+}
+
+/// The sensing model: one range for every UAV.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensing {
+    range: f64,
+}
+
+impl Sensing {
+    /// Sensing with radius `range` [m] (finite, > 0; SensingParams::range, default 3).
+    pub fn new(range: f64) -> Self {
+        assert!(range.is_finite() && range > 0.0, "sensing range must be finite and positive, got {range}");
+        Self { range }
+    }
+
+    /// The sensing radius [m].
+    pub fn range(&self) -> f64 {
+        self.range
+    }
+
+    /// True when a point at `target` is seen from `position` (both in metres, world frame).
+    pub fn sees(&self, position: &Vector3<f64>, target: &Vector3<f64>) -> bool {
+        (target - position).norm() <= self.range
+    }
+
+    /// What every UAV at `positions` (indexed by id, [m]) perceives in a room with `obstacles`.
+    /// A UAV with a non-finite position perceives nothing and is seen by no one.
+    pub fn perceive(&self, positions: &[Vector3<f64>], obstacles: &Occupancy) -> Vec<Perception> {
+        let mut perceptions: Vec<Perception> =
+            positions.iter().map(|p| Perception { obstacles: self.obstacles_near(p, obstacles), neighbours: Vec::new() }).collect();
+        NeighbourGrid::new(positions, self.range).for_each_pair_within(self.range, |a, b, _| {
+            perceptions[a].neighbours.push(b);
+            perceptions[b].neighbours.push(a);
+        });
+        for p in &mut perceptions {
+            p.neighbours.sort_unstable();
+        }
+        perceptions
+    }
+
+    /// The obstacle cells seen from `position`, in ascending order. Walks the (x, y) columns of
+    /// the sensing ball's bounding box and, in each, only the few z layers the ball can reach;
+    /// every candidate is confirmed with [`Sensing::sees`] so the result is exactly the
+    /// definition whatever the rounding of the bounds.
+    fn obstacles_near(&self, position: &Vector3<f64>, obstacles: &Occupancy) -> Vec<Cell> {
+        let mut seen = Vec::new();
+        if !position.iter().all(|c| c.is_finite()) {
+            return seen;
+        }
+        let room = obstacles.room();
+        let cell = room.cell;
+        let r = self.range;
+        // Cell indices whose centre (k + ½)·cell can lie in [lo, hi], one cell of slack each side,
+        // clipped to the room.
+        let layers = |lo: f64, hi: f64, n: u32| {
+            let first = ((lo / cell - 0.5).floor() - 1.0).max(0.0);
+            let last = ((hi / cell - 0.5).ceil() + 1.0).min(n as f64 - 1.0);
+            (first as i32)..=(last as i32)
+        };
+        let slack = 1e-9 * r * r;
+        for i in layers(position.x - r, position.x + r, room.size[0]) {
+            let dx = (i as f64 + 0.5) * cell - position.x;
+            for j in layers(position.y - r, position.y + r, room.size[1]) {
+                let dy = (j as f64 + 0.5) * cell - position.y;
+                let rest = r * r - dx * dx - dy * dy;
+                if rest < -slack {
+                    continue;
+                }
+                let dz = rest.max(0.0).sqrt();
+                for k in layers(position.z - dz, position.z + dz, room.size[2]) {
+                    let c = Cell::new(i, j, k);
+                    if obstacles.is_blocked(c) && self.sees(position, &room.centre(c)) {
+                        seen.push(c);
+                    }
+                }
+            }
+        }
+        seen
+    }
+}
+
+/// A uniform grid hash over a set of points: bucket (i, j, k) holds the points p with
+/// ⌊p / bucket⌋ = (i, j, k). Points closer than the bucket size are then in the same or adjacent
+/// buckets, so neighbour searches look at 27 buckets instead of every point, and only occupied
+/// buckets are stored, so the points may be spread over any volume.
+///
+/// Non-finite points are left out: they are near nothing.
+#[derive(Debug, Clone)]
+pub struct NeighbourGrid<'a> {
+    positions: &'a [Vector3<f64>],
+    bucket: f64,
+    /// Indices of the finite points, grouped by bucket, buckets in key order.
+    order: Vec<u32>,
+    /// Each occupied bucket's key and its run `start..end` in `order`, in key order.
+    runs: Vec<(BucketKey, u32, u32)>,
+    /// Bucket key → index into `runs`.
+    lookup: HashMap<BucketKey, u32, BuildHasherDefault<BucketHasher>>,
+}
+
+/// The 13 neighbour offsets lexicographically after (0, 0, 0): with the bucket itself they visit
+/// every pair of adjacent buckets exactly once.
+const FORWARD: [[i32; 3]; 13] = {
+    let mut out = [[0; 3]; 13];
+    let mut n = 0;
+    let mut code = 14;
+    while code < 27 {
+        out[n] = [code / 9 - 1, (code / 3) % 3 - 1, code % 3 - 1];
+        n += 1;
+        code += 1;
+    }
+    out
+};
+
+/// Bucket coordinates are clamped to ±2³⁰ so that a point thrown far away still gets a bucket and
+/// adding an offset of ±1 never overflows.
+const KEY_LIMIT: f64 = (1u32 << 30) as f64;
+
+impl<'a> NeighbourGrid<'a> {
+    /// Indexes `positions` [m] with buckets of edge `bucket` [m] (finite, > 0).
+    pub fn new(positions: &'a [Vector3<f64>], bucket: f64) -> Self {
+        assert!(bucket.is_finite() && bucket > 0.0, "bucket size must be finite and positive, got {bucket}");
+        let mut keyed: Vec<(BucketKey, u32)> = positions
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.iter().all(|c| c.is_finite()))
+            .map(|(i, p)| (BucketKey(p.map(|c| (c / bucket).floor().clamp(-KEY_LIMIT, KEY_LIMIT) as i32).into()), i as u32))
+            .collect();
+        keyed.sort_unstable();
+        let mut runs: Vec<(BucketKey, u32, u32)> = Vec::new();
+        for (n, (key, _)) in keyed.iter().enumerate() {
+            match runs.last_mut() {
+                Some((last, _, end)) if last == key => *end = n as u32 + 1,
+                _ => runs.push((*key, n as u32, n as u32 + 1)),
+            }
+        }
+        let lookup = runs.iter().enumerate().map(|(n, (key, _, _))| (*key, n as u32)).collect();
+        Self { positions, bucket, order: keyed.into_iter().map(|(_, i)| i).collect(), runs, lookup }
+    }
+
+    /// The bucket edge [m]: the largest radius a search may use.
+    pub fn bucket(&self) -> f64 {
+        self.bucket
+    }
+
+    /// Calls `visit(a, b, distance)` once for every pair of points a < b whose distance [m] is at
+    /// most `radius`, which must not exceed the bucket size. The order of the calls is
+    /// deterministic (bucket key order) but not sorted by id.
+    pub fn for_each_pair_within(&self, radius: f64, mut visit: impl FnMut(usize, usize, f64)) {
+        assert!(radius <= self.bucket, "search radius {radius} exceeds the bucket size {}", self.bucket);
+        let mut check = |i: u32, j: u32| {
+            let d = (self.positions[i as usize] - self.positions[j as usize]).norm();
+            if d <= radius {
+                visit(i.min(j) as usize, i.max(j) as usize, d);
+            }
+        };
+        for &(key, start, end) in &self.runs {
+            let members = &self.order[start as usize..end as usize];
+            for (n, &i) in members.iter().enumerate() {
+                for &j in &members[n + 1..] {
+                    check(i, j);
+                }
+            }
+            for offset in FORWARD {
+                let Some(&run) = self.lookup.get(&key.offset(offset)) else { continue };
+                let (_, s, e) = self.runs[run as usize];
+                for &i in members {
+                    for &j in &self.order[s as usize..e as usize] {
+                        check(i, j);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct BucketKey([i32; 3]);
+
+impl BucketKey {
+    fn offset(self, d: [i32; 3]) -> Self {
+        BucketKey([self.0[0] + d[0], self.0[1] + d[1], self.0[2] + d[2]])
+    }
+}
+
+impl Hash for BucketKey {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        let [i, j, k] = self.0.map(|c| c as u32 as u64);
+        state.write_u64(i ^ j.rotate_left(21) ^ k.rotate_left(42));
+    }
+}
+
+/// SplitMix64's finaliser over the one word a [`BucketKey`] writes: neighbouring buckets land far
+/// apart in both the low and high bits the hash table uses. (The standard SipHash would cost
+/// more than the distance checks it guards.)
+#[derive(Default)]
+struct BucketHasher(u64);
+
+impl Hasher for BucketHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 << 8 | self.0 >> 56) ^ b as u64;
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        self.0 ^= v;
+    }
+
+    fn finish(&self) -> u64 {
+        let mut z = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_4d1c_e4e5_b9b5);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use swarm_common::grid::Room;
+
+    fn brute_force(positions: &[Vector3<f64>], obstacles: &Occupancy, range: f64) -> Vec<Perception> {
+        let s = Sensing::new(range);
+        let room = obstacles.room();
+        positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| Perception {
+                obstacles: obstacles.blocked_cells().filter(|&c| s.sees(p, &room.centre(c))).collect(),
+                neighbours: (0..positions.len()).filter(|&j| j != i && s.sees(p, &positions[j])).collect(),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn forward_offsets_are_the_13_after_the_origin() {
+        assert_eq!(FORWARD[0], [0, 0, 1]);
+        assert_eq!(FORWARD[12], [1, 1, 1]);
+        for o in FORWARD {
+            assert!(!FORWARD.contains(&o.map(|c| -c)), "{o:?} and its opposite both listed");
+        }
+    }
+
+    #[test]
+    fn range_boundary_is_inclusive() {
+        let room = Room { size: [10, 10, 10], cell: 1.0 };
+        let mut occ = Occupancy::empty(room);
+        // Seen from the centre of (1, 1, 1): (4, 1, 1) is at exactly 3 m, (4, 2, 1) at √10 m.
+        occ.block(Cell::new(4, 1, 1));
+        occ.block(Cell::new(4, 2, 1));
+        occ.block(Cell::new(1, 1, 4));
+        let positions = [Vector3::new(1.5, 1.5, 1.5), Vector3::new(4.5, 1.5, 1.5), Vector3::new(4.5, 1.5, 4.5)];
+        let seen = Sensing::new(3.0).perceive(&positions, &occ);
+        assert_eq!(seen[0].obstacles, vec![Cell::new(1, 1, 4), Cell::new(4, 1, 1)]);
+        assert_eq!(seen[0].neighbours, vec![1]);
+        assert_eq!(seen[1].neighbours, vec![0, 2]);
+        assert_eq!(seen[2].neighbours, vec![1], "√18 m is out of range");
+        let shorter = Sensing::new(3.0 - 1e-12).perceive(&positions, &occ);
+        assert!(shorter[0].obstacles.is_empty() && shorter[0].neighbours.is_empty());
+    }
+
+    #[test]
+    fn a_uav_does_not_see_itself_and_a_lost_one_is_invisible() {
+        let occ = Occupancy::empty(Room { size: [4, 4, 4], cell: 1.0 });
+        let positions = [Vector3::new(1.0, 1.0, 1.0), Vector3::new(1.0, 1.0, 1.0), Vector3::new(f64::NAN, 1.0, 1.0)];
+        let seen = Sensing::new(3.0).perceive(&positions, &occ);
+        assert_eq!(seen[0].neighbours, vec![1]);
+        assert_eq!(seen[1].neighbours, vec![0]);
+        assert_eq!(seen[2], Perception::default());
+    }
+
+    #[test]
+    fn pairs_far_outside_the_room_are_still_found() {
+        let far = [Vector3::new(-1e12, 3.0, 1e15), Vector3::new(-1e12, 3.0, 1e15), Vector3::new(5.0, 5.0, 5.0)];
+        let mut pairs = Vec::new();
+        NeighbourGrid::new(&far, 1.0).for_each_pair_within(1.0, |a, b, d| pairs.push((a, b, d)));
+        assert_eq!(pairs, vec![(0, 1, 0.0)]);
+    }
+
+    fn fleet_and_room() -> impl Strategy<Value = (Vec<Vector3<f64>>, Occupancy, f64)> {
+        let room = (2u32..9, 2u32..9, 2u32..6, prop_oneof![Just(1.0), Just(0.5), Just(1.7)]);
+        room.prop_flat_map(|(nx, ny, nz, cell)| {
+            let room = Room { size: [nx, ny, nz], cell };
+            let extent = room.extent();
+            // Some UAVs a little outside the room, too.
+            let position = (-1.0..extent.x + 1.0, -1.0..extent.y + 1.0, -1.0..extent.z + 1.0)
+                .prop_map(|(x, y, z)| Vector3::new(x, y, z));
+            let cells = room.cell_count();
+            (
+                prop::collection::vec(position, 0..60),
+                // About one cell in four is an obstacle.
+                prop::collection::vec(prop::bool::weighted(0.25), cells..=cells),
+                0.3f64..4.0,
+            )
+                .prop_map(move |(positions, blocked, range)| {
+                    let mut occ = Occupancy::empty(room);
+                    for (i, _) in blocked.iter().enumerate().filter(|(_, &b)| b) {
+                        occ.block(room.cell_at_index(i));
+                    }
+                    (positions, occ, range)
+                })
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+        #[test]
+        fn perception_matches_brute_force((positions, occ, range) in fleet_and_room()) {
+            let fast = Sensing::new(range).perceive(&positions, &occ);
+            prop_assert_eq!(fast, brute_force(&positions, &occ, range));
+        }
+    }
+}
