@@ -384,3 +384,6 @@ impl Coordinator {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

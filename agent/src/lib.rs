@@ -8,9 +8,17 @@
 //! - [`local_map`]: obstacles remembered once sensed, unknown cells assumed free.
 //! - [`prediction`]: a neighbour's next cell from its observed moves.
 //! - [`coordination`]: priorities, claims, waits and the stalemate rule (SPEC §4).
+//! - [`onboard`]: all of the above as one function: observation in, command out.
+//!
+//! Process shell:
+//! - [`runtime`]: the join handshake and the observation → command loop over zenoh.
+//! - [`cli`]: the process's arguments; `src/main.rs` is only `main`.
 
 pub mod astar;
+pub mod cli;
 pub mod controller;
 pub mod coordination;
 pub mod local_map;
+pub mod onboard;
 pub mod prediction;
+pub mod runtime;

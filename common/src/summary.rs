@@ -77,7 +77,7 @@ pub struct UavSummary {
     pub temporary_goals: u32,
     /// The cells it occupied, in order, start first.
     pub path: Vec<Cell>,
-    /// Why it reported it could make no progress, if it did (last report).
+    /// Why it reports it can make no progress, if it does at the end of the run.
     pub stuck: Option<String>,
     /// Control ticks in which at least one rotor saturated.
     pub saturated_ticks: u64,
@@ -90,6 +90,8 @@ pub struct CollisionRecord {
     pub kind: String,
     pub uavs: Vec<u32>,
     pub cell: Option<Cell>,
+    /// The wall, floor or ceiling touched ("boundary").
+    pub wall: Option<String>,
     /// Centre distance (uav), or distance from the centre to the box or wall [m].
     pub distance_m: f64,
 }

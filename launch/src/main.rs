@@ -1,1 +1,45 @@
-fn main() {}
+//! `launch`: runs scenarios. `launch run <scenario.toml>` starts one world process and one
+//! agent process per UAV on loopback, shows progress and prints a summary; `launch world`
+//! and `launch agent` run a single process of either kind (for runs across machines).
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use swarm_agent::cli::AgentArgs;
+use swarm_world::cli::WorldArgs;
+
+mod children;
+mod report;
+mod run;
+
+#[derive(Parser)]
+#[command(name = "launch", version, about = "Runs decentralised multi-UAV scenarios: one world process, one process per UAV")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario: a world and one agent process per UAV on loopback.
+    Run(run::RunArgs),
+    /// Run only the world process (agents join it from anywhere on the network).
+    World(WorldArgs),
+    /// Run only one agent process.
+    Agent(AgentArgs),
+}
+
+fn main() -> ExitCode {
+    let code = match Cli::parse().command {
+        Command::Run(args) => match run::run(args) {
+            Ok(code) => code,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                2
+            }
+        },
+        Command::World(args) => swarm_world::cli::main_with(args),
+        Command::Agent(args) => swarm_agent::cli::main_with(args),
+    };
+    ExitCode::from(code.clamp(0, 255) as u8)
+}

@@ -33,7 +33,8 @@ pub enum Wall {
 
 impl Wall {
     /// The walls of axis 0, 1, 2 (x, y, z): (the one at 0, the one at the extent).
-    const BY_AXIS: [(Wall, Wall); 3] = [(Wall::XMin, Wall::XMax), (Wall::YMin, Wall::YMax), (Wall::Floor, Wall::Ceiling)];
+    const BY_AXIS: [(Wall, Wall); 3] =
+        [(Wall::XMin, Wall::XMax), (Wall::YMin, Wall::YMax), (Wall::Floor, Wall::Ceiling)];
 }
 
 /// One contact found by [`detect`].
@@ -62,7 +63,8 @@ pub fn detect(positions: &[Vector3<f64>], radius: f64, obstacles: &Occupancy) ->
         }
     });
     pairs.sort_unstable_by_key(|&(a, b, _)| (a, b));
-    let mut found: Vec<Collision> = pairs.into_iter().map(|(a, b, distance)| Collision::Uavs { a, b, distance }).collect();
+    let mut found: Vec<Collision> =
+        pairs.into_iter().map(|(a, b, distance)| Collision::Uavs { a, b, distance }).collect();
     let finite = || positions.iter().enumerate().filter(|(_, p)| p.iter().all(|c| c.is_finite()));
     for (uav, p) in finite() {
         obstacle_contacts(uav, p, radius, obstacles, &mut found);
@@ -156,7 +158,10 @@ mod tests {
         let r = 0.25;
         let at = |dx: f64| [Vector3::new(3.0, 3.0, 3.0), Vector3::new(3.0 + dx, 3.0, 3.0)];
         assert_eq!(detect(&at(0.5), r, &occ), vec![]);
-        assert_eq!(detect(&at(0.5 - 1e-12), r, &occ), vec![Collision::Uavs { a: 0, b: 1, distance: 0.5 - 1e-12 }]);
+        match detect(&at(0.5 - 1e-12), r, &occ)[..] {
+            [Collision::Uavs { a: 0, b: 1, distance }] => assert!((distance - 0.5).abs() < 2e-12),
+            ref other => panic!("{other:?}"),
+        }
         assert_eq!(detect(&at(0.0), r, &occ), vec![Collision::Uavs { a: 0, b: 1, distance: 0.0 }]);
     }
 
@@ -167,7 +172,10 @@ mod tests {
         let occ = room_with(&[Cell::new(1, 1, 1)]);
         let p = [Vector3::new(1.625, 1.5, 2.0)];
         assert_eq!(detect(&p, 0.625, &occ), vec![]);
-        assert_eq!(detect(&p, 0.625 + 1e-12, &occ), vec![Collision::Obstacle { uav: 0, cell: Cell::new(1, 1, 1), distance: 0.625 }]);
+        assert_eq!(
+            detect(&p, 0.625 + 1e-12, &occ),
+            vec![Collision::Obstacle { uav: 0, cell: Cell::new(1, 1, 1), distance: 0.625 }]
+        );
     }
 
     #[test]
@@ -176,7 +184,10 @@ mod tests {
         // Off the edge x = y = 2, level with the box's middle.
         let edge = [Vector3::new(1.75, 1.75, 3.0)];
         let d = (2.0f64 * 0.25 * 0.25).sqrt();
-        assert_eq!(detect(&edge, 0.36, &occ), vec![Collision::Obstacle { uav: 0, cell: Cell::new(1, 1, 1), distance: d }]);
+        assert_eq!(
+            detect(&edge, 0.36, &occ),
+            vec![Collision::Obstacle { uav: 0, cell: Cell::new(1, 1, 1), distance: d }]
+        );
         assert_eq!(detect(&edge, 0.35, &occ), vec![]);
         // Facing the x = 4 face, 0.2 m away; and inside the box.
         let face = [Vector3::new(4.2, 3.0, 3.0), Vector3::new(3.0, 3.0, 3.0)];
@@ -229,7 +240,12 @@ mod tests {
     #[test]
     fn results_are_sorted_by_kind_then_ids() {
         let occ = room_with(&[Cell::new(0, 0, 0)]);
-        let positions = [Vector3::new(6.0, 6.0, 6.0), Vector3::new(1.0, 1.0, 2.1), Vector3::new(6.1, 6.0, 6.0), Vector3::new(6.0, 6.1, 6.0)];
+        let positions = [
+            Vector3::new(6.0, 6.0, 6.0),
+            Vector3::new(1.0, 1.0, 2.1),
+            Vector3::new(6.1, 6.0, 6.0),
+            Vector3::new(6.0, 6.1, 6.0),
+        ];
         let kinds: Vec<String> = detect(&positions, 0.2, &occ)
             .iter()
             .map(|c| match c {

@@ -39,10 +39,9 @@ impl BodyParams {
         }
     }
 
-    /// Kinetic energy ½ m ‖v‖² + ½ Ωᵀ J Ω [J] of `state`: conserved when no wrench acts and
-    /// there is no gravity, which is how the tests check the rotational part.
-    pub fn kinetic_energy(&self, state: &RigidBodyState) -> f64 {
-        0.5 * self.mass * state.v.norm_squared() + 0.5 * state.omega.dot(&(self.inertia * state.omega))
+    /// Rotational kinetic energy ½ Ωᵀ J Ω [J] of `state`: conserved when the moment is zero.
+    pub fn rotational_energy(&self, state: &RigidBodyState) -> f64 {
+        0.5 * state.omega.dot(&(self.inertia * state.omega))
     }
 
     /// Angular momentum R J Ω [kg·m²/s] in the world frame: conserved when the moment is zero.

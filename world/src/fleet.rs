@@ -130,7 +130,10 @@ mod tests {
     #[test]
     fn advance_integrates_each_uav_with_its_applied_wrench() {
         let v = VehicleParams::default();
-        let starts = vec![RigidBodyState::at_rest(Vector3::new(1.0, 1.0, 1.0)), RigidBodyState::at_rest(Vector3::new(3.0, 1.0, 1.0))];
+        let starts = vec![
+            RigidBodyState::at_rest(Vector3::new(1.0, 1.0, 1.0)),
+            RigidBodyState::at_rest(Vector3::new(3.0, 1.0, 1.0)),
+        ];
         let mut fleet = Fleet::new(starts.clone(), &v);
         let climb = Wrench { thrust: 1.2 * v.mass * GRAVITY, moment: Vector3::zeros() };
         let acts = fleet.advance(&[hover(&v), climb], 10, 1e-3);

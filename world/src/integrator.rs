@@ -62,7 +62,8 @@ pub fn step(state: &RigidBodyState, wrench: &Wrench, body: &BodyParams, dt: f64)
     let ku4 = dexp_inv(&u4, &w4);
 
     let sixth = dt / 6.0;
-    let combine = |k1: Vector3<f64>, k2: Vector3<f64>, k3: Vector3<f64>, k4: Vector3<f64>| (k1 + (k2 + k3) * 2.0 + k4) * sixth;
+    let combine =
+        |k1: Vector3<f64>, k2: Vector3<f64>, k3: Vector3<f64>, k4: Vector3<f64>| (k1 + (k2 + k3) * 2.0 + k4) * sixth;
     RigidBodyState {
         x: x + combine(kx1, kx2, kx3, kx4),
         v: v + combine(kv1, kv2, kv3, kv4),
@@ -72,7 +73,7 @@ pub fn step(state: &RigidBodyState, wrench: &Wrench, body: &BodyParams, dt: f64)
 }
 
 /// u̇ for R = R₀ exp(û) moving with body rate `omega`: dexp⁻¹_{−u}(Ω) truncated after the
-/// 1/12 term, exact to O(‖u‖³ ‖Ω‖) which is all order 4 needs (see the module doc).
+/// 1/12 term; the first term left out is O(‖u‖⁴ ‖Ω‖), beyond what order 4 needs (see the module doc).
 #[inline]
 fn dexp_inv(u: &Vector3<f64>, omega: &Vector3<f64>) -> Vector3<f64> {
     let u_cross_omega = u.cross(omega);
@@ -111,7 +112,13 @@ mod tests {
         BodyParams::new(&VehicleParams::default())
     }
 
-    fn run(state: RigidBodyState, body: &BodyParams, dt: f64, steps: usize, wrench: impl Fn(f64) -> Wrench) -> RigidBodyState {
+    fn run(
+        state: RigidBodyState,
+        body: &BodyParams,
+        dt: f64,
+        steps: usize,
+        wrench: impl Fn(f64) -> Wrench,
+    ) -> RigidBodyState {
         (0..steps).fold(state, |s, i| step(&s, &wrench(i as f64 * dt), body, dt))
     }
 
@@ -134,8 +141,12 @@ mod tests {
     #[test]
     fn exp_times_agrees_with_the_matrix_exponential_on_both_branches() {
         let w = Vector3::new(0.3, -0.7, 0.2);
-        for u in [Vector3::new(1e-9, 0.0, 0.0), Vector3::new(0.05, -0.06, 0.04), Vector3::new(0.06, 0.07, 0.04), Vector3::new(1.0, 2.0, -0.5)]
-        {
+        for u in [
+            Vector3::new(1e-9, 0.0, 0.0),
+            Vector3::new(0.05, -0.06, 0.04),
+            Vector3::new(0.06, 0.07, 0.04),
+            Vector3::new(1.0, 2.0, -0.5),
+        ] {
             let diff = (exp_times(&u, &w) - so3_exp(&u) * w).norm();
             assert!(diff < 1e-15, "u = {u}: {diff:e}");
         }
@@ -145,7 +156,8 @@ mod tests {
     fn free_fall_is_exact() {
         // Quartic-exact RK4 integrates the parabola to rounding.
         let b = body();
-        let start = RigidBodyState { v: Vector3::new(1.0, 0.0, 2.0), ..RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 10.0)) };
+        let start =
+            RigidBodyState { v: Vector3::new(1.0, 0.0, 2.0), ..RigidBodyState::at_rest(Vector3::new(0.0, 0.0, 10.0)) };
         let t = 1.0;
         let end = run(start, &b, 1e-3, 1000, |_| Wrench::ZERO);
         let expected = start.x + start.v * t - Vector3::z() * (0.5 * GRAVITY * t * t);
@@ -167,13 +179,14 @@ mod tests {
     fn torque_free_tumbling_conserves_energy_and_angular_momentum() {
         let b = body();
         let start = tumbling();
-        let gravity_free = |s: &RigidBodyState| RigidBodyState { x: Vector3::zeros(), v: Vector3::zeros(), ..*s };
-        let end = run(gravity_free(&start), &b, 1e-3, 10_000, |_| Wrench::ZERO);
-        let energy_drift = (b.kinetic_energy(&end) - b.kinetic_energy(&start)).abs();
+        let end = run(start, &b, 1e-3, 10_000, |_| Wrench::ZERO);
+        let energy_drift = (b.rotational_energy(&end) - b.rotational_energy(&start)).abs();
         let momentum_drift = (b.angular_momentum(&end) - b.angular_momentum(&start)).norm();
-        eprintln!("10 s torque-free tumble at dt = 1 ms: energy drift {energy_drift:e} J, momentum drift {momentum_drift:e}");
-        assert!(energy_drift < 1e-10);
-        assert!(momentum_drift < 1e-10);
+        eprintln!(
+            "10 s torque-free tumble at dt = 1 ms: energy drift {energy_drift:e} J, momentum drift {momentum_drift:e}"
+        );
+        assert!(energy_drift < 1e-12);
+        assert!(momentum_drift < 1e-12);
     }
 
     #[test]

@@ -18,9 +18,14 @@
 //! - [`output`]: `trajectory.csv` and `summary.json`.
 //! - [`cli`]: the process's arguments; `src/main.rs` is only `main`.
 
+pub mod cli;
 pub mod collision;
 pub mod dynamics;
 pub mod fleet;
 pub mod integrator;
 pub mod mixer;
+pub mod output;
+pub mod registry;
+pub mod runtime;
 pub mod sensing;
+pub mod sim;

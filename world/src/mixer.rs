@@ -70,7 +70,8 @@ impl Mixer {
             let moment = p.cross(&Vector3::z()) + Vector3::z() * (spin * c);
             allocation.set_column(i, &Vector4::new(1.0, moment.x, moment.y, moment.z));
         }
-        let inverse = allocation.try_inverse().expect("rotor allocation is invertible for arm > 0 and torque_coeff > 0");
+        let inverse =
+            allocation.try_inverse().expect("rotor allocation is invertible for arm > 0 and torque_coeff > 0");
         Self { allocation, inverse, limit: vehicle.rotor_limit() }
     }
 
@@ -120,8 +121,12 @@ mod tests {
     /// to the body frame. Independent of the allocation matrix.
     fn wrench_from_forces(v: &VehicleParams, r: &Matrix3<f64>, rotors: &[f64; 4]) -> Wrench {
         let d = v.arm;
-        let body_positions =
-            [Vector3::new(d, 0.0, 0.0), Vector3::new(0.0, d, 0.0), Vector3::new(-d, 0.0, 0.0), Vector3::new(0.0, -d, 0.0)];
+        let body_positions = [
+            Vector3::new(d, 0.0, 0.0),
+            Vector3::new(0.0, d, 0.0),
+            Vector3::new(-d, 0.0, 0.0),
+            Vector3::new(0.0, -d, 0.0),
+        ];
         let b3 = r * Vector3::z();
         let mut force = Vector3::zeros();
         let mut moment = Vector3::zeros();
@@ -143,8 +148,13 @@ mod tests {
         let v = vehicle();
         let mixer = Mixer::new(&v);
         let r = so3_exp(&Vector3::new(0.4, -1.1, 2.3));
-        for rotors in [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [3.0, 7.5, 1.2, 9.9]]
-        {
+        for rotors in [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [3.0, 7.5, 1.2, 9.9],
+        ] {
             let expected = wrench_from_forces(&v, &r, &rotors);
             let got = mixer.wrench(&rotors);
             assert!(close(&got, &expected, 1e-13), "rotors {rotors:?}: {got:?} vs {expected:?}");

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use swarm_common::bus::{self, BusOptions};
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;

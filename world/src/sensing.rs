@@ -48,8 +48,10 @@ impl Sensing {
     /// What every UAV at `positions` (indexed by id, [m]) perceives in a room with `obstacles`.
     /// A UAV with a non-finite position perceives nothing and is seen by no one.
     pub fn perceive(&self, positions: &[Vector3<f64>], obstacles: &Occupancy) -> Vec<Perception> {
-        let mut perceptions: Vec<Perception> =
-            positions.iter().map(|p| Perception { obstacles: self.obstacles_near(p, obstacles), neighbours: Vec::new() }).collect();
+        let mut perceptions: Vec<Perception> = positions
+            .iter()
+            .map(|p| Perception { obstacles: self.obstacles_near(p, obstacles), neighbours: Vec::new() })
+            .collect();
         NeighbourGrid::new(positions, self.range).for_each_pair_within(self.range, |a, b, _| {
             perceptions[a].neighbours.push(b);
             perceptions[b].neighbours.push(a);
@@ -141,11 +143,16 @@ impl<'a> NeighbourGrid<'a> {
     /// Indexes `positions` [m] with buckets of edge `bucket` [m] (finite, > 0).
     pub fn new(positions: &'a [Vector3<f64>], bucket: f64) -> Self {
         assert!(bucket.is_finite() && bucket > 0.0, "bucket size must be finite and positive, got {bucket}");
+        // A hair wider than `bucket`, so that rounding in the divisions cannot put two points
+        // exactly `bucket` apart two buckets apart (this holds out to 10⁶ buckets from the origin).
+        let edge = bucket * (1.0 + 1e-9);
         let mut keyed: Vec<(BucketKey, u32)> = positions
             .iter()
             .enumerate()
             .filter(|(_, p)| p.iter().all(|c| c.is_finite()))
-            .map(|(i, p)| (BucketKey(p.map(|c| (c / bucket).floor().clamp(-KEY_LIMIT, KEY_LIMIT) as i32).into()), i as u32))
+            .map(|(i, p)| {
+                (BucketKey(p.map(|c| (c / edge).floor().clamp(-KEY_LIMIT, KEY_LIMIT) as i32).into()), i as u32)
+            })
             .collect();
         keyed.sort_unstable();
         let mut runs: Vec<(BucketKey, u32, u32)> = Vec::new();
@@ -249,7 +256,12 @@ mod tests {
             .iter()
             .enumerate()
             .map(|(i, p)| Perception {
-                obstacles: obstacles.blocked_cells().filter(|&c| s.sees(p, &room.centre(c))).collect(),
+                obstacles: {
+                    let mut seen: Vec<Cell> =
+                        obstacles.blocked_cells().filter(|&c| s.sees(p, &room.centre(c))).collect();
+                    seen.sort_unstable();
+                    seen
+                },
                 neighbours: (0..positions.len()).filter(|&j| j != i && s.sees(p, &positions[j])).collect(),
             })
             .collect()
@@ -298,6 +310,32 @@ mod tests {
         let mut pairs = Vec::new();
         NeighbourGrid::new(&far, 1.0).for_each_pair_within(1.0, |a, b, d| pairs.push((a, b, d)));
         assert_eq!(pairs, vec![(0, 1, 0.0)]);
+    }
+
+    #[test]
+    fn pairs_exactly_one_bucket_apart_are_found_across_bucket_boundaries() {
+        // Points straddling bucket boundaries at (rounded) distances of about one bucket: the
+        // grid must agree with the brute-force pair list exactly.
+        let radius = 0.3;
+        let points: Vec<Vector3<f64>> = (0..2000)
+            .flat_map(|i| {
+                let a = i as f64 * 0.1 + 0.05;
+                [Vector3::new(a, 7.0 * a, 0.5), Vector3::new(a + radius, 7.0 * a, 0.5)]
+            })
+            .collect();
+        let mut fast = Vec::new();
+        NeighbourGrid::new(&points, radius).for_each_pair_within(radius, |a, b, _| fast.push((a, b)));
+        fast.sort_unstable();
+        let mut slow = Vec::new();
+        for a in 0..points.len() {
+            for b in a + 1..points.len() {
+                if (points[a] - points[b]).norm() <= radius {
+                    slow.push((a, b));
+                }
+            }
+        }
+        assert!(slow.len() > 1000, "{} pairs", slow.len());
+        assert_eq!(fast, slow);
     }
 
     fn fleet_and_room() -> impl Strategy<Value = (Vec<Vector3<f64>>, Occupancy, f64)> {

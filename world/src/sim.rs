@@ -91,8 +91,8 @@ impl WorldSim {
             sim: scenario.sim.clone(),
             radius: scenario.vehicle.radius,
             hover_thrust: scenario.vehicle.mass * swarm_common::GRAVITY,
-            fleet: Fleet::new(&scenario.vehicle, states),
-            sensing: Sensing::new(scenario.room, &scenario.obstacles, scenario.sensing.range),
+            fleet: Fleet::new(states, &scenario.vehicle),
+            sensing: Sensing::new(scenario.sensing.range),
             books,
             tick: 0,
             collisions: Vec::new(),
@@ -130,7 +130,7 @@ impl WorldSim {
     pub fn observations(&self) -> Vec<Observation> {
         let states = self.fleet.states();
         let positions: Vec<Vector3<f64>> = states.iter().map(|s| s.x).collect();
-        let perceptions = self.sensing.perceive(&positions);
+        let perceptions = self.sensing.perceive(&positions, &self.obstacles);
         let time = self.time();
         perceptions
             .into_iter()
@@ -168,9 +168,10 @@ impl WorldSim {
     /// The caller has checked that `command.id` is one of this run's UAVs.
     pub fn set_command(&mut self, command: Command) {
         let book = &mut self.books[command.id as usize];
-        if let Mode::Stuck(reason) = command.intent.mode {
-            book.stuck = Some(format!("{reason:?}"));
-        }
+        book.stuck = match command.intent.mode {
+            Mode::Stuck(reason) => Some(format!("{reason:?}")),
+            Mode::Holding | Mode::Moving | Mode::Arrived => None,
+        };
         book.intent = Some((command.intent, command.tick));
         book.command = Some(command);
     }
@@ -236,6 +237,7 @@ impl WorldSim {
                     kind: "uav".into(),
                     uavs: vec![a as u32, b as u32],
                     cell: None,
+                    wall: None,
                     distance_m: distance,
                 },
                 Collision::Obstacle { uav, cell, distance } => CollisionRecord {
@@ -243,18 +245,20 @@ impl WorldSim {
                     kind: "obstacle".into(),
                     uavs: vec![uav as u32],
                     cell: Some(cell),
+                    wall: None,
                     distance_m: distance,
                 },
-                Collision::Boundary { uav, distance } => CollisionRecord {
+                Collision::Boundary { uav, wall, penetration } => CollisionRecord {
                     time_s: time,
                     kind: "boundary".into(),
                     uavs: vec![uav as u32],
                     cell: None,
-                    distance_m: distance,
+                    wall: Some(format!("{wall:?}")),
+                    distance_m: self.radius - penetration,
                 },
             };
             // A contact that persists over several sub-steps is one collision.
-            let known = self.collisions.iter().any(|k| k.kind == record.kind && k.uavs == record.uavs && k.cell == record.cell);
+            let known = self.collisions.iter().any(|k| k.kind == record.kind && k.uavs == record.uavs && k.cell == record.cell && k.wall == record.wall);
             if !known {
                 self.collisions.push(record);
             }

@@ -231,6 +231,13 @@ fn frozen(u: Vector3<f64>) -> UnitVector {
     UnitVector { u, u_dot: Vector3::zeros(), u_ddot: Vector3::zeros() }
 }
 
+/// A heading vector h (not necessarily unit) with its first two derivatives.
+struct Heading {
+    h: Vector3<f64>,
+    h_dot: Vector3<f64>,
+    h_ddot: Vector3<f64>,
+}
+
 /// The heading projected onto the plane normal to `b3c`: the set-point's b1d with its
 /// derivatives when it is not parallel to `b3c`, else a frozen fallback (module doc).
 fn heading(b3c: &Vector3<f64>, sp: &Setpoint, r: &Matrix3<f64>) -> Heading {
@@ -248,27 +255,20 @@ fn heading(b3c: &Vector3<f64>, sp: &Setpoint, r: &Matrix3<f64>) -> Heading {
     Heading { h, h_dot: Vector3::zeros(), h_ddot: Vector3::zeros() }
 }
 
-/// A heading vector h (not necessarily unit) with its first two derivatives.
-struct Heading {
-    h: Vector3<f64>,
-    h_dot: Vector3<f64>,
-    h_ddot: Vector3<f64>,
-}
-
 /// Rc = [b2c × b3c, b2c, b3c] with b2c = (b3c × h)/‖b3c × h‖, and its derivatives.
 fn commanded_attitude(b3c: &UnitVector, h: &Heading) -> CommandedAttitude {
-    let (b3, b3d, b3dd) = (&b3c.u, &b3c.u_dot, &b3c.u_ddot);
+    let (b3, b3_dot, b3_ddot) = (&b3c.u, &b3c.u_dot, &b3c.u_ddot);
     let a2 = b3.cross(&h.h);
-    let a2_dot = b3d.cross(&h.h) + b3.cross(&h.h_dot);
-    let a2_ddot = b3dd.cross(&h.h) + 2.0 * b3d.cross(&h.h_dot) + b3.cross(&h.h_ddot);
+    let a2_dot = b3_dot.cross(&h.h) + b3.cross(&h.h_dot);
+    let a2_ddot = b3_ddot.cross(&h.h) + 2.0 * b3_dot.cross(&h.h_dot) + b3.cross(&h.h_ddot);
     let b2c = UnitVector::of(&a2, &a2_dot, &a2_ddot);
-    let (b2, b2d, b2dd) = (&b2c.u, &b2c.u_dot, &b2c.u_ddot);
+    let (b2, b2_dot, b2_ddot) = (&b2c.u, &b2c.u_dot, &b2c.u_ddot);
     let b1 = b2.cross(b3);
-    let b1d = b2d.cross(b3) + b2.cross(b3d);
-    let b1dd = b2dd.cross(b3) + 2.0 * b2d.cross(b3d) + b2.cross(b3dd);
+    let b1_dot = b2_dot.cross(b3) + b2.cross(b3_dot);
+    let b1_ddot = b2_ddot.cross(b3) + 2.0 * b2_dot.cross(b3_dot) + b2.cross(b3_ddot);
     CommandedAttitude {
         rc: Matrix3::from_columns(&[b1, *b2, *b3]),
-        rc_dot: Matrix3::from_columns(&[b1d, *b2d, *b3d]),
-        rc_ddot: Matrix3::from_columns(&[b1dd, *b2dd, *b3dd]),
+        rc_dot: Matrix3::from_columns(&[b1_dot, *b2_dot, *b3_dot]),
+        rc_ddot: Matrix3::from_columns(&[b1_ddot, *b2_ddot, *b3_ddot]),
     }
 }

@@ -63,6 +63,12 @@ pub fn encode<T: Serialize>(body: &T) -> Vec<u8> {
     postcard::to_stdvec(&Envelope { version: PROTOCOL_VERSION, body }).expect("protocol messages always serialise")
 }
 
+/// Encodes `body` in an envelope that claims `version`: how a test plays a peer from
+/// another release.
+pub fn encode_as<T: Serialize>(version: u16, body: &T) -> Vec<u8> {
+    postcard::to_stdvec(&Envelope { version, body }).expect("protocol messages always serialise")
+}
+
 /// Decodes an envelope of the current version, refusing oversized, foreign-version,
 /// malformed or over-long input.
 pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, DecodeError> {

@@ -53,7 +53,7 @@ fn default_seed() -> u64 {
 pub(super) struct RoomFile {
     /// Cells along x, y, z.
     pub size: [u32; 3],
-    /// Cell edge [m].
+    /// Cell edge (m).
     pub cell: f64,
 }
 
@@ -70,13 +70,13 @@ impl Default for RoomFile {
 pub(super) struct UavFile {
     pub start: [i32; 3],
     pub goal: [i32; 3],
-    /// Initial position [m].
+    /// Initial position (m).
     pub position: Option<[f64; 3]>,
-    /// Initial velocity [m/s].
+    /// Initial velocity (m/s).
     pub velocity: Option<[f64; 3]>,
     /// Initial attitude R as its three rows.
     pub attitude: Option<[[f64; 3]; 3]>,
-    /// Initial body angular velocity Ω [rad/s].
+    /// Initial body angular velocity Ω (rad/s).
     pub angular_velocity: Option<[f64; 3]>,
 }
 

@@ -23,8 +23,22 @@
 //! - A UAV whose start equals its own goal: it arrives at once and hovers (Lee 2010's
 //!   recovery case is such a UAV with an attitude override).
 //! - An initial `position` away from the start cell's centre, as long as it lies in the room
-//!   and not in an obstacle: the controller first flies to the start cell.
+//!   and not in an obstacle (a disturbed start; the UAV's cell of departure is still `start`).
 //! - `vehicle.max_rotor_thrust = inf`: rotors without an upper limit (Lee 2010's runs).
+//!
+//! # The `[random]` draw
+//! Part of the file format: the same file gives the same UAVs on every machine.
+//! 1. List the free cells (in the room, not in an obstacle) in index order: x fastest, then y,
+//!    then z ([`Room::index`]).
+//! 2. Seed `rand_chacha::ChaCha8Rng::seed_from_u64(seed)`.
+//! 3. Run the first 2N steps of a Fisher–Yates shuffle: for i = 0, 1, ..., 2N − 1 draw
+//!    j = `rng.gen_range(i as u64..len as u64)` (rand 0.8's uniform integer range, on u64 so
+//!    that 32- and 64-bit targets agree) and swap entries i and j.
+//! 4. UAV i starts at entry i and goes to entry N + i, at rest at the cell's centre, level.
+//!
+//! The 2N cells are thus a uniform draw without replacement: all starts and goals are
+//! distinct, so a random scenario never contains the start-on-another's-goal stalemate (write
+//! `[[uav]]` tables for that, as `scenarios/goal_swap.toml` does).
 
 mod file;
 mod random;
@@ -121,7 +135,7 @@ pub enum ScenarioError {
 }
 
 impl ScenarioError {
-    pub(crate) fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
+    fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
         ScenarioError::Invalid { key: key.into(), reason: reason.into() }
     }
 }

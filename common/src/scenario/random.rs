@@ -1,17 +1,5 @@
-//! The seeded draw behind `[random] uavs = N`.
-//!
-//! Procedure (part of the file format: the same file gives the same UAVs on every machine):
-//! 1. list the free cells (in the room, not in an obstacle) in index order, x fastest, then
-//!    y, then z ([`Room::index`](crate::grid::Room::index));
-//! 2. seed `rand_chacha::ChaCha8Rng::seed_from_u64(seed)`;
-//! 3. run the first 2N steps of a Fisher–Yates shuffle: for i = 0, 1, ..., 2N − 1, draw
-//!    j = `rng.gen_range(i as u64..len as u64)` (rand 0.8's uniform integer range, on u64 so
-//!    that 32- and 64-bit targets agree) and swap entries i and j;
-//! 4. UAV i starts at entry i and goes to entry N + i.
-//!
-//! So the 2N cells are a uniform draw without replacement: starts and goals are all distinct,
-//! and no UAV's start is another's goal (the stalemate of `goal_swap.toml` is only reachable
-//! through `[[uav]]` tables).
+//! The seeded draw behind `[random] uavs = N`: a partial Fisher–Yates shuffle of the free
+//! cells, as the procedure in the [module docs](super) states it (it is part of the file format).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -51,7 +39,11 @@ mod tests {
 
     proptest! {
         #[test]
-        fn all_cells_are_free_and_distinct(seed in any::<u64>(), n in 1usize..6, blocked in prop::collection::vec((0i32..4, 0i32..3, 0i32..2), 0..12)) {
+        fn all_cells_are_free_and_distinct(
+            seed in any::<u64>(),
+            n in 1usize..6,
+            blocked in prop::collection::vec((0i32..4, 0i32..3, 0i32..2), 0..12),
+        ) {
             let blocked: Vec<Cell> = blocked.into_iter().map(|(i, j, k)| Cell::new(i, j, k)).collect();
             let o = occupancy([4, 3, 2], &blocked);
             prop_assume!(2 * n <= o.free_count());

@@ -13,7 +13,7 @@ use crate::GRAVITY;
 /// Tolerance on 1/(dt·control_hz) being a whole number, relative.
 const STEP_RATIO_TOLERANCE: f64 = 1e-9;
 
-/// A heading within this angle [rad] of e3 (sine of the angle) is treated as vertical: the
+/// A heading whose angle θ to e3 has sin θ at or below this is treated as vertical: the
 /// controller's b2c = b3c × b1d would be nearly zero at hover and its direction dominated
 /// by rounding.
 const MIN_HEADING_TILT: f64 = 1e-6;

@@ -43,7 +43,8 @@ fn hover_commands_the_weight_and_stays_put() {
 struct StepResponse {
     /// When ‖x − x_d‖ stays below 0.05 m [s].
     settle: f64,
-    /// Largest excursion past the target along the step axis [m].
+    /// Largest signed excursion past the target along the step axis [m] (negative: the
+    /// vehicle never reached the target's side).
     overshoot: f64,
     /// When ‖Ω‖ stays below 0.01 rad/s [s].
     omega_quiet: f64,
@@ -64,7 +65,7 @@ fn step_response(axis: Vector3<f64>, rotor_limit: Option<f64>) -> StepResponse {
     let samples = fly(&controller, &mut plant, |_| Setpoint::hold(x_d, Vector3::x()), 10.0);
     StepResponse {
         settle: quiet_after(&samples, |s| (s.state.x - x_d).norm() > 0.05),
-        overshoot: samples.iter().map(|s| (s.state.x - x_d).dot(&axis)).fold(0.0, f64::max),
+        overshoot: samples.iter().map(|s| (s.state.x - x_d).dot(&axis)).fold(f64::NEG_INFINITY, f64::max),
         omega_quiet: quiet_after(&samples, |s| s.state.omega.norm() >= 0.01),
         saturated_for: samples.iter().filter(|s| s.saturated).count() as f64 * SimParams::default().dt,
     }
@@ -72,21 +73,22 @@ fn step_response(axis: Vector3<f64>, rotor_limit: Option<f64>) -> StepResponse {
 
 #[test]
 fn one_metre_steps_settle_in_about_five_seconds_without_overshoot() {
-    for (name, axis) in [("e1", Vector3::x()), ("e2", Vector3::y()), ("e3", Vector3::z())] {
+    // A lateral step tilts the vehicle and brings it back, which takes a while; a vertical one
+    // needs no rotation at all.
+    for (name, axis, omega_quiet) in
+        [("e1", Vector3::x(), 1.0..=2.0), ("e2", Vector3::y(), 1.0..=2.0), ("e3", Vector3::z(), 0.0..=0.0)]
+    {
         let r = step_response(axis, None);
         eprintln!(
-            "step along {name}: settles (0.05 m) at {:.3} s, overshoot {:.2e} m, ‖Ω‖ < 0.01 rad/s from {:.3} s",
+            "step along {name}: settles (0.05 m) at {:.3} s, max (x − x_d)·axis {:.2e} m, \
+             ‖Ω‖ < 0.01 rad/s from {:.3} s",
             r.settle, r.overshoot, r.omega_quiet
         );
         assert!((3.5..=6.5).contains(&r.settle), "{name}: settles at {} s", r.settle);
         assert!(r.overshoot < 1e-3, "{name}: overshoot {} m", r.overshoot);
-        assert!(r.omega_quiet <= 2.0, "{name}: Ω quiet only from {} s", r.omega_quiet);
+        assert!(omega_quiet.contains(&r.omega_quiet), "{name}: Ω quiet from {} s", r.omega_quiet);
         assert!(r.saturated_for == 0.0);
     }
-    let vertical = step_response(Vector3::z(), None);
-    assert!(vertical.omega_quiet == 0.0, "a vertical step needs no rotation");
-    let lateral = step_response(Vector3::y(), None);
-    assert!(lateral.omega_quiet >= 1.0, "the tilt-and-return takes a while: {} s", lateral.omega_quiet);
 }
 
 /// The default limit (2.5 m g/4 per rotor) clips the first instants of a 1 m step, when the
@@ -97,7 +99,7 @@ fn lateral_step_with_rotor_limits() {
     let limited = step_response(Vector3::y(), Some(VehicleParams::default().rotor_limit()));
     eprintln!(
         "step along e2 with rotor limits: saturated for {:.3} s, settles at {:.3} s (unlimited {:.3} s), \
-         overshoot {:.2e} m, ‖Ω‖ quiet from {:.3} s",
+         max (x − x_d)·axis {:.2e} m, ‖Ω‖ quiet from {:.3} s",
         limited.saturated_for, limited.settle, free.settle, limited.overshoot, limited.omega_quiet
     );
     assert!(limited.saturated_for > 0.0 && limited.saturated_for < 0.5);
@@ -193,8 +195,8 @@ fn lee2010_case_ii_with_rotor_limits_free_falls() {
         let last = r.samples.last().expect("10 s of samples");
         let fall = -0.5 * GRAVITY * last.t * last.t;
         eprintln!(
-            "Lee 2010 (ii), rotors clamped to [0, {limit:.2}] N: commanded f(0) = {:.2} N, saturated at {} of {} steps, \
-             Ψ at {:.3} s = {:.4}, z = {:.3} m (free fall {fall:.3} m)",
+            "Lee 2010 (ii), rotors clamped to [0, {limit:.2}] N: commanded f(0) = {:.2} N, \
+             saturated at {} of {} steps, Ψ at {:.3} s = {:.4}, z = {:.3} m (free fall {fall:.3} m)",
             first.out.wrench.thrust,
             r.samples.iter().filter(|s| s.saturated).count(),
             r.samples.len(),

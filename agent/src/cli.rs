@@ -1,0 +1,74 @@
+//! Command-line arguments of the agent process (also `launch agent`).
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Args;
+use swarm_common::bus::BusOptions;
+use swarm_common::intent::UavId;
+use swarm_common::protocol::keys::RunId;
+use swarm_common::protocol::PROTOCOL_VERSION;
+
+use crate::runtime::{AgentExit, AgentOptions};
+
+#[derive(Debug, Clone, Args)]
+pub struct AgentArgs {
+    /// Run id of the world to join.
+    #[arg(long, default_value = "swarm", value_parser = RunId::new)]
+    pub run: RunId,
+    /// UAV to fly; without it the world assigns a free one.
+    #[arg(long)]
+    pub id: Option<UavId>,
+    /// Zenoh endpoint of the world or of a zenoh router [default: tcp/127.0.0.1:7447, or the config file's].
+    #[arg(long)]
+    pub endpoint: Option<String>,
+    /// Zenoh JSON5 configuration file to start from.
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// Seconds to keep trying to reach the world and join.
+    #[arg(long, default_value_t = 30.0)]
+    pub join_timeout: f64,
+    /// Protocol version to announce (for testing version checks).
+    #[arg(long, hide = true, default_value_t = PROTOCOL_VERSION)]
+    pub protocol_version: u16,
+}
+
+impl AgentArgs {
+    pub fn options(&self) -> AgentOptions {
+        AgentOptions {
+            run_id: self.run.clone(),
+            bus: BusOptions { endpoint: self.endpoint.clone(), config_file: self.zenoh_config.clone() },
+            id: self.id,
+            join_timeout: Duration::from_secs_f64(self.join_timeout.max(0.1)),
+            protocol: self.protocol_version,
+        }
+    }
+}
+
+/// Runs the agent process and returns its exit code: 0 the run ended, 2 an error,
+/// 3 the world refused the join, 4 the world was lost, 5 interrupted.
+pub fn main_with(args: AgentArgs) -> i32 {
+    swarm_common::bus::init_tracing();
+    let runtime = match tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build() {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: cannot start the async runtime: {e}");
+            return 2;
+        }
+    };
+    match runtime.block_on(crate::runtime::run(args.options())) {
+        Ok(exit) => {
+            match &exit {
+                AgentExit::RunEnded(status) => tracing::info!("run ended: {status}"),
+                AgentExit::Refused(reason) => eprintln!("error: the world refused this agent: {reason}"),
+                AgentExit::WorldLost => eprintln!("error: the world disappeared; stopped commanding"),
+                AgentExit::Interrupted => eprintln!("interrupted"),
+            }
+            exit.code()
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            2
+        }
+    }
+}

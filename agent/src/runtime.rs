@@ -1,0 +1,162 @@
+//! The agent process: joins a run, then answers each observation of its UAV with a
+//! command until the world says the run is over or the world disappears.
+
+use std::time::Duration;
+
+use anyhow::{bail, Context, Result};
+use swarm_common::bus::{self, BusOptions};
+use swarm_common::intent::UavId;
+use swarm_common::protocol::keys::RunId;
+use swarm_common::protocol::{self, AgentConfig, AgentToWorld, Hello, JoinReply, WorldToAgent};
+use tokio::time::Instant;
+use tracing::{info, warn};
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::SampleKind;
+
+use crate::onboard::Onboard;
+
+#[derive(Debug, Clone)]
+pub struct AgentOptions {
+    pub run_id: RunId,
+    pub bus: BusOptions,
+    /// The UAV to fly; `None` asks the world for any free one.
+    pub id: Option<UavId>,
+    /// How long to keep trying to reach the world and join.
+    pub join_timeout: Duration,
+    /// The protocol version announced in the hello (only tests change it).
+    pub protocol: u16,
+}
+
+/// How an agent's run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AgentExit {
+    /// The world announced the end of the run with this status.
+    RunEnded(String),
+    /// The world's liveliness token vanished.
+    WorldLost,
+    /// The world refused the join.
+    Refused(String),
+    /// SIGINT/SIGTERM.
+    Interrupted,
+}
+
+impl AgentExit {
+    /// 0 run ended, 3 join refused, 4 world lost, 5 interrupted (2 is an error).
+    pub fn code(&self) -> i32 {
+        match self {
+            AgentExit::RunEnded(_) => 0,
+            AgentExit::Refused(_) => 3,
+            AgentExit::WorldLost => 4,
+            AgentExit::Interrupted => 5,
+        }
+    }
+}
+
+async fn join(session: &zenoh::Session, opts: &AgentOptions) -> Result<std::result::Result<AgentConfig, String>> {
+    let deadline = Instant::now() + opts.join_timeout;
+    let hello = Hello { protocol: opts.protocol, requested: opts.id };
+    let payload = protocol::encode_as(opts.protocol, &hello);
+    loop {
+        let replies = session
+            .get(opts.run_id.join())
+            .payload(payload.clone())
+            .timeout(Duration::from_millis(500))
+            .await
+            .map_err(anyhow::Error::from_boxed)?;
+        if let Ok(reply) = replies.recv_async().await {
+            let sample = reply.result().map_err(|e| anyhow::anyhow!("join failed: {:?}", e.payload().to_bytes()))?;
+            return match protocol::decode::<JoinReply>(&sample.payload().to_bytes()) {
+                Ok(JoinReply::Welcome(config)) => Ok(Ok(config)),
+                Ok(JoinReply::Refused { reason }) => Ok(Err(reason)),
+                Err(e) => Ok(Err(format!("the world's join reply does not decode: {e}"))),
+            };
+        }
+        if Instant::now() >= deadline {
+            bail!(
+                "no world answered on run {} within {:.1} s: is the world running, on this run id and endpoint?",
+                opts.run_id,
+                opts.join_timeout.as_secs_f64()
+            );
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
+    let session = bus::open(bus::agent_config(&opts.bus, opts.join_timeout)?, "agent").await?;
+    let run = opts.run_id.clone();
+    let config = match join(&session, &opts).await? {
+        Ok(config) => config,
+        Err(reason) => {
+            session.close().await.map_err(anyhow::Error::from_boxed)?;
+            return Ok(AgentExit::Refused(reason));
+        }
+    };
+    let id = config.id;
+    info!(uav = id, start = %config.start, goal = %config.goal, "joined run {run}");
+    let mut onboard = Onboard::new(config);
+
+    let observations = session.declare_subscriber(run.obs(id)).await.map_err(anyhow::Error::from_boxed)?;
+    let commands = session
+        .declare_publisher(run.cmd(id))
+        .congestion_control(CongestionControl::Block)
+        .priority(Priority::RealTime)
+        .express(true)
+        .await
+        .map_err(anyhow::Error::from_boxed)?;
+    let world = session.liveliness().declare_subscriber(run.world_alive()).history(true).await.map_err(anyhow::Error::from_boxed)?;
+    // Declared last: when the world sees this token, the subscription above is in place.
+    let _alive = session.liveliness().declare_token(run.uav_alive(id)).await.map_err(anyhow::Error::from_boxed)?;
+
+    let mut rejected = 0u64;
+    let mut stop = std::pin::pin!(shutdown_signal());
+    let exit = loop {
+        tokio::select! {
+            sample = observations.recv_async() => {
+                let Ok(sample) = sample else { break AgentExit::WorldLost };
+                match protocol::decode::<WorldToAgent>(&sample.payload().to_bytes()) {
+                    Ok(WorldToAgent::Observation(obs)) if obs.id == id => {
+                        let command = onboard.on_observation(&obs);
+                        commands.put(protocol::encode(&AgentToWorld::Command(command))).await.map_err(anyhow::Error::from_boxed)?;
+                    }
+                    Ok(WorldToAgent::Observation(obs)) => {
+                        rejected += 1;
+                        warn!(uav = id, other = obs.id, "dropped an observation addressed to another UAV");
+                    }
+                    Ok(WorldToAgent::End(end)) => break AgentExit::RunEnded(end.status),
+                    Err(e) => {
+                        rejected += 1;
+                        if rejected.is_power_of_two() {
+                            warn!(uav = id, rejected, "dropped an observation: {e}");
+                        }
+                    }
+                }
+            }
+            sample = world.recv_async() => match sample {
+                Ok(s) if s.kind() == SampleKind::Delete => break AgentExit::WorldLost,
+                Ok(_) => {}
+                Err(_) => break AgentExit::WorldLost,
+            },
+            _ = &mut stop => break AgentExit::Interrupted,
+        }
+    };
+    if exit != AgentExit::WorldLost {
+        let leave = AgentToWorld::Leave { id, reason: format!("{exit:?}") };
+        let _ = commands.put(protocol::encode(&leave)).await;
+    }
+    session.close().await.map_err(anyhow::Error::from_boxed).context("closing the agent's session")?;
+    Ok(exit)
+}
+
+async fn shutdown_signal() {
+    #[cfg(unix)]
+    {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = term.recv() => {}
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = tokio::signal::ctrl_c().await;
+}

@@ -1,0 +1,64 @@
+//! The processes `launch run` starts, and the guarantee that none outlives it.
+
+use std::fs::File;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+
+/// A started child process with a name for messages. Dropping it stops the process
+/// (SIGTERM, then SIGKILL after a grace period) and reaps it.
+pub struct Proc {
+    pub child: Child,
+}
+
+impl Proc {
+    /// Starts `exe args…` with stderr sent to `log` (stdout piped when `pipe_stdout`).
+    pub fn spawn(name: &str, exe: &Path, args: &[String], log: &Path, pipe_stdout: bool) -> Result<Self> {
+        let log_file = File::create(log).with_context(|| format!("creating log file {}", log.display()))?;
+        let child = Command::new(exe)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(if pipe_stdout { Stdio::piped() } else { Stdio::null() })
+            .stderr(Stdio::from(log_file))
+            .spawn()
+            .with_context(|| format!("starting the {name} process ({})", exe.display()))?;
+        Ok(Self { child })
+    }
+
+    /// Sends SIGTERM (a graceful stop: the world still writes its files).
+    pub fn terminate(&self) {
+        // SAFETY: kill(2) with a pid we own and a valid signal number has no memory effects.
+        unsafe {
+            libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
+        }
+    }
+
+    /// Waits up to `timeout` for the process to exit.
+    pub fn wait_timeout(&mut self, timeout: Duration) -> Result<Option<std::process::ExitStatus>> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child.try_wait()? {
+                return Ok(Some(status));
+            }
+            if Instant::now() >= deadline {
+                return Ok(None);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Ok(Some(_)) = self.child.try_wait() {
+            return;
+        }
+        self.terminate();
+        if !matches!(self.wait_timeout(Duration::from_secs(3)), Ok(Some(_))) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
