@@ -189,6 +189,7 @@ mod tests {
     use std::collections::VecDeque;
 
     use proptest::prelude::*;
+    use proptest::test_runner::RngSeed;
 
     use super::*;
 
@@ -299,7 +300,9 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(512))]
+        #![proptest_config(ProptestConfig {
+            cases: 512, rng_seed: RngSeed::Fixed(0xa57a2), failure_persistence: None, ..ProptestConfig::default()
+        })]
         #[test]
         fn path_is_as_short_as_breadth_first_search((room, obstacles, s, g) in grid_strategy()) {
             let blocked = |c: Cell| obstacles[room.index(c).unwrap()];

@@ -19,6 +19,9 @@ pub struct BusOptions {
     pub endpoint: Option<String>,
     /// A zenoh JSON5 configuration file used as the base configuration.
     pub config_file: Option<PathBuf>,
+    /// Further endpoints the world connects to (other worlds' or zenoh routers), so
+    /// several runs or machines share one zenoh network.
+    pub connect: Vec<String>,
 }
 
 /// The endpoint used when none is given.
@@ -61,6 +64,11 @@ pub fn world_config(opts: &BusOptions) -> Result<Config> {
     }
     if let Some(endpoint) = opts.endpoint.as_deref().or((!from_file).then_some(DEFAULT_ENDPOINT)) {
         set(&mut config, "listen/endpoints", &endpoint_list(endpoint)?)?;
+    }
+    if !opts.connect.is_empty() {
+        let list: Vec<String> = opts.connect.iter().map(|e| endpoint_list(e)).collect::<Result<_>>()?;
+        let joined = list.iter().map(|l| l.trim_matches(['[', ']'])).collect::<Vec<_>>().join(",");
+        set(&mut config, "connect/endpoints", &format!("[{joined}]"))?;
     }
     Ok(config)
 }
@@ -105,14 +113,18 @@ mod tests {
         let agent = agent_config(&BusOptions::default(), Duration::from_secs(3)).unwrap();
         assert_eq!(agent.get_json("mode").unwrap(), "\"client\"");
         assert_eq!(agent.get_json("connect/timeout_ms").unwrap(), "3000");
+        let opts = BusOptions { connect: vec!["tcp/127.0.0.1:1".into(), "tcp/127.0.0.1:2".into()], ..BusOptions::default() };
+        let world = world_config(&opts).unwrap();
+        let connect = world.get_json("connect/endpoints").unwrap();
+        assert!(connect.contains("127.0.0.1:1") && connect.contains("127.0.0.1:2"), "{connect}");
     }
 
     #[test]
     fn a_malformed_endpoint_is_refused_with_an_example() {
-        let opts = BusOptions { endpoint: Some("127.0.0.1".into()), config_file: None };
+        let opts = BusOptions { endpoint: Some("127.0.0.1".into()), ..BusOptions::default() };
         let err = world_config(&opts).unwrap_err().to_string();
         assert!(err.contains("tcp/127.0.0.1:7447"), "{err}");
-        let opts = BusOptions { endpoint: None, config_file: Some("/nonexistent/z.json5".into()) };
+        let opts = BusOptions { config_file: Some("/nonexistent/z.json5".into()), ..BusOptions::default() };
         let err = format!("{:#}", world_config(&opts).unwrap_err());
         assert!(err.contains("/nonexistent/z.json5"), "{err}");
     }

@@ -22,6 +22,9 @@ pub struct WorldArgs {
     /// Zenoh endpoint to listen on [default: tcp/127.0.0.1:7447, or the config file's].
     #[arg(long)]
     pub endpoint: Option<String>,
+    /// Another zenoh endpoint to connect to (a router, or another run's world); repeatable.
+    #[arg(long)]
+    pub connect: Vec<String>,
     /// Zenoh JSON5 configuration file to start from.
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
@@ -60,7 +63,11 @@ impl WorldArgs {
             scenario: self.scenario.clone(),
             out: self.out.clone(),
             run_id: self.run.clone(),
-            bus: BusOptions { endpoint: self.endpoint.clone(), config_file: self.zenoh_config.clone() },
+            bus: BusOptions {
+                endpoint: self.endpoint.clone(),
+                config_file: self.zenoh_config.clone(),
+                connect: self.connect.clone(),
+            },
             clock: if self.realtime { ClockMode::Realtime { speed: self.speed } } else { ClockMode::Lockstep },
             tick_timeout: Duration::from_secs_f64(self.tick_timeout),
             join_timeout: Duration::from_secs_f64(self.join_timeout),

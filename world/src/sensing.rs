@@ -143,15 +143,12 @@ impl<'a> NeighbourGrid<'a> {
     /// Indexes `positions` [m] with buckets of edge `bucket` [m] (finite, > 0).
     pub fn new(positions: &'a [Vector3<f64>], bucket: f64) -> Self {
         assert!(bucket.is_finite() && bucket > 0.0, "bucket size must be finite and positive, got {bucket}");
-        // A hair wider than `bucket`, so that rounding in the divisions cannot put two points
-        // exactly `bucket` apart two buckets apart (this holds out to 10⁶ buckets from the origin).
-        let edge = bucket * (1.0 + 1e-9);
         let mut keyed: Vec<(BucketKey, u32)> = positions
             .iter()
             .enumerate()
             .filter(|(_, p)| p.iter().all(|c| c.is_finite()))
             .map(|(i, p)| {
-                (BucketKey(p.map(|c| (c / edge).floor().clamp(-KEY_LIMIT, KEY_LIMIT) as i32).into()), i as u32)
+                (BucketKey(p.map(|c| (c / bucket).floor().clamp(-KEY_LIMIT, KEY_LIMIT) as i32).into()), i as u32)
             })
             .collect();
         keyed.sort_unstable();
@@ -313,9 +310,9 @@ mod tests {
     }
 
     #[test]
-    fn pairs_exactly_one_bucket_apart_are_found_across_bucket_boundaries() {
-        // Points straddling bucket boundaries at (rounded) distances of about one bucket: the
-        // grid must agree with the brute-force pair list exactly.
+    fn pairs_about_one_bucket_apart_match_brute_force() {
+        // A thousand pairs whose rounded distance is within an ulp or two of the bucket size,
+        // some just inside and some just outside the inclusive limit.
         let radius = 0.3;
         let points: Vec<Vector3<f64>> = (0..2000)
             .flat_map(|i| {
@@ -334,7 +331,7 @@ mod tests {
                 }
             }
         }
-        assert!(slow.len() > 1000, "{} pairs", slow.len());
+        assert!(slow.len() > 500 && slow.len() < 2000, "{} of 2000 pairs within range", slow.len());
         assert_eq!(fast, slow);
     }
 

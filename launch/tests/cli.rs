@@ -1,0 +1,53 @@
+//! `launch run` refuses bad input before it starts any process, with a message that names
+//! the problem, and leaves existing files alone.
+
+use std::process::Command;
+
+fn launch(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_launch")).args(args).output().expect("run launch")
+}
+
+#[test]
+fn a_missing_scenario_file_is_named() {
+    let out = launch(&["run", "/nonexistent/paper.toml", "--out", "/tmp/never-created-by-launch"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/nonexistent/paper.toml"), "{err}");
+    assert!(!std::path::Path::new("/tmp/never-created-by-launch").exists());
+}
+
+#[test]
+fn an_invalid_scenario_names_the_key_and_leaves_the_output_folder_intact() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("bad.toml");
+    std::fs::write(&scenario, "[room]\nsize = [4, 4, 4]\n[[uav]]\nstart = [0, 0, 0]\ngoal = [9, 0, 0]\n").unwrap();
+    let out_dir = dir.path().join("out");
+    std::fs::create_dir(&out_dir).unwrap();
+    std::fs::write(out_dir.join("summary.json"), "previous").unwrap();
+    let out = launch(&["run", scenario.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("uav[0].goal"), "{err}");
+    assert_eq!(std::fs::read_to_string(out_dir.join("summary.json")).unwrap(), "previous");
+}
+
+#[test]
+fn an_unknown_key_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("typo.toml");
+    std::fs::write(&scenario, "[room]\nsize = [4, 4, 4]\n[sim]\ndtt = 0.001\n[random]\nuavs = 1\n").unwrap();
+    let out = launch(&["run", scenario.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("dtt"));
+}
+
+#[test]
+fn an_unwritable_output_folder_is_refused_before_anything_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper.toml");
+    let out = launch(&["run", paper, "--out", file.join("sub").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("output folder"), "{}", String::from_utf8_lossy(&out.stderr));
+}

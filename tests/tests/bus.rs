@@ -1,0 +1,94 @@
+//! The runtime's contracts on the bus: id assignment, protocol versions, run isolation.
+
+use std::time::Duration;
+
+use anyhow::Result;
+use swarm_common::summary::Status;
+use swarm_tests::{free_endpoint, launch, processes_mentioning, run_id, scenario, summary, Guard};
+
+const TIMEOUT: Duration = Duration::from_secs(120);
+
+fn world(run: &str, endpoint: &str, scenario_file: &str, out: &std::path::Path, extra: &[&str]) -> Result<Guard> {
+    let mut args = vec!["world", scenario_file, "--out", out.to_str().unwrap(), "--run", run, "--endpoint", endpoint];
+    args.extend_from_slice(extra);
+    Guard::launch(&format!("world {run}"), &args)
+}
+
+fn agent(run: &str, endpoint: &str, extra: &[&str]) -> Result<Guard> {
+    let mut args = vec!["agent", "--run", run, "--endpoint", endpoint, "--join-timeout", "20"];
+    args.extend_from_slice(extra);
+    Guard::launch(&format!("agent {run}"), &args)
+}
+
+#[test]
+fn agents_without_an_id_are_each_given_a_different_uav() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let (run, endpoint) = (run_id("join"), free_endpoint());
+    let crossing = scenario("crossing.toml");
+    let w = world(&run, &endpoint, crossing.to_str().unwrap(), dir.path(), &[])?;
+    let agents: Vec<Guard> = (0..4).map(|_| agent(&run, &endpoint, &[])).collect::<Result<_>>()?;
+    let out = w.wait(TIMEOUT)?;
+    let mut ids = Vec::new();
+    for a in agents {
+        let out = a.wait(Duration::from_secs(10))?;
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        let log = String::from_utf8_lossy(&out.stderr).to_string();
+        let line = log.lines().find(|l| l.contains("joined run")).expect("the agent logs its UAV").to_owned();
+        let id: u32 = line.split("uav=").nth(1).and_then(|r| r.split_whitespace().next()).unwrap().parse()?;
+        ids.push(id);
+    }
+    ids.sort();
+    assert_eq!(ids, vec![0, 1, 2, 3], "each agent flew a different UAV");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(summary(dir.path())?.status, Status::Success);
+    assert!(processes_mentioning(&run).is_empty());
+    Ok(())
+}
+
+#[test]
+fn an_agent_of_another_protocol_version_is_refused_with_a_message_that_says_so() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let (run, endpoint) = (run_id("version"), free_endpoint());
+    let goal_swap = scenario("goal_swap.toml");
+    let _w = world(&run, &endpoint, goal_swap.to_str().unwrap(), dir.path(), &["--join-timeout", "30"])?;
+    let out = agent(&run, &endpoint, &["--protocol-version", "99"])?.wait(TIMEOUT)?;
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("protocol version 99"), "{err}");
+    assert!(!dir.path().join("summary.json").exists(), "no run started");
+    Ok(())
+}
+
+#[test]
+fn two_runs_on_one_zenoh_network_do_not_disturb_each_other() -> Result<()> {
+    // Reference: each scenario alone.
+    let dir = tempfile::tempdir()?;
+    let (solo_a, solo_b) = (dir.path().join("solo-a"), dir.path().join("solo-b"));
+    let (crossing, gap) = (scenario("crossing.toml"), scenario("narrow_gap.toml"));
+    for (s, out) in [(&crossing, &solo_a), (&gap, &solo_b)] {
+        let o = launch(&["run", s.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"], TIMEOUT)?;
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    }
+    // Together: world B joins world A's zenoh network, and every agent connects to A.
+    let (run_a, run_b) = (run_id("share-a"), run_id("share-b"));
+    let (ep_a, ep_b) = (free_endpoint(), free_endpoint());
+    let (out_a, out_b) = (dir.path().join("a"), dir.path().join("b"));
+    let wa = world(&run_a, &ep_a, crossing.to_str().unwrap(), &out_a, &[])?;
+    let wb = world(&run_b, &ep_b, gap.to_str().unwrap(), &out_b, &["--connect", &ep_a])?;
+    let mut agents = Vec::new();
+    for _ in 0..4 {
+        agents.push(agent(&run_a, &ep_a, &[])?);
+    }
+    for _ in 0..2 {
+        agents.push(agent(&run_b, &ep_a, &[])?);
+    }
+    let (oa, ob) = (wa.wait(TIMEOUT)?, wb.wait(TIMEOUT)?);
+    assert_eq!(oa.status.code(), Some(0), "{}", String::from_utf8_lossy(&oa.stderr));
+    assert_eq!(ob.status.code(), Some(0), "{}", String::from_utf8_lossy(&ob.stderr));
+    for (solo, shared) in [(&solo_a, &out_a), (&solo_b, &out_b)] {
+        let same = std::fs::read(solo.join("trajectory.csv"))? == std::fs::read(shared.join("trajectory.csv"))?;
+        assert!(same, "{} differs from the run alone", shared.display());
+    }
+    drop(agents);
+    Ok(())
+}

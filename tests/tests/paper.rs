@@ -1,0 +1,89 @@
+//! The paper scenario end to end: one world and five agent processes over zenoh on loopback.
+
+use std::time::Duration;
+
+use anyhow::Result;
+use swarm_common::grid::{Cell, Room};
+use swarm_common::scenario::Scenario;
+use swarm_common::summary::Status;
+use swarm_tests::{launch, processes_mentioning, scenario, summary, trajectory};
+
+const TIMEOUT: Duration = Duration::from_secs(180);
+
+fn run_paper(out: &std::path::Path, extra: &[&str]) -> Result<std::process::Output> {
+    let paper = scenario("paper.toml");
+    let mut args = vec!["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+    args.extend_from_slice(extra);
+    launch(&args, TIMEOUT)
+}
+
+#[test]
+fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let out = run_paper(&a, &[])?;
+    assert!(out.status.success(), "launch failed: {}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+
+    let scen = Scenario::load(&scenario("paper.toml"))?;
+    let s = summary(&a)?;
+    assert_eq!(s.status, Status::Success, "{}", s.reason);
+    assert_eq!(s.scenario, "paper");
+    assert_eq!(s.seed, scen.seed);
+    assert_eq!(s.uavs.len(), 5);
+    assert!(s.collisions.is_empty(), "{:?}", s.collisions);
+    assert!(s.min_separation_m.unwrap() > 2.0 * scen.vehicle.radius);
+    assert!(s.tick_rtt_us.p50 > 0.0 && s.tick_rtt_us.p99 >= s.tick_rtt_us.p50);
+    assert!((s.sim_time_s - s.ticks as f64 * scen.sim.tick_period()).abs() < 1e-9);
+
+    let rows = trajectory(&a)?;
+    assert_eq!(rows.len() as u64, s.ticks * 5, "one row per UAV per tick");
+    let room: Room = scen.room;
+    for (u, setup) in s.uavs.iter().zip(&scen.uavs) {
+        assert!(u.reached, "UAV {} did not arrive", u.id);
+        assert_eq!((u.start, u.goal), (setup.start, setup.goal));
+        assert_eq!(u.path.first(), Some(&u.start));
+        assert_eq!(u.path.last(), Some(&u.goal));
+        assert_eq!(u.moves as usize, u.path.len() - 1);
+        for w in u.path.windows(2) {
+            assert_eq!(w[0].manhattan(w[1]), 1, "UAV {} path jumps {} → {}", u.id, w[0], w[1]);
+            assert!(!scen.obstacles.is_blocked(w[1]));
+        }
+        // The flown path follows the cells: every cell the UAV was settled in, in order,
+        // is its path, and its centre stayed within the cells it moved between.
+        let mine: Vec<_> = rows.iter().filter(|r| r.id == u.id).collect();
+        let mut settled: Vec<Cell> = Vec::new();
+        for r in &mine {
+            let x = nalgebra::Vector3::from(r.x);
+            let cell = room.cell_containing(&x).expect("inside the room");
+            let speed = nalgebra::Vector3::from(r.v).norm();
+            if (x - room.centre(cell)).norm() < scen.sim.arrive_tol && speed < 0.1 && settled.last() != Some(&cell) {
+                settled.push(cell);
+            }
+            assert!(u.path.contains(&cell), "UAV {} flew through {cell}, which is not on its path", u.id);
+            let xd = nalgebra::Vector3::from(r.xd);
+            assert!(u.path.iter().any(|c| (room.centre(*c) - xd).norm() < 1e-12), "set-point {xd:?} is not a path cell centre");
+        }
+        assert_eq!(settled, u.path, "UAV {}", u.id);
+    }
+
+    let out = run_paper(&b, &[])?;
+    assert!(out.status.success());
+    let (ta, tb) = (std::fs::read(a.join("trajectory.csv"))?, std::fs::read(b.join("trajectory.csv"))?);
+    assert!(ta == tb, "two lockstep runs of the same scenario differ");
+    assert!(processes_mentioning(a.to_str().unwrap()).is_empty() && processes_mentioning(b.to_str().unwrap()).is_empty());
+    Ok(())
+}
+
+#[test]
+fn real_time_mode_completes_the_paper_scenario() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let out = run_paper(dir.path(), &["--realtime", "--speed", "8"])?;
+    let s = summary(dir.path())?;
+    assert!(out.status.success(), "{}: {}", s.status, s.reason);
+    assert_eq!(s.clock, "realtime");
+    assert_eq!(s.status, Status::Success);
+    assert!(s.uavs.iter().all(|u| u.reached));
+    assert!(s.collisions.is_empty());
+    eprintln!("real time ×8: {} ticks, {} late commands, wall {:.2} s", s.ticks, s.late_commands, s.wall_time_s);
+    Ok(())
+}
