@@ -37,7 +37,11 @@ impl AgentArgs {
     pub fn options(&self) -> AgentOptions {
         AgentOptions {
             run_id: self.run.clone(),
-            bus: BusOptions { endpoint: self.endpoint.clone(), config_file: self.zenoh_config.clone(), connect: Vec::new() },
+            bus: BusOptions {
+                endpoint: self.endpoint.clone(),
+                config_file: self.zenoh_config.clone(),
+                connect: Vec::new(),
+            },
             id: self.id,
             join_timeout: Duration::from_secs_f64(self.join_timeout.max(0.1)),
             protocol: self.protocol_version,

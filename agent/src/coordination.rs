@@ -34,7 +34,8 @@
 //! one move. When goal + e1 lies outside the room or in a known obstacle the rule cannot
 //! apply: that is the paper's failure, reported as [`StuckReason::TemporaryGoalOutOfRoom`]
 //! or [`StuckReason::TemporaryGoalInObstacle`]; the UAV keeps trying each turn, since
-//! another UAV may still move away. Other reasons, by precedence: no path to the current
+//! another UAV may still move away. A temporary goal set while its cell was unexplored and
+//! later sensed as an obstacle is dropped at the next wait and reported the same way. Other reasons, by precedence: no path to the current
 //! goal through known obstacles alone gives [`StuckReason::NoPath`] (checked first);
 //! `policy.stuck_after` consecutive waits with no more specific reason give
 //! [`StuckReason::NoProgress`]. A `Stuck` event is emitted when the reason changes; a
@@ -47,7 +48,7 @@
 //! of tick t − 1. Suppose A commits to X at tick t_A and B at t_B ≥ t_A. A commit at t comes
 //! from a proposal published at every tick from its proposal tick up to t − 1, and checks
 //! the other's intent of tick t − 1. If t_B > t_A, B's check sees A's intent of tick
-//! t_B − 1 ≥ t_A, which holds X as its target (or, if A has flown on, A is gone from X).
+//! t_B − 1 ≥ t_A, which holds X (unless A has since flown on beyond X and freed it).
 //! If t_B = t_A, each sees the other proposing X at t_A − 1, and only the one that outranks
 //! the other may commit. A target is also never a cell any neighbour holds, so no two UAVs
 //! swap cells through each other. The argument needs the two to see each other: the sensing
@@ -355,7 +356,11 @@ impl Coordinator {
         events.push(CoordEvent::Waited { turns: self.consecutive_waits });
 
         let map = input.map;
-        let reason = if self.planner.plan(cell, self.current_goal(), |c| map.is_known_obstacle(c)).is_err() {
+        let reason = if self.temporary_goal.is_some_and(|t| map.is_known_obstacle(t)) {
+            self.temporary_goal = None;
+            events.push(CoordEvent::GoalRestored);
+            Some(StuckReason::TemporaryGoalInObstacle)
+        } else if self.planner.plan(cell, self.current_goal(), |c| map.is_known_obstacle(c)).is_err() {
             Some(StuckReason::NoPath)
         } else if self.consecutive_waits > self.policy.max_wait && self.temporary_goal.is_none() {
             let candidate = self.goal.step(0, 1);

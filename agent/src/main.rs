@@ -4,7 +4,11 @@ use clap::Parser;
 use swarm_agent::cli::AgentArgs;
 
 #[derive(Parser)]
-#[command(name = "agent", version, about = "Flies one UAV of a swarm run: local map, A*, coordination, geometric controller")]
+#[command(
+    name = "agent",
+    version,
+    about = "Flies one UAV of a swarm run: local map, A*, coordination, geometric controller"
+)]
 struct Cli {
     #[command(flatten)]
     args: AgentArgs,

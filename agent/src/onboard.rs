@@ -35,8 +35,15 @@ impl Onboard {
     pub fn new(config: AgentConfig) -> Self {
         let room = config.room();
         let heading = Vector3::from(config.controller.heading).normalize();
-        let coordinator =
-            Coordinator::new(config.id, config.rank, room, config.start, config.goal, config.policy.clone(), config.arrive_tol);
+        let coordinator = Coordinator::new(
+            config.id,
+            config.rank,
+            room,
+            config.start,
+            config.goal,
+            config.policy.clone(),
+            config.arrive_tol,
+        );
         Self {
             room,
             heading,

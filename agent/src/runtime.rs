@@ -104,7 +104,12 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
         .express(true)
         .await
         .map_err(anyhow::Error::from_boxed)?;
-    let world = session.liveliness().declare_subscriber(run.world_alive()).history(true).await.map_err(anyhow::Error::from_boxed)?;
+    let world = session
+        .liveliness()
+        .declare_subscriber(run.world_alive())
+        .history(true)
+        .await
+        .map_err(anyhow::Error::from_boxed)?;
     // Declared last: when the world sees this token, the subscription above is in place.
     let _alive = session.liveliness().declare_token(run.uav_alive(id)).await.map_err(anyhow::Error::from_boxed)?;
 
@@ -151,7 +156,8 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
 async fn shutdown_signal() {
     #[cfg(unix)]
     {
-        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
+        let mut term =
+            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
         tokio::select! {
             _ = tokio::signal::ctrl_c() => {}
             _ = term.recv() => {}

@@ -511,7 +511,9 @@ fn run_and_check(room: Room, obstacles: &[Cell], specs: &[UavSpec], max_ticks: u
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, rng_seed: RngSeed::Fixed(0x5eed), failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 96, rng_seed: RngSeed::Fixed(0x5eed), failure_persistence: None, ..ProptestConfig::default()
+    })]
     /// Random rooms, obstacles, starts, goals, ranks and speeds, 2–6 UAVs.
     #[test]
     fn random_scenarios_never_break_the_invariants(
@@ -523,12 +525,13 @@ proptest! {
 }
 
 /// A seeded sweep that reports how the paper's rules fare: how many UAVs arrive, how many
-/// report which failure, in small rooms and in the paper's 12 m cube with 5 UAVs.
+/// report which failure, in small rooms and in a 12-cell cube (the paper's room size) with
+/// 5 UAVs and random obstacles.
 #[test]
 fn random_scenarios_outcomes() {
     let mut rng = SplitMix(2024);
     for (name, runs, sizes, uavs, max_ticks) in
-        [("small", 300, (3, 8, 1, 4), (2, 6), 1200), ("paper 12^3, 5 UAVs", 40, (12, 12, 12, 12), (5, 5), 4000)]
+        [("small", 300, (3, 8, 1, 4), (2, 6), 1200), ("12^3 room, 5 UAVs", 40, (12, 12, 12, 12), (5, 5), 4000)]
     {
         let mut total = Outcome::default();
         let mut all_arrived = 0;
@@ -546,8 +549,8 @@ fn random_scenarios_outcomes() {
             (0..4).for_each(|r| total.stuck[r] += o.stuck[r]);
         }
         eprintln!(
-            "{name}: {runs} runs, all arrived in {all_arrived}; UAVs {} arrived {} ({:.1} %), stuck [obstacle, out of room, \
-             no progress, no path] {:?}, still moving {}",
+            "{name}: {runs} runs, all arrived in {all_arrived}; UAVs {} arrived {} ({:.1} %), \
+             stuck [obstacle, out of room, no progress, no path] {:?}, still moving {}",
             total.uavs,
             total.arrived,
             100.0 * total.arrived as f64 / total.uavs as f64,

@@ -89,15 +89,25 @@ pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Conf
 
 /// Opens a session, with the endpoint in the error when it fails.
 pub async fn open(config: Config, what: &str) -> Result<zenoh::Session> {
-    zenoh::open(config).await.map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("opening the {what}'s zenoh session"))
+    zenoh::open(config)
+        .await
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("opening the {what}'s zenoh session"))
 }
 
 /// Logs to stderr; `RUST_LOG` overrides the default of `info` for this project and `warn`
 /// for zenoh.
 pub fn init_tracing() {
     use tracing_subscriber::EnvFilter;
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info,zenoh=warn,zenoh_transport=warn"));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+    let filter =
+        EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info,zenoh=warn,zenoh_transport=warn"));
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(ansi)
+        .with_target(false)
+        .try_init();
 }
 
 #[cfg(test)]
@@ -113,7 +123,8 @@ mod tests {
         let agent = agent_config(&BusOptions::default(), Duration::from_secs(3)).unwrap();
         assert_eq!(agent.get_json("mode").unwrap(), "\"client\"");
         assert_eq!(agent.get_json("connect/timeout_ms").unwrap(), "3000");
-        let opts = BusOptions { connect: vec!["tcp/127.0.0.1:1".into(), "tcp/127.0.0.1:2".into()], ..BusOptions::default() };
+        let opts =
+            BusOptions { connect: vec!["tcp/127.0.0.1:1".into(), "tcp/127.0.0.1:2".into()], ..BusOptions::default() };
         let world = world_config(&opts).unwrap();
         let connect = world.get_json("connect/endpoints").unwrap();
         assert!(connect.contains("127.0.0.1:1") && connect.contains("127.0.0.1:2"), "{connect}");

@@ -88,7 +88,11 @@ impl Room {
 
     /// The cell containing point `p`, or `None` outside the room.
     pub fn cell_containing(&self, p: &Vector3<f64>) -> Option<Cell> {
-        let c = Cell::new((p.x / self.cell).floor() as i32, (p.y / self.cell).floor() as i32, (p.z / self.cell).floor() as i32);
+        let c = Cell::new(
+            (p.x / self.cell).floor() as i32,
+            (p.y / self.cell).floor() as i32,
+            (p.z / self.cell).floor() as i32,
+        );
         (p.iter().all(|v| v.is_finite()) && self.contains(c)).then_some(c)
     }
 

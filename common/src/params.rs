@@ -30,7 +30,14 @@ pub struct VehicleParams {
 
 impl Default for VehicleParams {
     fn default() -> Self {
-        Self { mass: 4.34, inertia: [0.0820, 0.0845, 0.1377], arm: 0.315, torque_coeff: 8.004e-4, radius: 0.3, max_rotor_thrust: None }
+        Self {
+            mass: 4.34,
+            inertia: [0.0820, 0.0845, 0.1377],
+            arm: 0.315,
+            torque_coeff: 8.004e-4,
+            radius: 0.3,
+            max_rotor_thrust: None,
+        }
     }
 }
 

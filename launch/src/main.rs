@@ -10,10 +10,15 @@ use swarm_world::cli::WorldArgs;
 
 mod children;
 mod report;
+mod router;
 mod run;
 
 #[derive(Parser)]
-#[command(name = "launch", version, about = "Runs decentralised multi-UAV scenarios: one world process, one process per UAV")]
+#[command(
+    name = "launch",
+    version,
+    about = "Runs decentralised multi-UAV scenarios: one world process, one process per UAV"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -27,6 +32,8 @@ enum Command {
     World(WorldArgs),
     /// Run only one agent process.
     Agent(AgentArgs),
+    /// Run a bare zenoh router that worlds and agents of several runs or machines share.
+    Router(router::RouterArgs),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +47,13 @@ fn main() -> ExitCode {
         },
         Command::World(args) => swarm_world::cli::main_with(args),
         Command::Agent(args) => swarm_agent::cli::main_with(args),
+        Command::Router(args) => match router::run(args) {
+            Ok(code) => code,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                2
+            }
+        },
     };
     ExitCode::from(code.clamp(0, 255) as u8)
 }

@@ -24,7 +24,11 @@ pub fn render(s: &Summary, launch_wall_s: f64) -> String {
         s.collisions.len()
     );
     for c in &s.collisions {
-        let _ = writeln!(out, "  collision: {} at t = {:.3} s, UAVs {:?}, distance {:.3} m", c.kind, c.time_s, c.uavs, c.distance_m);
+        let _ = writeln!(
+            out,
+            "  collision: {} at t = {:.3} s, UAVs {:?}, distance {:.3} m",
+            c.kind, c.time_s, c.uavs, c.distance_m
+        );
     }
     if !s.rejected_messages.is_empty() {
         let _ = writeln!(out, "rejected messages: {:?}", s.rejected_messages);

@@ -73,7 +73,9 @@ pub fn run(args: RunArgs) -> Result<i32> {
     };
     let run_id = match &args.run_id {
         Some(r) => r.clone(),
-        None => RunId::new(&format!("run-{}-{}", std::process::id(), (launched_at * 1e3) as u64)).expect("valid run id"),
+        None => {
+            RunId::new(&format!("run-{}-{}", std::process::id(), (launched_at * 1e3) as u64)).expect("valid run id")
+        }
     };
     let exe = std::env::current_exe().context("locating the launch executable")?;
     let mut common: Vec<String> = vec!["--run".into(), run_id.to_string()];

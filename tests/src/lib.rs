@@ -26,7 +26,11 @@ pub fn launch_bin() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     let profile_dir = exe.parent().and_then(Path::parent).expect("target/<profile>/deps/<test>");
     let bin = profile_dir.join("launch");
-    assert!(bin.exists(), "{} is missing: run the tests with `cargo nextest run --workspace` (or cargo test --workspace)", bin.display());
+    assert!(
+        bin.exists(),
+        "{} is missing: run the tests with `cargo nextest run --workspace` (or cargo test --workspace)",
+        bin.display()
+    );
     bin
 }
 

@@ -69,18 +69,19 @@ fn two_runs_on_one_zenoh_network_do_not_disturb_each_other() -> Result<()> {
         let o = launch(&["run", s.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"], TIMEOUT)?;
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
     }
-    // Together: world B joins world A's zenoh network, and every agent connects to A.
+    // Together: both worlds and every agent meet on one zenoh router.
     let (run_a, run_b) = (run_id("share-a"), run_id("share-b"));
-    let (ep_a, ep_b) = (free_endpoint(), free_endpoint());
+    let (router_ep, ep_a, ep_b) = (free_endpoint(), free_endpoint(), free_endpoint());
+    let _router = Guard::launch("router", &["router", "--endpoint", &router_ep])?;
     let (out_a, out_b) = (dir.path().join("a"), dir.path().join("b"));
-    let wa = world(&run_a, &ep_a, crossing.to_str().unwrap(), &out_a, &[])?;
-    let wb = world(&run_b, &ep_b, gap.to_str().unwrap(), &out_b, &["--connect", &ep_a])?;
+    let wa = world(&run_a, &ep_a, crossing.to_str().unwrap(), &out_a, &["--connect", &router_ep])?;
+    let wb = world(&run_b, &ep_b, gap.to_str().unwrap(), &out_b, &["--connect", &router_ep])?;
     let mut agents = Vec::new();
     for _ in 0..4 {
-        agents.push(agent(&run_a, &ep_a, &[])?);
+        agents.push(agent(&run_a, &router_ep, &[])?);
     }
     for _ in 0..2 {
-        agents.push(agent(&run_b, &ep_a, &[])?);
+        agents.push(agent(&run_b, &router_ep, &[])?);
     }
     let (oa, ob) = (wa.wait(TIMEOUT)?, wb.wait(TIMEOUT)?);
     assert_eq!(oa.status.code(), Some(0), "{}", String::from_utf8_lossy(&oa.stderr));

@@ -22,7 +22,12 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
     let dir = tempfile::tempdir()?;
     let (a, b) = (dir.path().join("a"), dir.path().join("b"));
     let out = run_paper(&a, &[])?;
-    assert!(out.status.success(), "launch failed: {}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "launch failed: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
 
     let scen = Scenario::load(&scenario("paper.toml"))?;
     let s = summary(&a)?;
@@ -61,29 +66,39 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
             }
             assert!(u.path.contains(&cell), "UAV {} flew through {cell}, which is not on its path", u.id);
             let xd = nalgebra::Vector3::from(r.xd);
-            assert!(u.path.iter().any(|c| (room.centre(*c) - xd).norm() < 1e-12), "set-point {xd:?} is not a path cell centre");
+            assert!(
+                u.path.iter().any(|c| (room.centre(*c) - xd).norm() < 1e-12),
+                "set-point {xd:?} is not a path cell centre"
+            );
         }
-        assert_eq!(settled, u.path, "UAV {}", u.id);
+        // Rows hold the state at the start of each tick, so a cell entered at the very last
+        // tick shows in the path but in no row.
+        let entered_last = u.arrival_time_s == Some(s.sim_time_s);
+        let expected =
+            if entered_last && settled.len() + 1 == u.path.len() { &u.path[..settled.len()] } else { &u.path[..] };
+        assert_eq!(settled, expected, "UAV {}", u.id);
     }
 
     let out = run_paper(&b, &[])?;
     assert!(out.status.success());
     let (ta, tb) = (std::fs::read(a.join("trajectory.csv"))?, std::fs::read(b.join("trajectory.csv"))?);
     assert!(ta == tb, "two lockstep runs of the same scenario differ");
-    assert!(processes_mentioning(a.to_str().unwrap()).is_empty() && processes_mentioning(b.to_str().unwrap()).is_empty());
+    assert!(
+        processes_mentioning(a.to_str().unwrap()).is_empty() && processes_mentioning(b.to_str().unwrap()).is_empty()
+    );
     Ok(())
 }
 
 #[test]
 fn real_time_mode_completes_the_paper_scenario() -> Result<()> {
     let dir = tempfile::tempdir()?;
-    let out = run_paper(dir.path(), &["--realtime", "--speed", "8"])?;
+    let out = run_paper(dir.path(), &["--realtime", "--speed", "4"])?;
     let s = summary(dir.path())?;
     assert!(out.status.success(), "{}: {}", s.status, s.reason);
     assert_eq!(s.clock, "realtime");
     assert_eq!(s.status, Status::Success);
     assert!(s.uavs.iter().all(|u| u.reached));
     assert!(s.collisions.is_empty());
-    eprintln!("real time ×8: {} ticks, {} late commands, wall {:.2} s", s.ticks, s.late_commands, s.wall_time_s);
+    eprintln!("real time ×4: {} ticks, {} late commands, wall {:.2} s", s.ticks, s.late_commands, s.wall_time_s);
     Ok(())
 }

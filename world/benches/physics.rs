@@ -15,7 +15,7 @@ use swarm_world::collision::{detect, min_separation};
 use swarm_world::dynamics::BodyParams;
 use swarm_world::fleet::Fleet;
 use swarm_world::integrator::step;
-use swarm_world::sensing::Sensing;
+use swarm_world::sensing::{ObstacleColumns, Sensing};
 
 /// SplitMix64: a reproducible stream of uniform numbers in [0, 1) without a rand dependency.
 struct Uniform(u64);
@@ -90,14 +90,17 @@ fn fleet(c: &mut Criterion) {
 
 fn sensing(c: &mut Criterion) {
     let (occ, positions) = big_room(1000);
+    let columns = ObstacleColumns::new(&occ);
     let sensing = Sensing::new(SensingParams::default().range);
-    let seen = sensing.perceive(&positions, &occ);
+    let seen = sensing.perceive(&positions, &columns);
     let obstacles: usize = seen.iter().map(|p| p.obstacles.len()).sum();
     let neighbours: usize = seen.iter().map(|p| p.neighbours.len()).sum();
     eprintln!("sensing 1000 UAVs: {obstacles} obstacle cells and {neighbours} neighbours seen in all");
-    c.bench_function("sensing/perceive_1000_uavs_100x100x20", |b| {
-        b.iter(|| sensing.perceive(black_box(&positions), &occ))
-    });
+    let mut group = c.benchmark_group("sensing_1000_uavs_100x100x20");
+    group.bench_function("obstacle_columns", |b| b.iter(|| sensing.perceive(black_box(&positions), &columns)));
+    group.bench_function("occupancy", |b| b.iter(|| sensing.perceive(black_box(&positions), &occ)));
+    group.bench_function("build_obstacle_columns", |b| b.iter(|| ObstacleColumns::new(black_box(&occ))));
+    group.finish();
 }
 
 fn collision(c: &mut Criterion) {

@@ -4,7 +4,11 @@ use clap::Parser;
 use swarm_world::cli::WorldArgs;
 
 #[derive(Parser)]
-#[command(name = "world", version, about = "Integrates every UAV of a scenario and serves their observations over zenoh")]
+#[command(
+    name = "world",
+    version,
+    about = "Integrates every UAV of a scenario and serves their observations over zenoh"
+)]
 struct Cli {
     #[command(flatten)]
     args: WorldArgs,

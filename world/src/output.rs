@@ -13,7 +13,8 @@ use swarm_common::summary::Summary;
 use crate::sim::TrajectoryRow;
 
 /// The header of `trajectory.csv`; its columns are part of the SPEC.
-pub const TRAJECTORY_HEADER: &str = "t,id,x,y,z,vx,vy,vz,r11,r12,r13,r21,r22,r23,r31,r32,r33,wx,wy,wz,f,m1,m2,m3,xd,yd,zd";
+pub const TRAJECTORY_HEADER: &str =
+    "t,id,x,y,z,vx,vy,vz,r11,r12,r13,r21,r22,r23,r31,r32,r33,wx,wy,wz,f,m1,m2,m3,xd,yd,zd";
 
 pub struct TrajectoryWriter {
     out: BufWriter<File>,

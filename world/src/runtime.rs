@@ -11,9 +11,7 @@ use anyhow::{bail, Result};
 use swarm_common::bus::{self, BusOptions};
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
-use swarm_common::protocol::{
-    self, AgentConfig, AgentToWorld, Command, Hello, JoinReply, RunEnd, WorldToAgent,
-};
+use swarm_common::protocol::{self, AgentConfig, AgentToWorld, Command, Hello, JoinReply, RunEnd, WorldToAgent};
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Percentiles, Status, Summary};
 use tokio::sync::mpsc;
@@ -124,8 +122,12 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     });
 
     // Liveliness of the agents.
-    let liveliness =
-        session.liveliness().declare_subscriber(run.uav_alive_all()).history(true).await.map_err(anyhow::Error::from_boxed)?;
+    let liveliness = session
+        .liveliness()
+        .declare_subscriber(run.uav_alive_all())
+        .history(true)
+        .await
+        .map_err(anyhow::Error::from_boxed)?;
     let live_run = run.clone();
     let live_events = events_tx.clone();
     tokio::spawn(async move {
@@ -180,7 +182,9 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     info!(run = %run, uavs = n, "waiting for agents");
     while registry.lock().expect("registry lock").alive_count() < n {
         match tokio::time::timeout_at(deadline, events.recv()).await {
-            Ok(Some(BusEvent::Liveliness { id, alive })) => registry.lock().expect("registry lock").liveliness(id, alive),
+            Ok(Some(BusEvent::Liveliness { id, alive })) => {
+                registry.lock().expect("registry lock").liveliness(id, alive)
+            }
             Ok(Some(BusEvent::Rejected(reason))) => reject(reason),
             Ok(Some(BusEvent::Command(_))) => {}
             Ok(None) => bail!("the bus tasks stopped before the agents joined"),
@@ -229,7 +233,10 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         let published = Instant::now();
         for (id, obs) in observations.iter().enumerate() {
             if registry.lock().expect("registry lock").is_alive(id as UavId) {
-                publishers[id].put(protocol::encode(&WorldToAgent::Observation(obs.clone()))).await.map_err(anyhow::Error::from_boxed)?;
+                publishers[id]
+                    .put(protocol::encode(&WorldToAgent::Observation(obs.clone())))
+                    .await
+                    .map_err(anyhow::Error::from_boxed)?;
             }
         }
         match realtime_ticker.as_mut() {
@@ -290,12 +297,22 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
             }
             Some(ticker) => {
                 // Real time: apply whatever arrives until the next wall-clock tick.
+                let mut answered_at = None;
                 loop {
                     tokio::select! {
                         event = events.recv() => match event {
                             Some(BusEvent::Command(c)) => {
                                 let newer = sim.command(c.id).is_none_or(|held| c.tick >= held.tick);
-                                if c.tick > tick { reject("future_tick") } else if newer { sim.set_command(c) } else { reject("stale_tick") }
+                                if c.tick > tick {
+                                    reject("future_tick")
+                                } else if newer {
+                                    sim.set_command(c)
+                                } else {
+                                    reject("stale_tick")
+                                }
+                                if answered_at.is_none() && all_answered(&sim, &registry, tick) {
+                                    answered_at = Some(published.elapsed());
+                                }
                             }
                             Some(BusEvent::Rejected(reason)) => reject(reason),
                             Some(BusEvent::Liveliness { id, alive }) => registry.lock().expect("registry lock").liveliness(id, alive),
@@ -309,12 +326,11 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                     }
                 }
                 let reg = registry.lock().expect("registry lock");
-                let answered: Vec<bool> =
-                    (0..n).map(|i| sim.command(i as UavId).is_some_and(|c| c.tick == tick) || !reg.is_alive(i as UavId)).collect();
-                drop(reg);
-                late_commands += answered.iter().filter(|a| !**a).count() as u64;
-                if answered.iter().all(|a| *a) {
-                    rtts.push(published.elapsed().as_secs_f64() * 1e6);
+                late_commands += (0..n as UavId)
+                    .filter(|&i| reg.is_alive(i) && sim.command(i).is_none_or(|c| c.tick < tick))
+                    .count() as u64;
+                if let Some(rtt) = answered_at {
+                    rtts.push(rtt.as_secs_f64() * 1e6);
                 }
             }
         }
@@ -369,11 +385,18 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     Ok(summary)
 }
 
+/// True when every live agent's command for `tick` has arrived.
+fn all_answered(sim: &WorldSim, registry: &Mutex<Registry>, tick: u64) -> bool {
+    let reg = registry.lock().expect("registry lock");
+    (0..sim.uav_count() as UavId).all(|i| !reg.is_alive(i) || sim.command(i).is_some_and(|c| c.tick == tick))
+}
+
 async fn shutdown_signal() {
     let ctrl_c = tokio::signal::ctrl_c();
     #[cfg(unix)]
     {
-        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
+        let mut term =
+            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
         tokio::select! {
             _ = ctrl_c => {}
             _ = term.recv() => {}

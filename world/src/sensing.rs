@@ -5,13 +5,16 @@
 //! Both searches cost what a UAV's neighbourhood holds, not what the room or the fleet holds:
 //! UAVs go through a [`NeighbourGrid`] (a uniform grid hash with buckets as large as the range, so
 //! every neighbour sits in one of the 27 buckets around a UAV's own), and obstacles are looked
-//! up only in the cells of the sensing ball, column by column.
+//! up only in the cells of the sensing ball, column by column. The lookup works on an
+//! [`Occupancy`] as it stands; a world whose obstacles do not move builds [`ObstacleColumns`]
+//! once, which lists each column's obstacle layers and skips the free cells altogether.
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
+use std::ops::Range;
 
 use nalgebra::Vector3;
-use swarm_common::grid::{Cell, Occupancy};
+use swarm_common::grid::{Cell, Occupancy, Room};
 
 /// What one UAV perceives this tick. Plain data, sorted, so that runs are reproducible.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -41,13 +44,15 @@ impl Sensing {
     }
 
     /// True when a point at `target` is seen from `position` (both in metres, world frame).
+    #[inline]
     pub fn sees(&self, position: &Vector3<f64>, target: &Vector3<f64>) -> bool {
         (target - position).norm() <= self.range
     }
 
-    /// What every UAV at `positions` (indexed by id, [m]) perceives in a room with `obstacles`.
+    /// What every UAV at `positions` (indexed by id, [m]) perceives in a room with `obstacles`
+    /// (an [`Occupancy`], or the faster [`ObstacleColumns`] built from it).
     /// A UAV with a non-finite position perceives nothing and is seen by no one.
-    pub fn perceive(&self, positions: &[Vector3<f64>], obstacles: &Occupancy) -> Vec<Perception> {
+    pub fn perceive(&self, positions: &[Vector3<f64>], obstacles: &impl ObstacleLookup) -> Vec<Perception> {
         let mut perceptions: Vec<Perception> = positions
             .iter()
             .map(|p| Perception { obstacles: self.obstacles_near(p, obstacles), neighbours: Vec::new() })
@@ -63,43 +68,139 @@ impl Sensing {
     }
 
     /// The obstacle cells seen from `position`, in ascending order. Walks the (x, y) columns of
-    /// the sensing ball's bounding box and, in each, only the few z layers the ball can reach;
-    /// every candidate is confirmed with [`Sensing::sees`] so the result is exactly the
-    /// definition whatever the rounding of the bounds.
-    fn obstacles_near(&self, position: &Vector3<f64>, obstacles: &Occupancy) -> Vec<Cell> {
+    /// cells whose centre can be in range and, in each, only the z layers the sensing ball
+    /// reaches there (or, for a lookup that visits obstacle cells only, the ball's whole z range:
+    /// the square root per column would cost more than the few extra candidates). The bounds are
+    /// widened by a hair (1e-9 of a cell, far above the rounding of the arithmetic within 10⁶
+    /// cells of the origin) and every candidate is confirmed with [`Sensing::sees`], so the
+    /// result is exactly the definition.
+    fn obstacles_near<O: ObstacleLookup>(&self, position: &Vector3<f64>, obstacles: &O) -> Vec<Cell> {
         let mut seen = Vec::new();
         if !position.iter().all(|c| c.is_finite()) {
             return seen;
         }
         let room = obstacles.room();
         let cell = room.cell;
+        let per_cell = 1.0 / cell;
         let r = self.range;
-        // Cell indices whose centre (k + ½)·cell can lie in [lo, hi], one cell of slack each side,
-        // clipped to the room.
-        let layers = |lo: f64, hi: f64, n: u32| {
-            let first = ((lo / cell - 0.5).floor() - 1.0).max(0.0);
-            let last = ((hi / cell - 0.5).ceil() + 1.0).min(n as f64 - 1.0);
-            (first as i32)..=(last as i32)
+        // Cell indices k whose centre (k + ½)·cell lies in [lo, hi], clipped to the room's n cells.
+        // The arguments are clamped to [−1, n] before the conversion, so `as` neither saturates
+        // nor truncates towards zero on a negative value.
+        let span = |lo: f64, hi: f64, n: u32| {
+            let first = (lo * per_cell - 0.5 - 1e-9).clamp(-1.0, n as f64);
+            let last = (hi * per_cell - 0.5 + 1e-9).clamp(-1.0, n as f64);
+            let first = first as i32 + ((first as i32 as f64) < first) as i32;
+            let last = last as i32 - ((last as i32 as f64) > last) as i32;
+            first.max(0)..last.min(n as i32 - 1) + 1
         };
         let slack = 1e-9 * r * r;
-        for i in layers(position.x - r, position.x + r, room.size[0]) {
+        let ball_layers = span(position.z - r, position.z + r, room.size[2]);
+        for i in span(position.x - r, position.x + r, room.size[0]) {
             let dx = (i as f64 + 0.5) * cell - position.x;
-            for j in layers(position.y - r, position.y + r, room.size[1]) {
+            for j in span(position.y - r, position.y + r, room.size[1]) {
                 let dy = (j as f64 + 0.5) * cell - position.y;
-                let rest = r * r - dx * dx - dy * dy;
-                if rest < -slack {
+                let rest = r * r - dx * dx - dy * dy + slack;
+                if rest < 0.0 {
                     continue;
                 }
-                let dz = rest.max(0.0).sqrt();
-                for k in layers(position.z - dz, position.z + dz, room.size[2]) {
+                let layers = if O::VISITS_ONLY_BLOCKED {
+                    ball_layers.clone()
+                } else {
+                    let half_height = rest.sqrt();
+                    span(position.z - half_height, position.z + half_height, room.size[2])
+                };
+                obstacles.for_each_blocked_in_column(i, j, layers, |k| {
                     let c = Cell::new(i, j, k);
-                    if obstacles.is_blocked(c) && self.sees(position, &room.centre(c)) {
+                    if self.sees(position, &room.centre(c)) {
                         seen.push(c);
                     }
-                }
+                });
             }
         }
         seen
+    }
+}
+
+/// Where [`Sensing`] looks obstacle cells up, one (x, y) column of cells at a time.
+pub trait ObstacleLookup {
+    /// True when [`ObstacleLookup::for_each_blocked_in_column`] costs what the column's obstacle
+    /// cells cost, not what its free cells cost.
+    const VISITS_ONLY_BLOCKED: bool;
+
+    /// The room the obstacles are in.
+    fn room(&self) -> &Room;
+
+    /// Calls `visit(k)` for every obstacle cell (i, j, k) with k in `layers`, in ascending k.
+    /// `i` and `j` are inside the room.
+    fn for_each_blocked_in_column(&self, i: i32, j: i32, layers: Range<i32>, visit: impl FnMut(i32));
+}
+
+impl ObstacleLookup for Occupancy {
+    const VISITS_ONLY_BLOCKED: bool = false;
+
+    fn room(&self) -> &Room {
+        Occupancy::room(self)
+    }
+
+    fn for_each_blocked_in_column(&self, i: i32, j: i32, layers: Range<i32>, mut visit: impl FnMut(i32)) {
+        for k in layers {
+            if self.is_blocked(Cell::new(i, j, k)) {
+                visit(k);
+            }
+        }
+    }
+}
+
+/// The obstacle cells of an [`Occupancy`] listed column by column: for each (x, y) column, the
+/// ascending z layers that are blocked. Built once for obstacles that do not change (the world's
+/// ground truth); sensing then touches only obstacle cells, never free ones.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleColumns {
+    room: Room,
+    /// Column (i, j) holds `layers[starts[c]..starts[c + 1]]` with c = i + nx·j.
+    starts: Vec<u32>,
+    layers: Vec<i32>,
+}
+
+impl ObstacleColumns {
+    /// Indexes the obstacle cells of `obstacles` (one pass over the room).
+    pub fn new(obstacles: &Occupancy) -> Self {
+        let room = *obstacles.room();
+        let nx = room.size[0] as usize;
+        let column = |c: Cell| c.0[0] as usize + nx * c.0[1] as usize;
+        let mut starts = vec![0u32; nx * room.size[1] as usize + 1];
+        for c in obstacles.blocked_cells() {
+            starts[column(c) + 1] += 1;
+        }
+        for n in 1..starts.len() {
+            starts[n] += starts[n - 1];
+        }
+        let mut fill = starts.clone();
+        let mut layers = vec![0; *starts.last().unwrap_or(&0) as usize];
+        // `blocked_cells` runs with z slowest, so each column receives its layers in ascending order.
+        for c in obstacles.blocked_cells() {
+            let slot = &mut fill[column(c)];
+            layers[*slot as usize] = c.0[2];
+            *slot += 1;
+        }
+        Self { room, starts, layers }
+    }
+}
+
+impl ObstacleLookup for ObstacleColumns {
+    const VISITS_ONLY_BLOCKED: bool = true;
+
+    fn room(&self) -> &Room {
+        &self.room
+    }
+
+    fn for_each_blocked_in_column(&self, i: i32, j: i32, layers: Range<i32>, mut visit: impl FnMut(i32)) {
+        let c = i as usize + self.room.size[0] as usize * j as usize;
+        let column = &self.layers[self.starts[c] as usize..self.starts[c + 1] as usize];
+        let first = column.partition_point(|&k| k < layers.start);
+        for &k in column[first..].iter().take_while(|&&k| k < layers.end) {
+            visit(k);
+        }
     }
 }
 
@@ -287,6 +388,7 @@ mod tests {
         assert_eq!(seen[0].neighbours, vec![1]);
         assert_eq!(seen[1].neighbours, vec![0, 2]);
         assert_eq!(seen[2].neighbours, vec![1], "√18 m is out of range");
+        assert_eq!(Sensing::new(3.0).perceive(&positions, &ObstacleColumns::new(&occ)), seen);
         let shorter = Sensing::new(3.0 - 1e-12).perceive(&positions, &occ);
         assert!(shorter[0].obstacles.is_empty() && shorter[0].neighbours.is_empty());
     }
@@ -365,8 +467,9 @@ mod tests {
 
         #[test]
         fn perception_matches_brute_force((positions, occ, range) in fleet_and_room()) {
-            let fast = Sensing::new(range).perceive(&positions, &occ);
-            prop_assert_eq!(fast, brute_force(&positions, &occ, range));
+            let expected = brute_force(&positions, &occ, range);
+            prop_assert_eq!(&Sensing::new(range).perceive(&positions, &occ), &expected);
+            prop_assert_eq!(&Sensing::new(range).perceive(&positions, &ObstacleColumns::new(&occ)), &expected);
         }
     }
 }

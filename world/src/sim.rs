@@ -190,7 +190,11 @@ impl WorldSim {
         let commands: Vec<Wrench> = self
             .books
             .iter()
-            .map(|b| b.command.as_ref().map_or(Wrench { thrust: self.hover_thrust, moment: Vector3::zeros() }, Command::wrench))
+            .map(|b| {
+                b.command
+                    .as_ref()
+                    .map_or(Wrench { thrust: self.hover_thrust, moment: Vector3::zeros() }, Command::wrench)
+            })
             .collect();
         let start_states: Vec<RigidBodyState> = self.fleet.states().to_vec();
         let steps = self.sim.steps_per_tick();
@@ -258,7 +262,9 @@ impl WorldSim {
                 },
             };
             // A contact that persists over several sub-steps is one collision.
-            let known = self.collisions.iter().any(|k| k.kind == record.kind && k.uavs == record.uavs && k.cell == record.cell && k.wall == record.wall);
+            let known = self.collisions.iter().any(|k| {
+                k.kind == record.kind && k.uavs == record.uavs && k.cell == record.cell && k.wall == record.wall
+            });
             if !known {
                 self.collisions.push(record);
             }
@@ -291,7 +297,10 @@ impl WorldSim {
         let time = self.time();
         let unfinished: Vec<usize> = (0..self.books.len()).filter(|&i| self.books[i].arrival_time.is_none()).collect();
         let ending = if let Some(c) = self.collisions.first() {
-            Some((Status::Collision, format!("{} collision at t = {:.2} s involving UAV {:?}", c.kind, c.time_s, c.uavs)))
+            Some((
+                Status::Collision,
+                format!("{} collision at t = {:.2} s involving UAV {:?}", c.kind, c.time_s, c.uavs),
+            ))
         } else if unfinished.is_empty() {
             Some((Status::Success, format!("all {} UAVs reached their goals", self.books.len())))
         } else if unfinished
@@ -312,7 +321,10 @@ impl WorldSim {
                 ),
             ))
         } else if time >= self.sim.max_time {
-            Some((Status::Timeout, format!("sim.max_time = {} s reached; UAVs {:?} have not arrived", self.sim.max_time, unfinished)))
+            Some((
+                Status::Timeout,
+                format!("sim.max_time = {} s reached; UAVs {:?} have not arrived", self.sim.max_time, unfinished),
+            ))
         } else {
             None
         };

@@ -216,3 +216,19 @@ fn a_temporary_goal_on_the_own_cell_is_restored_at_the_next_decision() {
     assert_eq!(second[..2], [CoordEvent::GoalRestored, CoordEvent::Waited { turns: 2 }]);
     assert_eq!(b.coord.stats().moves, 0);
 }
+
+#[test]
+fn a_temporary_goal_later_sensed_as_an_obstacle_is_dropped_and_reported() {
+    let policy = PolicyParams { max_wait: 0, ..PolicyParams::default() };
+    let (start, goal) = (c(0, 0, 0), c(1, 0, 0));
+    let mut b = Bench::new(0, 0, start, goal, policy);
+    let squatter = [holder(1, 1, goal, 0)];
+    let unexplored = c(2, 0, 0);
+    assert_eq!(b.step(&squatter, &[]).events[1], CoordEvent::TemporaryGoal { goal: unexplored });
+    b.map.observe(&[unexplored]);
+    let events = b.step(&squatter, &[]).events;
+    let reason = StuckReason::TemporaryGoalInObstacle;
+    assert_eq!(events, vec![CoordEvent::Waited { turns: 2 }, CoordEvent::GoalRestored, CoordEvent::Stuck(reason)]);
+    assert_eq!(b.coord.current_goal(), goal);
+    assert_eq!(b.coord.intent().mode, Mode::Stuck(reason));
+}

@@ -10,7 +10,10 @@ use crate::state::Wrench;
 pub enum AgentToWorld {
     Command(Command),
     /// The agent is leaving on purpose (it was told the run ended, or it is shutting down).
-    Leave { id: UavId, reason: String },
+    Leave {
+        id: UavId,
+        reason: String,
+    },
 }
 
 /// One tick's command from one agent.
@@ -68,17 +71,32 @@ mod tests {
         let zero = "0000000000000000";
         let half = "000000000000e03f";
         let expected = [
-            "01", "00", "03", "01",
+            "01",
+            "00",
+            "03",
+            "01",
             "280f0bb5a6494540", // thrust 42.5754
-            zero, "000000000000e0bf", zero,
-            "000000000000f83f", half, half,
-            "03", "020000", "01", "040000", "00", "01", // intent: Moving is variant 1
-            "02", "01",
+            zero,
+            "000000000000e0bf",
+            zero,
+            "000000000000f83f",
+            half,
+            half,
+            "03",
+            "020000",
+            "01",
+            "040000",
+            "00",
+            "01", // intent: Moving is variant 1
+            "02",
+            "01",
         ]
         .concat();
         assert_eq!(hex(&bytes), expected);
-        let stuck = Intent { mode: Mode::Stuck(StuckReason::TemporaryGoalOutOfRoom), ..Intent {
-            rank: 0, occupied: Cell::new(0, 0, 0), target: None, proposal: None, mode: Mode::Holding } };
+        let stuck = Intent {
+            mode: Mode::Stuck(StuckReason::TemporaryGoalOutOfRoom),
+            ..Intent { rank: 0, occupied: Cell::new(0, 0, 0), target: None, proposal: None, mode: Mode::Holding }
+        };
         // envelope, rank 0, occupied [0,0,0], no target, no proposal, Stuck (3) of TemporaryGoalOutOfRoom (1)
         assert_eq!(hex(&encode(&stuck)), ["01", "00", "000000", "00", "00", "03", "01"].concat());
         let leave = AgentToWorld::Leave { id: 1, reason: "bye".into() };

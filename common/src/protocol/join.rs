@@ -58,7 +58,12 @@ mod tests {
     #[test]
     fn hello_golden_bytes() {
         let bytes = encode(&Hello { protocol: 1, requested: Some(3) });
-        assert_eq!(hex(&bytes), "0101" /* envelope v1, protocol 1 */.to_owned() + "0103");
+        assert_eq!(
+            hex(&bytes),
+            "0101" /* envelope v1, protocol 1 */
+                .to_owned()
+                + "0103"
+        );
         assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "010100");
     }
 
@@ -83,23 +88,35 @@ mod tests {
         assert_eq!(
             hex(&bytes),
             concat!(
-                "01",                 // envelope version
-                "00",                 // Welcome
-                "02", "02",           // id, rank
-                "0c0c0c",             // room size
-                "000000000000f03f",   // cell = 1.0
-                "000200", "16140a",   // start [0,1,0], goal [11,10,5] (zigzag)
-                "5c8fc2f5285c1140",   // mass 4.34
-                "cba145b6f3fdb43f", "6f1283c0caa1b53f", "aa60545227a0c13f", // inertia
-                "295c8fc2f528d43f",   // arm 0.315
-                "c39a6fe93d3a4a3f",   // torque_coeff 8.004e-4
-                "333333333333d33f",   // radius 0.3
-                "00",                 // max_rotor_thrust None
-                "0000000000003940", "0000000000004440", "0000000000004940", "0000000000000440", // gains
-                "000000000000f03f", "0000000000000000", "0000000000000000", // heading e1
-                "00", "02", "000000000000f03f", "14", // policy: paper, max_wait 2, turn_time 1, stuck_after 20
-                "9a9999999999a93f",   // arrive_tol 0.05
-                "7b14ae47e17a843f",   // tick_period 0.01
+                "01", // envelope version
+                "00", // Welcome
+                "02",
+                "02",               // id, rank
+                "0c0c0c",           // room size
+                "000000000000f03f", // cell = 1.0
+                "000200",
+                "16140a",           // start [0,1,0], goal [11,10,5] (zigzag)
+                "5c8fc2f5285c1140", // mass 4.34
+                "cba145b6f3fdb43f",
+                "6f1283c0caa1b53f",
+                "aa60545227a0c13f", // inertia
+                "295c8fc2f528d43f", // arm 0.315
+                "c39a6fe93d3a4a3f", // torque_coeff 8.004e-4
+                "333333333333d33f", // radius 0.3
+                "00",               // max_rotor_thrust None
+                "0000000000003940",
+                "0000000000004440",
+                "0000000000004940",
+                "0000000000000440", // gains
+                "000000000000f03f",
+                "0000000000000000",
+                "0000000000000000", // heading e1
+                "00",
+                "02",
+                "000000000000f03f",
+                "14",               // policy: paper, max_wait 2, turn_time 1, stuck_after 20
+                "9a9999999999a93f", // arrive_tol 0.05
+                "7b14ae47e17a843f", // tick_period 0.01
             )
         );
         let refused = JoinReply::Refused { reason: "no".into() };

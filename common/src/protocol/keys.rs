@@ -19,9 +19,8 @@ pub struct RunId(String);
 
 impl RunId {
     pub fn new(id: &str) -> Result<Self, String> {
-        let ok = !id.is_empty()
-            && id.len() <= 64
-            && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        let ok =
+            !id.is_empty() && id.len() <= 64 && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
         if ok {
             Ok(RunId(id.to_owned()))
         } else {

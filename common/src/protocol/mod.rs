@@ -38,7 +38,9 @@ pub struct Envelope<T> {
 pub enum DecodeError {
     #[error("message of {len} bytes exceeds the {max}-byte limit")]
     Oversized { len: usize, max: usize },
-    #[error("peer speaks protocol version {got}, this build speaks {expected}: run binaries built from the same release")]
+    #[error(
+        "peer speaks protocol version {got}, this build speaks {expected}: run binaries built from the same release"
+    )]
     Version { got: u16, expected: u16 },
     #[error("bytes do not decode as a message: {0}")]
     Malformed(String),

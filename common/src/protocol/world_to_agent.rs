@@ -130,24 +130,58 @@ mod tests {
         let one = "000000000000f03f";
         let zero = "0000000000000000";
         let expected = [
-            "01",   // envelope version
-            "00",   // Observation
-            "01",   // id
-            "ac02", // tick 300
+            "01",               // envelope version
+            "00",               // Observation
+            "01",               // id
+            "ac02",             // tick 300
             "0000000000000840", // time 3.0
-            half, half, half, zero, zero, zero,
-            one, zero, zero, zero, one, zero, zero, zero, one,
-            zero, zero, zero,
-            "01", "060400", // one obstacle [3,2,0]
-            "01", "04",     // one neighbour, id 4
-            "000000000000f83f", half, half, zero, zero, zero,
-            "01", "020000", // cell Some([1,0,0])
-            "01", "04", "020000", "00", "01", "040000", "00", // intent: rank 4, occupied, no target, proposal, Holding
+            half,
+            half,
+            half,
+            zero,
+            zero,
+            zero,
+            one,
+            zero,
+            zero,
+            zero,
+            one,
+            zero,
+            zero,
+            zero,
+            one,
+            zero,
+            zero,
+            zero,
+            "01",
+            "060400", // one obstacle [3,2,0]
+            "01",
+            "04", // one neighbour, id 4
+            "000000000000f83f",
+            half,
+            half,
+            zero,
+            zero,
+            zero,
+            "01",
+            "020000", // cell Some([1,0,0])
+            "01",
+            "04",
+            "020000",
+            "00",
+            "01",
+            "040000",
+            "00",   // intent: rank 4, occupied, no target, proposal, Holding
             "ab02", // intent_tick 299
         ]
         .concat();
         assert_eq!(hex(&bytes), expected);
         let end = WorldToAgent::End(RunEnd { tick: 5, status: "success".into() });
-        assert_eq!(hex(&encode(&end)), "01010507" /* End, tick 5, 7 bytes */.to_owned() + "73756363657373");
+        assert_eq!(
+            hex(&encode(&end)),
+            "01010507" /* End, tick 5, 7 bytes */
+                .to_owned()
+                + "73756363657373"
+        );
     }
 }
