@@ -1,6 +1,7 @@
 //! The agent process: joins a run, then answers each observation of its UAV with a
 //! command until the world says the run is over or the world disappears.
 
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
@@ -8,10 +9,12 @@ use swarm_common::bus::{self, BusOptions};
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentConfig, AgentToWorld, Hello, JoinReply, WorldToAgent};
+use tokio::sync::mpsc;
 use tokio::time::Instant;
 use tracing::{info, warn};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
+use zenoh::Wait;
 
 use crate::onboard::Onboard;
 
@@ -94,14 +97,45 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
     };
     let id = config.id;
     info!(uav = id, start = %config.start, goal = %config.goal, "joined run {run}");
-    let mut onboard = Onboard::new(config);
+    let onboard = Mutex::new(Onboard::new(config));
 
-    let observations = session.declare_subscriber(run.obs(id)).await.map_err(anyhow::Error::from_boxed)?;
-    let commands = session
-        .declare_publisher(run.cmd(id))
-        .congestion_control(CongestionControl::Block)
-        .priority(Priority::RealTime)
-        .express(true)
+    let commands = Arc::new(
+        session
+            .declare_publisher(run.cmd(id))
+            .congestion_control(CongestionControl::Block)
+            .priority(Priority::RealTime)
+            .express(true)
+            .await
+            .map_err(anyhow::Error::from_boxed)?,
+    );
+    // Observations are answered inside zenoh's delivery callback: no hop through a channel
+    // and another thread, which is most of a tick's latency on a busy machine.
+    let (exit_tx, mut exits) = mpsc::unbounded_channel::<AgentExit>();
+    let publisher = commands.clone();
+    let mut rejected = 0u64;
+    let _observations = session
+        .declare_subscriber(run.obs(id))
+        .callback_mut(move |sample| match protocol::decode::<WorldToAgent>(&sample.payload().to_bytes()) {
+            Ok(WorldToAgent::Observation(obs)) if obs.id == id => {
+                let command = onboard.lock().expect("onboard lock").on_observation(&obs);
+                if let Err(e) = publisher.put(protocol::encode(&AgentToWorld::Command(command))).wait() {
+                    warn!(uav = id, "could not publish a command: {e}");
+                }
+            }
+            Ok(WorldToAgent::Observation(obs)) => {
+                rejected += 1;
+                warn!(uav = id, other = obs.id, "dropped an observation addressed to another UAV");
+            }
+            Ok(WorldToAgent::End(end)) => {
+                let _ = exit_tx.send(AgentExit::RunEnded(end.status));
+            }
+            Err(e) => {
+                rejected += 1;
+                if rejected.is_power_of_two() {
+                    warn!(uav = id, rejected, "dropped an observation: {e}");
+                }
+            }
+        })
         .await
         .map_err(anyhow::Error::from_boxed)?;
     let world = session
@@ -113,30 +147,10 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
     // Declared last: when the world sees this token, the subscription above is in place.
     let _alive = session.liveliness().declare_token(run.uav_alive(id)).await.map_err(anyhow::Error::from_boxed)?;
 
-    let mut rejected = 0u64;
     let mut stop = std::pin::pin!(shutdown_signal());
     let exit = loop {
         tokio::select! {
-            sample = observations.recv_async() => {
-                let Ok(sample) = sample else { break AgentExit::WorldLost };
-                match protocol::decode::<WorldToAgent>(&sample.payload().to_bytes()) {
-                    Ok(WorldToAgent::Observation(obs)) if obs.id == id => {
-                        let command = onboard.on_observation(&obs);
-                        commands.put(protocol::encode(&AgentToWorld::Command(command))).await.map_err(anyhow::Error::from_boxed)?;
-                    }
-                    Ok(WorldToAgent::Observation(obs)) => {
-                        rejected += 1;
-                        warn!(uav = id, other = obs.id, "dropped an observation addressed to another UAV");
-                    }
-                    Ok(WorldToAgent::End(end)) => break AgentExit::RunEnded(end.status),
-                    Err(e) => {
-                        rejected += 1;
-                        if rejected.is_power_of_two() {
-                            warn!(uav = id, rejected, "dropped an observation: {e}");
-                        }
-                    }
-                }
-            }
+            exit = exits.recv() => break exit.unwrap_or(AgentExit::WorldLost),
             sample = world.recv_async() => match sample {
                 Ok(s) if s.kind() == SampleKind::Delete => break AgentExit::WorldLost,
                 Ok(_) => {}

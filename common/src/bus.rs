@@ -39,6 +39,9 @@ fn base(opts: &BusOptions) -> Result<(Config, bool)> {
             let mut config = Config::default();
             set(&mut config, "scouting/multicast/enabled", "false")?;
             set(&mut config, "scouting/gossip/enabled", "false")?;
+            // With scouting off there is nobody to wait for: zenoh's default 500 ms scouting
+            // delay would only make `open` slow.
+            set(&mut config, "scouting/delay", "0")?;
             Ok((config, false))
         }
     }
@@ -84,6 +87,9 @@ pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Conf
         set(&mut config, "connect/endpoints", &endpoint_list(endpoint)?)?;
     }
     set(&mut config, "connect/timeout_ms", &connect_timeout.as_millis().to_string())?;
+    // An agent started together with its world retries quickly: the default first retry
+    // after 1 s would dominate a run's start-up.
+    set(&mut config, "connect/retry", "{ period_init_ms: 50, period_max_ms: 1000, period_increase_factor: 2 }")?;
     Ok(config)
 }
 

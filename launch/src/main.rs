@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 use swarm_agent::cli::AgentArgs;
 use swarm_world::cli::WorldArgs;
 
+mod bench;
 mod children;
 mod report;
 mod router;
@@ -34,6 +35,11 @@ enum Command {
     Agent(AgentArgs),
     /// Run a bare zenoh router that worlds and agents of several runs or machines share.
     Router(router::RouterArgs),
+    /// Measure the tick round trip beside a bare zenoh loop, start-up, memory and the paper run.
+    Bench(bench::BenchArgs),
+    /// One echo process of `launch bench`'s bare loop.
+    #[command(hide = true)]
+    BenchEcho(bench::EchoArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +53,14 @@ fn main() -> ExitCode {
         },
         Command::World(args) => swarm_world::cli::main_with(args),
         Command::Agent(args) => swarm_agent::cli::main_with(args),
+        Command::Bench(args) => match bench::run(args) {
+            Ok(code) => code,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                2
+            }
+        },
+        Command::BenchEcho(args) => bench::echo(args),
         Command::Router(args) => match router::run(args) {
             Ok(code) => code,
             Err(e) => {

@@ -145,6 +145,17 @@ pub fn run(args: RunArgs) -> Result<i32> {
         if let Some(status) = world.child.try_wait()? {
             break status;
         }
+        // An agent that fails before the run ends (bad endpoint, refused join) would leave
+        // the world waiting for it: stop and say which one and why.
+        for (i, agent) in agents.iter_mut().enumerate() {
+            if let Some(status) = agent.child.try_wait()? {
+                if !status.success() {
+                    world.terminate();
+                    let _ = world.wait_timeout(Duration::from_secs(5));
+                    bail!("agent {i} exited early ({status}); its log ends:\n{}", log_tail(&logs.join(format!("agent-{i}.log"))));
+                }
+            }
+        }
         std::thread::sleep(Duration::from_millis(20));
     };
     let _ = reader.join();
@@ -161,9 +172,10 @@ pub fn run(args: RunArgs) -> Result<i32> {
     let summary = match summary {
         Some(s) if world_status.code() != Some(2) => s,
         _ => {
-            let log = std::fs::read_to_string(logs.join("world.log")).unwrap_or_default();
-            let tail: Vec<&str> = log.lines().rev().take(8).collect::<Vec<_>>().into_iter().rev().collect();
-            bail!("the world process failed ({world_status}) without a summary; its log ends:\n{}", tail.join("\n"));
+            bail!(
+                "the world process failed ({world_status}) without a summary; its log ends:\n{}",
+                log_tail(&logs.join("world.log"))
+            );
         }
     };
     if args.json {
@@ -174,6 +186,13 @@ pub fn run(args: RunArgs) -> Result<i32> {
         print!("{}", report::render(&summary, started.elapsed().as_secs_f64()));
     }
     Ok(if summary.status == Status::Success { 0 } else { 1 })
+}
+
+/// The last lines of a child's log, for error messages.
+fn log_tail(path: &std::path::Path) -> String {
+    let log = std::fs::read_to_string(path).unwrap_or_default();
+    let lines: Vec<&str> = log.lines().collect();
+    lines[lines.len().saturating_sub(8)..].join("\n")
 }
 
 /// A progress bar on an interactive terminal, a plain line every few seconds otherwise.

@@ -16,37 +16,40 @@ use swarm_common::params::VehicleParams;
 use swarm_common::state::{RigidBodyState, Wrench};
 use swarm_common::GRAVITY;
 
-/// Mass and inertia of one vehicle, with J⁻¹ computed once so the integrator's hot loop does not
-/// invert anything.
+/// Mass and inertia of one vehicle. The body axes b1, b2, b3 are principal axes (the vehicle
+/// parameters give J as three principal moments), so J and J⁻¹ are diagonal and stored as their
+/// diagonals: Euler's equations then cost a few products, and nothing is inverted in the hot loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyParams {
     /// Mass m [kg], > 0.
     pub mass: f64,
-    /// Inertia J about the centre of mass, body frame [kg·m²], symmetric positive definite.
-    pub inertia: Matrix3<f64>,
-    /// J⁻¹ [1/(kg·m²)].
-    pub inertia_inv: Matrix3<f64>,
+    /// Principal moments of inertia, J = diag(inertia) [kg·m²], each > 0.
+    pub inertia: Vector3<f64>,
+    /// Diagonal of J⁻¹ [1/(kg·m²)].
+    pub inertia_inv: Vector3<f64>,
 }
 
 impl BodyParams {
     /// The body of `vehicle`. Needs `mass > 0` and each principal inertia > 0 (the scenario
     /// validation guarantees both).
     pub fn new(vehicle: &VehicleParams) -> Self {
-        Self {
-            mass: vehicle.mass,
-            inertia: vehicle.inertia_matrix(),
-            inertia_inv: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia.map(|j| 1.0 / j))),
-        }
+        let inertia = Vector3::from(vehicle.inertia);
+        Self { mass: vehicle.mass, inertia, inertia_inv: inertia.map(|j| 1.0 / j) }
+    }
+
+    /// The inertia matrix J [kg·m²].
+    pub fn inertia_matrix(&self) -> Matrix3<f64> {
+        Matrix3::from_diagonal(&self.inertia)
     }
 
     /// Rotational kinetic energy ½ Ωᵀ J Ω [J] of `state`: conserved when the moment is zero.
     pub fn rotational_energy(&self, state: &RigidBodyState) -> f64 {
-        0.5 * state.omega.dot(&(self.inertia * state.omega))
+        0.5 * state.omega.dot(&self.inertia.component_mul(&state.omega))
     }
 
     /// Angular momentum R J Ω [kg·m²/s] in the world frame: conserved when the moment is zero.
     pub fn angular_momentum(&self, state: &RigidBodyState) -> Vector3<f64> {
-        state.r * (self.inertia * state.omega)
+        state.r * self.inertia.component_mul(&state.omega)
     }
 }
 
@@ -63,7 +66,7 @@ pub fn linear_acceleration(b3: &Vector3<f64>, thrust: f64, body: &BodyParams) ->
 /// moment `moment` [N·m].
 #[inline]
 pub fn angular_acceleration(omega: &Vector3<f64>, moment: &Vector3<f64>, body: &BodyParams) -> Vector3<f64> {
-    body.inertia_inv * (moment - omega.cross(&(body.inertia * omega)))
+    (moment - omega.cross(&body.inertia.component_mul(omega))).component_mul(&body.inertia_inv)
 }
 
 /// Both accelerations of `state` under `wrench`: (v̇ [m/s²], Ω̇ [rad/s²]).
@@ -82,9 +85,10 @@ mod tests {
     }
 
     #[test]
-    fn inverse_inertia_is_the_inverse() {
+    fn inertia_is_the_vehicles_and_its_inverse_is_the_inverse() {
         let b = body();
-        assert!((b.inertia * b.inertia_inv - Matrix3::identity()).norm() < 1e-15);
+        assert_eq!(b.inertia_matrix(), VehicleParams::default().inertia_matrix());
+        assert!((b.inertia_matrix() * Matrix3::from_diagonal(&b.inertia_inv) - Matrix3::identity()).norm() < 1e-15);
     }
 
     #[test]
@@ -115,8 +119,9 @@ mod tests {
         let omega = Vector3::new(1.3, -0.4, 2.2);
         let alpha = angular_acceleration(&omega, &Vector3::zeros(), &b);
         assert!(alpha.norm() > 1e-2, "the asymmetric body does precess: {alpha}");
-        assert!(omega.dot(&(b.inertia * alpha)).abs() < 1e-15);
-        assert!((b.inertia * omega).dot(&(b.inertia * alpha)).abs() < 1e-15);
+        let j = b.inertia_matrix();
+        assert!(omega.dot(&(j * alpha)).abs() < 1e-15);
+        assert!((j * omega).dot(&(j * alpha)).abs() < 1e-15);
     }
 
     #[test]

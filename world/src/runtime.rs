@@ -140,26 +140,27 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     });
 
     // Commands from every agent, checked before they reach the simulation.
-    let commands = session.declare_subscriber(run.cmd_all()).await.map_err(anyhow::Error::from_boxed)?;
+    // Commands from every agent, checked in zenoh's delivery callback before they reach the
+    // clock loop (one hop, no extra task).
     let cmd_run = run.clone();
     let cmd_events = events_tx.clone();
-    tokio::spawn(async move {
-        while let Ok(sample) = commands.recv_async().await {
+    let _commands = session
+        .declare_subscriber(run.cmd_all())
+        .callback(move |sample| {
             let key_id = cmd_run.uav_of_key(sample.key_expr().as_str());
             let event = match (protocol::decode::<AgentToWorld>(&sample.payload().to_bytes()), key_id) {
                 (Ok(AgentToWorld::Command(c)), Some(id)) if c.id == id && (id as usize) < n => BusEvent::Command(c),
                 (Ok(AgentToWorld::Command(_)), _) => BusEvent::Rejected("id_mismatch"),
                 (Ok(AgentToWorld::Leave { id, reason }), _) => {
                     info!(uav = id, %reason, "agent left");
-                    continue;
+                    return;
                 }
                 (Err(e), _) => BusEvent::Rejected(e.reason()),
             };
-            if cmd_events.send(event).is_err() {
-                break;
-            }
-        }
-    });
+            let _ = cmd_events.send(event);
+        })
+        .await
+        .map_err(anyhow::Error::from_boxed)?;
 
     let mut publishers = Vec::with_capacity(n);
     for id in 0..n as UavId {
@@ -355,6 +356,15 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         let end = WorldToAgent::End(RunEnd { tick: sim.tick(), status: ending.status.as_str().into() });
         if let Err(e) = publisher.put(protocol::encode(&end)).await {
             warn!(uav = id, "could not tell the agent the run ended: {e}");
+        }
+    }
+    // Let the agents leave before the session closes, so their goodbyes find a subscriber.
+    let leave_deadline = tokio::time::Instant::now() + Duration::from_secs(2);
+    while registry.lock().expect("registry lock").alive_count() > 0 {
+        match tokio::time::timeout_at(leave_deadline, events.recv()).await {
+            Ok(Some(BusEvent::Liveliness { id, alive })) => registry.lock().expect("registry lock").liveliness(id, alive),
+            Ok(Some(_)) => {}
+            Ok(None) | Err(_) => break,
         }
     }
     trajectory.finish()?;

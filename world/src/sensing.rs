@@ -53,9 +53,15 @@ impl Sensing {
     /// (an [`Occupancy`], or the faster [`ObstacleColumns`] built from it).
     /// A UAV with a non-finite position perceives nothing and is seen by no one.
     pub fn perceive(&self, positions: &[Vector3<f64>], obstacles: &impl ObstacleLookup) -> Vec<Perception> {
+        // One scratch list grows once; each UAV's list is then allocated at its final length.
+        let mut scratch = Vec::new();
         let mut perceptions: Vec<Perception> = positions
             .iter()
-            .map(|p| Perception { obstacles: self.obstacles_near(p, obstacles), neighbours: Vec::new() })
+            .map(|p| {
+                scratch.clear();
+                self.obstacles_near(p, obstacles, &mut scratch);
+                Perception { obstacles: scratch.clone(), neighbours: Vec::new() }
+            })
             .collect();
         NeighbourGrid::new(positions, self.range).for_each_pair_within(self.range, |a, b, _| {
             perceptions[a].neighbours.push(b);
@@ -67,17 +73,16 @@ impl Sensing {
         perceptions
     }
 
-    /// The obstacle cells seen from `position`, in ascending order. Walks the (x, y) columns of
-    /// cells whose centre can be in range and, in each, only the z layers the sensing ball
-    /// reaches there (or, for a lookup that visits obstacle cells only, the ball's whole z range:
-    /// the square root per column would cost more than the few extra candidates). The bounds are
-    /// widened by a hair (1e-9 of a cell, far above the rounding of the arithmetic within 10⁶
-    /// cells of the origin) and every candidate is confirmed with [`Sensing::sees`], so the
-    /// result is exactly the definition.
-    fn obstacles_near<O: ObstacleLookup>(&self, position: &Vector3<f64>, obstacles: &O) -> Vec<Cell> {
-        let mut seen = Vec::new();
+    /// Appends the obstacle cells seen from `position` to `seen`, in ascending order. Walks the
+    /// (x, y) columns of cells whose centre can be in range (the disc the ball casts on the floor)
+    /// and, in each, only the z layers the ball reaches there (or, for a lookup that visits
+    /// obstacle cells only, the ball's whole z range: a square root per column would cost more
+    /// than the few extra candidates). The bounds are widened by a hair (1e-9 of a cell, far above
+    /// the rounding of the arithmetic within 10⁶ cells of the origin) and every candidate is
+    /// confirmed with [`Sensing::sees`], so the result is exactly the definition.
+    fn obstacles_near<O: ObstacleLookup>(&self, position: &Vector3<f64>, obstacles: &O, seen: &mut Vec<Cell>) {
         if !position.iter().all(|c| c.is_finite()) {
-            return seen;
+            return;
         }
         let room = obstacles.room();
         let cell = room.cell;
@@ -97,27 +102,28 @@ impl Sensing {
         let ball_layers = span(position.z - r, position.z + r, room.size[2]);
         for i in span(position.x - r, position.x + r, room.size[0]) {
             let dx = (i as f64 + 0.5) * cell - position.x;
-            for j in span(position.y - r, position.y + r, room.size[1]) {
-                let dy = (j as f64 + 0.5) * cell - position.y;
-                let rest = r * r - dx * dx - dy * dy + slack;
-                if rest < 0.0 {
-                    continue;
-                }
+            let rest_x = r * r - dx * dx + slack;
+            if rest_x < 0.0 {
+                continue;
+            }
+            let half_width = rest_x.sqrt();
+            for j in span(position.y - half_width, position.y + half_width, room.size[1]) {
                 let layers = if O::VISITS_ONLY_BLOCKED {
                     ball_layers.clone()
                 } else {
-                    let half_height = rest.sqrt();
+                    let dy = (j as f64 + 0.5) * cell - position.y;
+                    let half_height = (rest_x - dy * dy).max(0.0).sqrt();
                     span(position.z - half_height, position.z + half_height, room.size[2])
                 };
                 obstacles.for_each_blocked_in_column(i, j, layers, |k| {
-                    let c = Cell::new(i, j, k);
-                    if self.sees(position, &room.centre(c)) {
-                        seen.push(c);
+                    // Room::centre's own arithmetic, inlined (it sits in another crate).
+                    let centre = Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * cell;
+                    if self.sees(position, &centre) {
+                        seen.push(Cell::new(i, j, k));
                     }
                 });
             }
         }
-        seen
     }
 }
 
@@ -131,7 +137,7 @@ pub trait ObstacleLookup {
     fn room(&self) -> &Room;
 
     /// Calls `visit(k)` for every obstacle cell (i, j, k) with k in `layers`, in ascending k.
-    /// `i` and `j` are inside the room.
+    /// `i` and `j` are inside the room and `layers` lies within 0..nz.
     fn for_each_blocked_in_column(&self, i: i32, j: i32, layers: Range<i32>, visit: impl FnMut(i32));
 }
 
@@ -151,39 +157,31 @@ impl ObstacleLookup for Occupancy {
     }
 }
 
-/// The obstacle cells of an [`Occupancy`] listed column by column: for each (x, y) column, the
-/// ascending z layers that are blocked. Built once for obstacles that do not change (the world's
-/// ground truth); sensing then touches only obstacle cells, never free ones.
+/// The obstacle cells of an [`Occupancy`] as one bit mask per (x, y) column, bit k set when
+/// cell (i, j, k) is blocked. Built once for obstacles that do not change (the world's ground
+/// truth); sensing then finds a column's obstacle layers with a mask and a bit scan, without
+/// touching free cells or branching on each one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObstacleColumns {
     room: Room,
-    /// Column (i, j) holds `layers[starts[c]..starts[c + 1]]` with c = i + nx·j.
-    starts: Vec<u32>,
-    layers: Vec<i32>,
+    /// 64-bit words per column: ⌈nz / 64⌉.
+    words: usize,
+    /// Column (i, j) is `masks[(i + nx·j)·words ..][..words]`, layer k in bit k % 64 of word k / 64.
+    masks: Vec<u64>,
 }
 
 impl ObstacleColumns {
     /// Indexes the obstacle cells of `obstacles` (one pass over the room).
     pub fn new(obstacles: &Occupancy) -> Self {
         let room = *obstacles.room();
-        let nx = room.size[0] as usize;
-        let column = |c: Cell| c.0[0] as usize + nx * c.0[1] as usize;
-        let mut starts = vec![0u32; nx * room.size[1] as usize + 1];
+        let [nx, ny, nz] = room.size.map(|n| n as usize);
+        let words = nz.div_ceil(64);
+        let mut masks = vec![0u64; nx * ny * words];
         for c in obstacles.blocked_cells() {
-            starts[column(c) + 1] += 1;
+            let [i, j, k] = c.0.map(|v| v as usize);
+            masks[(i + nx * j) * words + k / 64] |= 1 << (k % 64);
         }
-        for n in 1..starts.len() {
-            starts[n] += starts[n - 1];
-        }
-        let mut fill = starts.clone();
-        let mut layers = vec![0; *starts.last().unwrap_or(&0) as usize];
-        // `blocked_cells` runs with z slowest, so each column receives its layers in ascending order.
-        for c in obstacles.blocked_cells() {
-            let slot = &mut fill[column(c)];
-            layers[*slot as usize] = c.0[2];
-            *slot += 1;
-        }
-        Self { room, starts, layers }
+        Self { room, words, masks }
     }
 }
 
@@ -195,11 +193,23 @@ impl ObstacleLookup for ObstacleColumns {
     }
 
     fn for_each_blocked_in_column(&self, i: i32, j: i32, layers: Range<i32>, mut visit: impl FnMut(i32)) {
-        let c = i as usize + self.room.size[0] as usize * j as usize;
-        let column = &self.layers[self.starts[c] as usize..self.starts[c + 1] as usize];
-        let first = column.partition_point(|&k| k < layers.start);
-        for &k in column[first..].iter().take_while(|&&k| k < layers.end) {
-            visit(k);
+        if layers.is_empty() {
+            return;
+        }
+        let column = (i as usize + self.room.size[0] as usize * j as usize) * self.words;
+        let (lo, hi) = (layers.start as usize, layers.end as usize);
+        for word in lo / 64..=(hi - 1) / 64 {
+            let mut mask = self.masks[column + word];
+            let first = lo.saturating_sub(word * 64);
+            let end = hi - word * 64;
+            mask &= !0u64 << first;
+            if end < 64 {
+                mask &= (1u64 << end) - 1;
+            }
+            while mask != 0 {
+                visit((word * 64) as i32 + mask.trailing_zeros() as i32);
+                mask &= mask - 1;
+            }
         }
     }
 }
@@ -391,6 +401,26 @@ mod tests {
         assert_eq!(Sensing::new(3.0).perceive(&positions, &ObstacleColumns::new(&occ)), seen);
         let shorter = Sensing::new(3.0 - 1e-12).perceive(&positions, &occ);
         assert!(shorter[0].obstacles.is_empty() && shorter[0].neighbours.is_empty());
+    }
+
+    #[test]
+    fn obstacle_columns_taller_than_one_mask_word_match_brute_force() {
+        let room = Room { size: [3, 2, 140], cell: 0.5 };
+        let mut occ = Occupancy::empty(room);
+        for k in [0, 1, 62, 63, 64, 65, 100, 127, 128, 129, 139] {
+            occ.block(Cell::new(1, 1, k));
+            occ.block(Cell::new(2, 0, k));
+        }
+        let positions: Vec<Vector3<f64>> = (0..=285).map(|n| Vector3::new(0.8, 0.6, n as f64 * 0.25 - 0.4)).collect();
+        for range in [0.3, 1.3, 2.6] {
+            let expected = brute_force(&positions, &occ, range);
+            assert!(expected.iter().filter(|p| !p.obstacles.is_empty()).count() >= 5, "range {range}");
+            assert_eq!(
+                Sensing::new(range).perceive(&positions, &ObstacleColumns::new(&occ)),
+                expected,
+                "range {range}"
+            );
+        }
     }
 
     #[test]

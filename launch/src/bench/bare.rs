@@ -1,0 +1,192 @@
+//! The bare loop the project's tick is compared with: the bench process plays a world that
+//! does nothing but publish one frame per echo process and wait for every reply, tick after
+//! tick. It has the world's shape (a zenoh router session from [`bus::world_config`], one
+//! publisher per UAV, one subscriber on every reply, a 2-thread runtime, the same resend and
+//! deadline rules) and none of its work (no sensing, encoding, bookkeeping or physics).
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, bail, ensure, Context, Result};
+use swarm_common::bus::{self, BusOptions};
+use swarm_common::protocol::keys::RunId;
+use swarm_common::summary::Percentiles;
+
+use super::{free_loopback_endpoint, log_tail, wire};
+use crate::children::Proc;
+
+/// One bare loop's numbers.
+pub struct BareRun {
+    pub ticks: u64,
+    pub tick_rtt_us: Percentiles,
+    /// Frames published again because a reply had not come within 100 ms.
+    pub resends: u64,
+}
+
+/// As long as the world's default lockstep deadline: a tick missing a reply this long is a failure.
+const TICK_TIMEOUT: Duration = Duration::from_secs(2);
+/// As the world: a frame lost before a subscription propagated is published again.
+const RESEND_AFTER: Duration = Duration::from_millis(100);
+/// How long the echo processes have to start and declare their tokens.
+const READY_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// The echo processes and their logs.
+struct Echoes {
+    procs: Vec<Proc>,
+    logs: Vec<PathBuf>,
+}
+
+impl Echoes {
+    /// The first echo that has exited, with its log's tail.
+    fn exited(&mut self) -> Result<()> {
+        for (i, p) in self.procs.iter_mut().enumerate() {
+            if let Some(status) = p.child.try_wait()? {
+                bail!("echo {i} exited early ({status}); its log ends:\n{}", log_tail(&self.logs[i]));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Runs `ticks` ticks of the bare loop with `n` echo processes; logs go to `dir/logs`.
+pub fn run(exe: &Path, n: usize, ticks: u64, dir: &Path) -> Result<BareRun> {
+    let logs = dir.join("logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+    let run = RunId::new(&format!("bare-{}-{n}", std::process::id())).expect("a valid run id");
+    // Sized like the world process's runtime (world/src/cli.rs).
+    let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let mut echoes = Echoes { procs: Vec::with_capacity(n), logs: Vec::with_capacity(n) };
+    let measured = runtime.block_on(bare_world(exe, &run, n, ticks, &logs, &mut echoes))?;
+    for (i, echo) in echoes.procs.iter_mut().enumerate() {
+        match echo.wait_timeout(Duration::from_millis(100))? {
+            Some(status) if status.success() => {}
+            Some(status) => bail!("echo {i} failed ({status}); its log ends:\n{}", log_tail(&echoes.logs[i])),
+            None => bail!("echo {i} did not exit after the end frame; its log ends:\n{}", log_tail(&echoes.logs[i])),
+        }
+    }
+    Ok(measured)
+}
+
+async fn bare_world(
+    exe: &Path,
+    run: &RunId,
+    n: usize,
+    ticks: u64,
+    logs: &Path,
+    echoes: &mut Echoes,
+) -> Result<BareRun> {
+    let endpoint = free_loopback_endpoint()?;
+    let mut config = bus::world_config(&BusOptions { endpoint: Some(endpoint.clone()), ..BusOptions::default() })?;
+    config.insert_json5("qos/publication", wire::QOS_OVERWRITE).map_err(|e| anyhow!("zenoh QoS overwrite: {e}"))?;
+    let session = bus::open(config, "bench world").await?;
+    let replies = session.declare_subscriber(wire::cmd_all(run)).await.map_err(anyhow::Error::from_boxed)?;
+    let alive = session
+        .liveliness()
+        .declare_subscriber(wire::alive_all(run))
+        .history(true)
+        .await
+        .map_err(anyhow::Error::from_boxed)?;
+    let mut publishers = Vec::with_capacity(n);
+    for id in 0..n as u32 {
+        let publisher = session.declare_publisher(wire::obs_key(run, id)).await.map_err(anyhow::Error::from_boxed)?;
+        let qos = format!("{:?} {:?}", publisher.congestion_control(), publisher.priority());
+        ensure!(
+            qos == wire::EXPECTED_QOS,
+            "the bench publisher's QoS is {qos}, not the project's {}",
+            wire::EXPECTED_QOS
+        );
+        publishers.push(publisher);
+    }
+
+    let reply_bytes = wire::command_len().to_string();
+    for i in 0..n {
+        let args: Vec<String> = vec![
+            "bench-echo".into(),
+            "--run".into(),
+            run.to_string(),
+            "--endpoint".into(),
+            endpoint.clone(),
+            "--id".into(),
+            i.to_string(),
+            "--reply-bytes".into(),
+            reply_bytes.clone(),
+        ];
+        let log = logs.join(format!("echo-{i}.log"));
+        echoes.procs.push(Proc::spawn(&format!("echo {i}"), exe, &args, &log, false)?);
+        echoes.logs.push(log);
+    }
+
+    // Ready when every echo's token is seen; a token is declared after its subscriber, and
+    // one that vanishes later shows up as a missing reply, not here.
+    let ready_by = Instant::now() + READY_TIMEOUT;
+    let mut ready = HashSet::new();
+    while ready.len() < n {
+        tokio::select! {
+            sample = alive.recv_async() => {
+                let sample = sample.map_err(|e| anyhow!("the liveliness subscriber closed: {e}"))?;
+                ready.insert(sample.key_expr().as_str().to_owned());
+            }
+            _ = tokio::time::sleep(Duration::from_millis(100)) => {
+                echoes.exited()?;
+                ensure!(Instant::now() < ready_by, "only {} of {n} echo processes were ready within {READY_TIMEOUT:?}", ready.len());
+            }
+        }
+    }
+
+    let obs_len = wire::observation_len();
+    let mut rtts = Vec::with_capacity(ticks as usize);
+    let mut resends = 0u64;
+    for tick in 0..ticks {
+        let published = Instant::now();
+        for (id, publisher) in publishers.iter().enumerate() {
+            publisher.put(wire::frame(tick, id as u32, obs_len)).await.map_err(anyhow::Error::from_boxed)?;
+        }
+        let mut answered = vec![false; n];
+        let mut pending = n;
+        let deadline = tokio::time::Instant::now() + TICK_TIMEOUT;
+        let mut resend = tokio::time::interval_at(tokio::time::Instant::now() + RESEND_AFTER, RESEND_AFTER);
+        while pending > 0 {
+            tokio::select! {
+                sample = replies.recv_async() => {
+                    let sample = sample.map_err(|e| anyhow!("the reply subscriber closed: {e}"))?;
+                    // Anything else is a late reply to a frame published twice.
+                    if let Some((t, id)) = wire::parse(&sample.payload().to_bytes()) {
+                        if t == tick && answered.get(id as usize) == Some(&false) {
+                            answered[id as usize] = true;
+                            pending -= 1;
+                        }
+                    }
+                }
+                _ = resend.tick() => {
+                    for id in (0..n).filter(|&i| !answered[i]) {
+                        resends += 1;
+                        publishers[id].put(wire::frame(tick, id as u32, obs_len)).await.map_err(anyhow::Error::from_boxed)?;
+                    }
+                }
+                _ = tokio::time::sleep_until(deadline) => {
+                    echoes.exited()?;
+                    let missing: Vec<usize> = (0..n).filter(|&i| !answered[i]).collect();
+                    bail!(
+                        "echo processes {missing:?} did not answer tick {tick} within {TICK_TIMEOUT:?}; echo {} log ends:\n{}",
+                        missing[0],
+                        log_tail(&echoes.logs[missing[0]])
+                    );
+                }
+            }
+        }
+        rtts.push(published.elapsed().as_secs_f64() * 1e6);
+    }
+
+    for publisher in &publishers {
+        publisher.put(Vec::<u8>::new()).await.map_err(anyhow::Error::from_boxed)?;
+    }
+    // The session stays open until the echoes are gone, so that no end frame is dropped
+    // with it; [`run`] then checks how they exited.
+    let gone_by = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < gone_by && echoes.procs.iter_mut().any(|p| matches!(p.child.try_wait(), Ok(None))) {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    session.close().await.map_err(anyhow::Error::from_boxed)?;
+    Ok(BareRun { ticks, tick_rtt_us: Percentiles::of(&mut rtts), resends })
+}

@@ -1,0 +1,172 @@
+//! What `launch bench` prints and writes: a Markdown table (stdout and `bench.md`), every
+//! number as JSON (`bench.json`), and a verdict on each of the issue's targets. The targets
+//! are reported, never asserted: a busy machine makes a slow run, not a broken build.
+
+use std::fmt::Write;
+
+use serde_json::{json, Value};
+use swarm_common::summary::{Percentiles, Summary};
+
+use super::bare::BareRun;
+use super::project::ProjectRun;
+
+/// The project's tick may cost at most this many times the bare loop's (p50 and p99).
+pub const MAX_RATIO: f64 = 1.5;
+/// Start-up (launch to first tick) of this many agents …
+pub const STARTUP_AGENTS: usize = 5;
+/// … must take less than this [s].
+pub const MAX_STARTUP_S: f64 = 1.0;
+/// The paper scenario in lockstep must finish within this wall time after start-up [s].
+pub const MAX_PAPER_WALL_S: f64 = 3.0;
+
+/// One fleet size: the project's run and the bare loop beside it.
+pub struct Fleet {
+    pub agents: usize,
+    pub project: ProjectRun,
+    pub bare: BareRun,
+}
+
+impl Fleet {
+    fn ratio(&self) -> Percentiles {
+        let (p, b) = (self.project.summary.tick_rtt_us, self.bare.tick_rtt_us);
+        Percentiles { p50: p.p50 / b.p50, p99: p.p99 / b.p99 }
+    }
+
+    fn ratio_met(&self) -> bool {
+        let r = self.ratio();
+        r.p50 <= MAX_RATIO && r.p99 <= MAX_RATIO
+    }
+
+    /// (max, mean) of the agents' peak RSS [MiB].
+    fn agent_rss(&self) -> (f64, f64) {
+        let each = &self.project.agent_rss_mib;
+        let max = each.iter().copied().fold(0.0, f64::max);
+        (max, each.iter().sum::<f64>() / each.len().max(1) as f64)
+    }
+}
+
+pub struct Report {
+    pub ticks_requested: u64,
+    pub observation_bytes: usize,
+    pub command_bytes: usize,
+    pub fleets: Vec<Fleet>,
+    pub paper: Summary,
+}
+
+impl Report {
+    fn startup(&self) -> Option<f64> {
+        self.fleets.iter().find(|f| f.agents == STARTUP_AGENTS).map(|f| f.project.summary.startup_s)
+    }
+
+    pub fn markdown(&self) -> String {
+        let mut out = String::new();
+        let cpus = std::thread::available_parallelism().map_or(0, |n| n.get());
+        let _ = writeln!(
+            out,
+            "Lockstep tick round trip [µs] (world publishes every observation → every command back), beside a bare \
+             zenoh publish-and-reply loop of the same shape ({} B frames out, {} B back) in the same run; {cpus} CPUs.\n",
+            self.observation_bytes, self.command_bytes
+        );
+        let _ = writeln!(
+            out,
+            "| agents | ticks | project p50 | project p99 | bare p50 | bare p99 | ratio p50 | ratio p99 | startup [s] \
+             | agent RSS max / mean [MiB] |"
+        );
+        let _ = writeln!(out, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+        for f in &self.fleets {
+            let (p, b, r) = (f.project.summary.tick_rtt_us, f.bare.tick_rtt_us, f.ratio());
+            let (rss_max, rss_mean) = f.agent_rss();
+            let _ =
+                writeln!(
+                out,
+                "| {} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} | {:.2} | {:.2} | {rss_max:.1} / {rss_mean:.1} |",
+                f.agents, f.project.summary.ticks, p.p50, p.p99, b.p50, b.p99, r.p50, r.p99, f.project.summary.startup_s
+            );
+        }
+        let ends: Vec<String> = self
+            .fleets
+            .iter()
+            .map(|f| format!("{} agents: {} ({})", f.agents, f.project.summary.status, f.project.summary.reason))
+            .collect();
+        let _ = writeln!(out, "\nProject runs ended — {}.", ends.join("; "));
+        let p = &self.paper;
+        let _ = writeln!(
+            out,
+            "\nPaper scenario (`launch run`, lockstep, default rates): {}, {} ticks, {:.2} s simulated in {:.2} s wall \
+             after a {:.2} s start-up; tick p50 {:.0} µs / p99 {:.0} µs.",
+            p.status, p.ticks, p.sim_time_s, p.wall_time_s, p.startup_s, p.tick_rtt_us.p50, p.tick_rtt_us.p99
+        );
+        let verdict = |met: bool| if met { "met" } else { "missed" };
+        let ratios: Vec<String> = self
+            .fleets
+            .iter()
+            .map(|f| {
+                let r = f.ratio();
+                format!("{} agents {} ({:.2}× / {:.2}×)", f.agents, verdict(f.ratio_met()), r.p50, r.p99)
+            })
+            .collect();
+        let _ = writeln!(out, "\nTargets:");
+        let _ = writeln!(out, "- tick ≤ {MAX_RATIO}× the bare loop, p50 and p99: {}", ratios.join(", "));
+        let _ = writeln!(
+            out,
+            "- start-up of {STARTUP_AGENTS} agents < {MAX_STARTUP_S} s: {}",
+            self.startup().map_or("not measured".into(), |s| format!("{} ({s:.2} s)", verdict(s < MAX_STARTUP_S)))
+        );
+        let _ = writeln!(
+            out,
+            "- paper scenario wall time < {MAX_PAPER_WALL_S} s: {} ({:.2} s)",
+            verdict(p.wall_time_s < MAX_PAPER_WALL_S),
+            p.wall_time_s
+        );
+        out
+    }
+
+    pub fn json(&self) -> Value {
+        let pct = |p: Percentiles| json!({ "p50": p.p50, "p99": p.p99 });
+        let run = |s: &Summary| {
+            json!({
+                "status": s.status.as_str(),
+                "reason": s.reason,
+                "ticks": s.ticks,
+                "sim_time_s": s.sim_time_s,
+                "wall_time_s": s.wall_time_s,
+                "startup_s": s.startup_s,
+                "tick_rtt_us": pct(s.tick_rtt_us),
+                "late_commands": s.late_commands,
+            })
+        };
+        let fleets: Vec<Value> = self
+            .fleets
+            .iter()
+            .map(|f| {
+                let (max, mean) = f.agent_rss();
+                let mut project = run(&f.project.summary);
+                project["agent_rss_mib"] = json!({ "max": max, "mean": mean, "each": f.project.agent_rss_mib });
+                project["world_rss_mib"] = json!(f.project.world_rss_mib);
+                json!({
+                    "agents": f.agents,
+                    "project": project,
+                    "bare": { "ticks": f.bare.ticks, "tick_rtt_us": pct(f.bare.tick_rtt_us), "resends": f.bare.resends },
+                    "ratio": pct(f.ratio()),
+                    "ratio_met": f.ratio_met(),
+                })
+            })
+            .collect();
+        let mut paper = run(&self.paper);
+        paper["wall_time_met"] = json!(self.paper.wall_time_s < MAX_PAPER_WALL_S);
+        json!({
+            "ticks_requested": self.ticks_requested,
+            "cpus": std::thread::available_parallelism().map_or(0, |n| n.get()),
+            "frame_bytes": { "observation": self.observation_bytes, "command": self.command_bytes },
+            "targets": {
+                "max_ratio": MAX_RATIO,
+                "startup_agents": STARTUP_AGENTS,
+                "max_startup_s": MAX_STARTUP_S,
+                "max_paper_wall_s": MAX_PAPER_WALL_S,
+            },
+            "fleets": fleets,
+            "startup_met": self.startup().map(|s| s < MAX_STARTUP_S),
+            "paper": paper,
+        })
+    }
+}
