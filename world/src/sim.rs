@@ -19,6 +19,11 @@ use crate::fleet::Fleet;
 use crate::mixer::Actuation;
 use crate::sensing::Sensing;
 
+/// At arrival, the body's b3 axis must be within about 10° of vertical (cos 10° ≈ 0.985).
+const ARRIVAL_MIN_UPRIGHT: f64 = 0.985;
+/// At arrival, the body must turn slower than this [rad/s].
+const ARRIVAL_MAX_RATE: f64 = 0.1;
+
 /// One row of `trajectory.csv`: a UAV's state at a tick, what its rotors produced over the
 /// following interval, and its set-point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -284,7 +289,11 @@ impl WorldSim {
                 book.path.push(cell);
                 self.last_progress_time = time;
             }
-            if settled && cell == book.goal && book.arrival_time.is_none() {
+            // Arrival also asks for a hover: upright and not turning, so that a UAV that starts
+            // on its goal upside down (Lee 2010's recovery case) has not arrived until it has
+            // recovered.
+            let hovering = s.r[(2, 2)] > ARRIVAL_MIN_UPRIGHT && s.omega.norm() < ARRIVAL_MAX_RATE;
+            if settled && hovering && cell == book.goal && book.arrival_time.is_none() {
                 book.arrival_time = Some(time);
             }
         }
