@@ -152,7 +152,10 @@ pub fn run(args: RunArgs) -> Result<i32> {
                 if !status.success() {
                     world.terminate();
                     let _ = world.wait_timeout(Duration::from_secs(5));
-                    bail!("agent {i} exited early ({status}); its log ends:\n{}", log_tail(&logs.join(format!("agent-{i}.log"))));
+                    bail!(
+                        "agent {i} exited early ({status}); its log ends:\n{}",
+                        log_tail(&logs.join(format!("agent-{i}.log")))
+                    );
                 }
             }
         }

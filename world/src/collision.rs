@@ -50,7 +50,7 @@ pub enum Collision {
     Boundary { uav: usize, wall: Wall, penetration: f64 },
 }
 
-/// Every contact among UAV spheres of radius `radius` [m] at `positions` [m], the obstacle
+/// Every contact among UAV spheres of radius `radius` [m] (> 0) at `positions` [m], the obstacle
 /// cells of `obstacles` and its room's walls. Sorted: UAV pairs by (a, b), then obstacle
 /// contacts by (uav, cell), then boundary contacts by (uav, wall). Non-finite positions are
 /// skipped (the fleet reports them as faults).
@@ -88,8 +88,9 @@ fn obstacle_contacts(uav: usize, p: &Vector3<f64>, radius: f64, obstacles: &Occu
     let room = obstacles.room();
     let cell = room.cell;
     let span = |axis: usize| {
-        let first = ((p[axis] - radius) / cell).floor().max(0.0);
-        let last = ((p[axis] + radius) / cell).floor().min(room.size[axis] as f64 - 1.0);
+        // Widened by 1e-9 of a cell so that rounding cannot drop a box the sphere just reaches.
+        let first = ((p[axis] - radius) / cell - 1e-9).floor().max(0.0);
+        let last = ((p[axis] + radius) / cell + 1e-9).floor().min(room.size[axis] as f64 - 1.0);
         (first as i32)..=(last as i32)
     };
     for i in span(0) {
@@ -124,8 +125,11 @@ pub fn min_separation(positions: &[Vector3<f64>]) -> Option<f64> {
     if spread == 0.0 {
         return Some(0.0);
     }
-    // About one point per bucket when the points fill their bounding box.
-    let mut bucket = spread / (finite.len() as f64).cbrt();
+    // About one point per bucket when the points fill their bounding box, an axis along which
+    // they barely spread counting as one bucket thick.
+    let n = finite.len() as f64;
+    let volume: f64 = (hi - lo).iter().map(|e| e.max(spread / n.cbrt())).product();
+    let mut bucket = (volume / n).cbrt();
     loop {
         let mut closest = f64::INFINITY;
         NeighbourGrid::new(positions, bucket).for_each_pair_within(bucket, |_, _, d| closest = closest.min(d));

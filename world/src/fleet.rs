@@ -30,8 +30,7 @@ pub struct Fleet {
 impl Fleet {
     /// UAVs starting at `states`, all built like `vehicle`, all active.
     pub fn new(states: Vec<RigidBodyState>, vehicle: &VehicleParams) -> Self {
-        let n = states.len();
-        Self::with_vehicles(states.into_iter().zip(std::iter::repeat_n(vehicle, n)))
+        Self::with_vehicles(states.into_iter().zip(std::iter::repeat(vehicle)))
     }
 
     /// UAVs each with its own vehicle parameters, all active.

@@ -362,7 +362,9 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     let leave_deadline = tokio::time::Instant::now() + Duration::from_secs(2);
     while registry.lock().expect("registry lock").alive_count() > 0 {
         match tokio::time::timeout_at(leave_deadline, events.recv()).await {
-            Ok(Some(BusEvent::Liveliness { id, alive })) => registry.lock().expect("registry lock").liveliness(id, alive),
+            Ok(Some(BusEvent::Liveliness { id, alive })) => {
+                registry.lock().expect("registry lock").liveliness(id, alive)
+            }
             Ok(Some(_)) => {}
             Ok(None) | Err(_) => break,
         }

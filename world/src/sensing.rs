@@ -333,9 +333,10 @@ impl Hash for BucketKey {
 struct BucketHasher(u64);
 
 impl Hasher for BucketHasher {
+    /// Only [`BucketKey`] is hashed, through `write_u64`; this makes any other key work too.
     fn write(&mut self, bytes: &[u8]) {
         for &b in bytes {
-            self.0 = (self.0 << 8 | self.0 >> 56) ^ b as u64;
+            self.0 = self.0.rotate_left(8) ^ b as u64;
         }
     }
 

@@ -13,6 +13,7 @@ use swarm_common::bus::{self, BusOptions};
 use swarm_common::protocol::keys::RunId;
 use swarm_common::summary::Percentiles;
 
+use super::memory::wait_with_peak_rss;
 use super::{free_loopback_endpoint, log_tail, wire};
 use crate::children::Proc;
 
@@ -22,6 +23,8 @@ pub struct BareRun {
     pub tick_rtt_us: Percentiles,
     /// Frames published again because a reply had not come within 100 ms.
     pub resends: u64,
+    /// Peak resident memory of each echo process [MiB]: what a bare zenoh client costs.
+    pub echo_rss_mib: Vec<f64>,
 }
 
 /// As long as the world's default lockstep deadline: a tick missing a reply this long is a failure.
@@ -38,14 +41,27 @@ struct Echoes {
 }
 
 impl Echoes {
-    /// The first echo that has exited, with its log's tail.
-    fn exited(&mut self) -> Result<()> {
+    /// Fails, with its log's tail, when an echo has exited before its end frame.
+    fn check_running(&mut self) -> Result<()> {
         for (i, p) in self.procs.iter_mut().enumerate() {
             if let Some(status) = p.child.try_wait()? {
                 bail!("echo {i} exited early ({status}); its log ends:\n{}", log_tail(&self.logs[i]));
             }
         }
         Ok(())
+    }
+
+    /// Waits for every echo to exit after its end frame; their peak memory [MiB].
+    fn wait_all(&mut self) -> Result<Vec<f64>> {
+        let mut rss = Vec::with_capacity(self.procs.len());
+        for (i, p) in self.procs.iter_mut().enumerate() {
+            match wait_with_peak_rss(&mut p.child, Duration::from_secs(5))? {
+                Some((status, mib)) if status.success() => rss.push(mib),
+                Some((status, _)) => bail!("echo {i} failed ({status}); its log ends:\n{}", log_tail(&self.logs[i])),
+                None => bail!("echo {i} did not exit after the end frame; its log ends:\n{}", log_tail(&self.logs[i])),
+            }
+        }
+        Ok(rss)
     }
 }
 
@@ -57,15 +73,7 @@ pub fn run(exe: &Path, n: usize, ticks: u64, dir: &Path) -> Result<BareRun> {
     // Sized like the world process's runtime (world/src/cli.rs).
     let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     let mut echoes = Echoes { procs: Vec::with_capacity(n), logs: Vec::with_capacity(n) };
-    let measured = runtime.block_on(bare_world(exe, &run, n, ticks, &logs, &mut echoes))?;
-    for (i, echo) in echoes.procs.iter_mut().enumerate() {
-        match echo.wait_timeout(Duration::from_millis(100))? {
-            Some(status) if status.success() => {}
-            Some(status) => bail!("echo {i} failed ({status}); its log ends:\n{}", log_tail(&echoes.logs[i])),
-            None => bail!("echo {i} did not exit after the end frame; its log ends:\n{}", log_tail(&echoes.logs[i])),
-        }
-    }
-    Ok(measured)
+    runtime.block_on(bare_world(exe, &run, n, ticks, &logs, &mut echoes))
 }
 
 async fn bare_world(
@@ -128,7 +136,7 @@ async fn bare_world(
                 ready.insert(sample.key_expr().as_str().to_owned());
             }
             _ = tokio::time::sleep(Duration::from_millis(100)) => {
-                echoes.exited()?;
+                echoes.check_running()?;
                 ensure!(Instant::now() < ready_by, "only {} of {n} echo processes were ready within {READY_TIMEOUT:?}", ready.len());
             }
         }
@@ -165,7 +173,7 @@ async fn bare_world(
                     }
                 }
                 _ = tokio::time::sleep_until(deadline) => {
-                    echoes.exited()?;
+                    echoes.check_running()?;
                     let missing: Vec<usize> = (0..n).filter(|&i| !answered[i]).collect();
                     bail!(
                         "echo processes {missing:?} did not answer tick {tick} within {TICK_TIMEOUT:?}; echo {} log ends:\n{}",
@@ -181,12 +189,8 @@ async fn bare_world(
     for publisher in &publishers {
         publisher.put(Vec::<u8>::new()).await.map_err(anyhow::Error::from_boxed)?;
     }
-    // The session stays open until the echoes are gone, so that no end frame is dropped
-    // with it; [`run`] then checks how they exited.
-    let gone_by = Instant::now() + Duration::from_secs(5);
-    while Instant::now() < gone_by && echoes.procs.iter_mut().any(|p| matches!(p.child.try_wait(), Ok(None))) {
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
+    // The session stays open until the echoes are gone, so that no end frame is lost with it.
+    let echo_rss_mib = tokio::task::block_in_place(|| echoes.wait_all())?;
     session.close().await.map_err(anyhow::Error::from_boxed)?;
-    Ok(BareRun { ticks, tick_rtt_us: Percentiles::of(&mut rtts), resends })
+    Ok(BareRun { ticks, tick_rtt_us: Percentiles::of(&mut rtts), resends, echo_rss_mib })
 }

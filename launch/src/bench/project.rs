@@ -11,7 +11,7 @@ use swarm_common::params::SimParams;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::Summary;
 
-use super::memory::PeakRss;
+use super::memory::wait_with_peak_rss;
 use super::{free_loopback_endpoint, log_tail, unix_now};
 use crate::children::Proc;
 
@@ -75,29 +75,17 @@ pub fn run(exe: &Path, uavs: usize, ticks: u64, dir: &Path) -> Result<ProjectRun
     }
     let progress = forward_progress(&mut world, n);
 
-    let mut rss = PeakRss::new(agents.iter().chain([&world]).map(|p| p.child.id()).collect());
     // Generous: start-up, plus 20 ms a tick where a healthy run needs 1–2 ms.
-    let deadline = Instant::now() + Duration::from_secs(60) + Duration::from_millis(20) * ticks as u32;
-    let mut next_sample = Instant::now();
-    let world_status = loop {
-        if let Some(status) = world.child.try_wait()? {
-            break status;
-        }
-        if Instant::now() >= deadline {
-            bail!("the world of the {n}-agent run did not finish in time; its log ends:\n{}", log_tail(&world_log));
-        }
-        if Instant::now() >= next_sample {
-            rss.sample();
-            next_sample += Duration::from_millis(250);
-        }
-        std::thread::sleep(Duration::from_millis(20));
+    let timeout = Duration::from_secs(60) + Duration::from_millis(20) * ticks as u32;
+    let Some((world_status, world_rss_mib)) = wait_with_peak_rss(&mut world.child, timeout)? else {
+        bail!("the world of the {n}-agent run did not finish in time; its log ends:\n{}", log_tail(&world_log));
     };
-    rss.sample();
     let _ = progress.join();
+    let mut agent_rss_mib = Vec::with_capacity(n);
     for (i, agent) in agents.iter_mut().enumerate() {
-        match agent.wait_timeout(Duration::from_secs(5))? {
-            Some(status) if status.success() => {}
-            Some(status) => bail!("agent {i} failed ({status}); its log ends:\n{}", log_tail(&agent_logs[i])),
+        match wait_with_peak_rss(&mut agent.child, Duration::from_secs(5))? {
+            Some((status, mib)) if status.success() => agent_rss_mib.push(mib),
+            Some((status, _)) => bail!("agent {i} failed ({status}); its log ends:\n{}", log_tail(&agent_logs[i])),
             None => bail!("agent {i} did not exit after the run ended; its log ends:\n{}", log_tail(&agent_logs[i])),
         }
     }
@@ -107,9 +95,7 @@ pub fn run(exe: &Path, uavs: usize, ticks: u64, dir: &Path) -> Result<ProjectRun
     let Some(summary) = summary.filter(|_| world_status.code() != Some(2)) else {
         bail!("the world failed ({world_status}) without a summary; its log ends:\n{}", log_tail(&world_log));
     };
-    let mut mib = rss.mib();
-    let world_rss_mib = mib.pop().unwrap_or_default();
-    Ok(ProjectRun { summary, agent_rss_mib: mib, world_rss_mib })
+    Ok(ProjectRun { summary, agent_rss_mib, world_rss_mib })
 }
 
 /// Drains the world's progress lines (its stdout), echoing one to stderr every few seconds.

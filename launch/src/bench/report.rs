@@ -36,13 +36,12 @@ impl Fleet {
         let r = self.ratio();
         r.p50 <= MAX_RATIO && r.p99 <= MAX_RATIO
     }
+}
 
-    /// (max, mean) of the agents' peak RSS [MiB].
-    fn agent_rss(&self) -> (f64, f64) {
-        let each = &self.project.agent_rss_mib;
-        let max = each.iter().copied().fold(0.0, f64::max);
-        (max, each.iter().sum::<f64>() / each.len().max(1) as f64)
-    }
+/// (max, mean) of per-process peak memory figures [MiB].
+fn max_mean(mib: &[f64]) -> (f64, f64) {
+    let max = mib.iter().copied().fold(0.0, f64::max);
+    (max, mib.iter().sum::<f64>() / mib.len().max(1) as f64)
 }
 
 pub struct Report {
@@ -75,7 +74,7 @@ impl Report {
         let _ = writeln!(out, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
         for f in &self.fleets {
             let (p, b, r) = (f.project.summary.tick_rtt_us, f.bare.tick_rtt_us, f.ratio());
-            let (rss_max, rss_mean) = f.agent_rss();
+            let (rss_max, rss_mean) = max_mean(&f.project.agent_rss_mib);
             let _ =
                 writeln!(
                 out,
@@ -89,6 +88,15 @@ impl Report {
             .map(|f| format!("{} agents: {} ({})", f.agents, f.project.summary.status, f.project.summary.reason))
             .collect();
         let _ = writeln!(out, "\nProject runs ended — {}.", ends.join("; "));
+        let peak = |mib: Vec<f64>| max_mean(&mib).0;
+        let _ = writeln!(
+            out,
+            "Peak memory: agent {:.1} MiB, world {:.1} MiB; an echo process of the bare loop (a bare zenoh client) \
+             {:.1} MiB.",
+            peak(self.fleets.iter().flat_map(|f| f.project.agent_rss_mib.clone()).collect()),
+            peak(self.fleets.iter().map(|f| f.project.world_rss_mib).collect()),
+            peak(self.fleets.iter().flat_map(|f| f.bare.echo_rss_mib.clone()).collect()),
+        );
         let p = &self.paper;
         let _ = writeln!(
             out,
@@ -139,14 +147,22 @@ impl Report {
             .fleets
             .iter()
             .map(|f| {
-                let (max, mean) = f.agent_rss();
+                let rss = |mib: &[f64]| {
+                    let (max, mean) = max_mean(mib);
+                    json!({ "max": max, "mean": mean, "each": mib })
+                };
                 let mut project = run(&f.project.summary);
-                project["agent_rss_mib"] = json!({ "max": max, "mean": mean, "each": f.project.agent_rss_mib });
+                project["agent_rss_mib"] = rss(&f.project.agent_rss_mib);
                 project["world_rss_mib"] = json!(f.project.world_rss_mib);
                 json!({
                     "agents": f.agents,
                     "project": project,
-                    "bare": { "ticks": f.bare.ticks, "tick_rtt_us": pct(f.bare.tick_rtt_us), "resends": f.bare.resends },
+                    "bare": {
+                        "ticks": f.bare.ticks,
+                        "tick_rtt_us": pct(f.bare.tick_rtt_us),
+                        "resends": f.bare.resends,
+                        "echo_rss_mib": rss(&f.bare.echo_rss_mib),
+                    },
                     "ratio": pct(f.ratio()),
                     "ratio_met": f.ratio_met(),
                 })
