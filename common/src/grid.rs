@@ -59,6 +59,7 @@ pub struct Room {
 }
 
 impl Room {
+    #[inline]
     pub fn contains(&self, c: Cell) -> bool {
         (0..3).all(|a| c.0[a] >= 0 && (c.0[a] as i64) < self.size[a] as i64)
     }
@@ -68,6 +69,7 @@ impl Room {
     }
 
     /// Linear index of a cell inside the room (x fastest).
+    #[inline]
     pub fn index(&self, c: Cell) -> Option<usize> {
         self.contains(c).then(|| {
             let [nx, ny, _] = self.size.map(|s| s as usize);
@@ -82,11 +84,13 @@ impl Room {
     }
 
     /// Centre of a cell [m].
+    #[inline]
     pub fn centre(&self, c: Cell) -> Vector3<f64> {
         Vector3::new(c.0[0] as f64 + 0.5, c.0[1] as f64 + 0.5, c.0[2] as f64 + 0.5) * self.cell
     }
 
     /// The cell containing point `p`, or `None` outside the room.
+    #[inline]
     pub fn cell_containing(&self, p: &Vector3<f64>) -> Option<Cell> {
         let c = Cell::new(
             (p.x / self.cell).floor() as i32,
@@ -134,11 +138,13 @@ impl Occupancy {
 
     /// True for an obstacle cell inside the room. Cells outside the room are not
     /// obstacles here; callers check [`Room::contains`] for bounds.
+    #[inline]
     pub fn is_blocked(&self, c: Cell) -> bool {
         self.room.index(c).is_some_and(|i| self.blocked[i])
     }
 
     /// True when `c` is inside the room and not an obstacle.
+    #[inline]
     pub fn is_free(&self, c: Cell) -> bool {
         self.room.index(c).is_some_and(|i| !self.blocked[i])
     }

@@ -22,8 +22,8 @@ pub struct VehicleParams {
     /// Radius of the sphere used for collision checks [m], > 0 and below half a cell.
     /// Default 0.3 (a little under the arm plus rotor).
     pub radius: f64,
-    /// Largest thrust one rotor produces [N], > 0; `inf` switches saturation off (Lee 2010's
-    /// published runs have no rotor limits). Default: thrust-to-weight 2.5 split over four
+    /// Largest thrust one rotor produces [N], > 0; `inf` switches saturation off altogether
+    /// (rotors then also reverse, as in Lee 2010's published runs, which have no limits). Default: thrust-to-weight 2.5 split over four
     /// rotors, 2.5·m·g/4.
     pub max_rotor_thrust: Option<f64>,
 }

@@ -26,7 +26,7 @@ use swarm_common::state::Wrench;
 /// What the rotors do with one command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Actuation {
-    /// Rotor thrusts f₁..f₄ [N] after clamping to [0, f_max].
+    /// Rotor thrusts f₁..f₄ [N] after clamping to [0, f_max] (unclamped when f_max = `inf`).
     pub rotors: [f64; 4],
     /// The collective thrust [N] and body moment [N·m] the clamped rotors produce: what the
     /// rigid body receives and what the trajectory log records.
@@ -94,11 +94,17 @@ impl Mixer {
     }
 
     /// Runs `command` through the rotors: each thrust is clamped to [0, f_max] and the wrench the
-    /// clamped rotors produce is returned with them. A NaN in the command gives NaN rotors and a
+    /// clamped rotors produce is returned with them. With f_max = `inf` saturation is off
+    /// altogether, as in Lee 2010's published runs: the rotors are then reversible and produce
+    /// the command exactly, negative thrusts included (an upside-down vehicle can only recover
+    /// that way; with thrust clamped at 0 it falls with no moment at all). A NaN in the command gives NaN rotors and a
     /// NaN wrench rather than a plausible one, so the fault reaches the state where the caller
     /// sees it ([`Wrench::is_finite`], [`crate::fleet::Fleet::non_finite`]).
     pub fn apply(&self, command: &Wrench) -> Actuation {
         let wanted = self.rotor_thrusts(command);
+        if self.limit == f64::INFINITY {
+            return Actuation { rotors: wanted, applied: *command, saturated: false };
+        }
         let rotors = wanted.map(|f| f.clamp(0.0, self.limit));
         let saturated = rotors.iter().zip(&wanted).any(|(got, want)| got != want);
         let applied = if saturated { self.wrench(&rotors) } else { *command };
@@ -217,17 +223,19 @@ mod tests {
     }
 
     #[test]
-    fn without_a_limit_only_negative_thrust_saturates() {
+    fn without_a_limit_nothing_saturates_and_rotors_reverse() {
         let v = VehicleParams { max_rotor_thrust: Some(f64::INFINITY), ..vehicle() };
         let mixer = Mixer::new(&v);
         let big = Wrench { thrust: 1e4, moment: Vector3::new(1.0, 2.0, 0.5) };
         let act = mixer.apply(&big);
         assert!(!act.saturated);
-        assert!(close(&act.applied, &big, 1e-9));
-        let pushing_down = mixer.apply(&Wrench { thrust: -1.0, moment: Vector3::zeros() });
-        assert!(pushing_down.saturated);
-        assert_eq!(pushing_down.rotors, [0.0; 4]);
-        assert_eq!(pushing_down.applied.thrust, 0.0);
+        assert_eq!(act.applied, big);
+        let pushing_down = Wrench { thrust: -1.0, moment: Vector3::new(0.1, 0.0, 0.0) };
+        let act = mixer.apply(&pushing_down);
+        assert!(!act.saturated);
+        assert_eq!(act.applied, pushing_down);
+        assert!(act.rotors.iter().all(|f| *f < 0.0 || f.abs() < 1.0), "reversed rotors: {:?}", act.rotors);
+        assert!(close(&mixer.wrench(&act.rotors), &pushing_down, 1e-12));
     }
 
     #[test]

@@ -17,7 +17,7 @@ use swarm_common::summary::{CollisionRecord, Status, UavSummary};
 use crate::collision::{self, Collision};
 use crate::fleet::Fleet;
 use crate::mixer::Actuation;
-use crate::sensing::Sensing;
+use crate::sensing::{ObstacleColumns, Sensing};
 
 /// At arrival, the body's b3 axis must be within about 10° of vertical (cos 10° ≈ 0.985).
 const ARRIVAL_MIN_UPRIGHT: f64 = 0.985;
@@ -59,6 +59,8 @@ struct UavBook {
 pub struct WorldSim {
     room: Room,
     obstacles: Occupancy,
+    /// The obstacles indexed for sensing, built once.
+    obstacle_columns: ObstacleColumns,
     sim: SimParams,
     radius: f64,
     hover_thrust: f64,
@@ -93,6 +95,7 @@ impl WorldSim {
         let mut sim = Self {
             room: scenario.room,
             obstacles: scenario.obstacles.clone(),
+            obstacle_columns: ObstacleColumns::new(&scenario.obstacles),
             sim: scenario.sim.clone(),
             radius: scenario.vehicle.radius,
             hover_thrust: scenario.vehicle.mass * swarm_common::GRAVITY,
@@ -135,7 +138,7 @@ impl WorldSim {
     pub fn observations(&self) -> Vec<Observation> {
         let states = self.fleet.states();
         let positions: Vec<Vector3<f64>> = states.iter().map(|s| s.x).collect();
-        let perceptions = self.sensing.perceive(&positions, &self.obstacles);
+        let perceptions = self.sensing.perceive(&positions, &self.obstacle_columns);
         let time = self.time();
         perceptions
             .into_iter()

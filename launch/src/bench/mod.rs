@@ -63,18 +63,19 @@ pub fn run(args: BenchArgs) -> Result<i32> {
     let mut fleets = Vec::with_capacity(args.agents.len());
     for &n in &args.agents {
         let n = n as usize;
-        eprintln!("bench: {n} agents, project: up to {} ticks on the real processes", args.ticks);
+        let fleet = agents(n);
+        eprintln!("bench: {fleet}, project: up to {} ticks on the real processes", args.ticks);
         let project = project::run(&exe, n, args.ticks, &args.out.join(format!("project-{n}")))?;
         let s = &project.summary;
         eprintln!(
-            "bench: {n} agents, project: {} after {} ticks, tick p50 {:.0} µs / p99 {:.0} µs, startup {:.2} s",
+            "bench: {fleet}, project: {} after {} ticks, tick p50 {:.0} µs / p99 {:.0} µs, startup {:.2} s",
             s.status, s.ticks, s.tick_rtt_us.p50, s.tick_rtt_us.p99, s.startup_s
         );
         let ticks = s.ticks.max(1);
-        eprintln!("bench: {n} agents, bare loop: {ticks} ticks");
+        eprintln!("bench: {fleet}, bare loop: {ticks} ticks");
         let bare = bare::run(&exe, n, ticks, &args.out.join(format!("bare-{n}")))?;
         eprintln!(
-            "bench: {n} agents, bare loop: tick p50 {:.0} µs / p99 {:.0} µs, {} resends",
+            "bench: {fleet}, bare loop: tick p50 {:.0} µs / p99 {:.0} µs, {} resends",
             bare.tick_rtt_us.p50, bare.tick_rtt_us.p99, bare.resends
         );
         fleets.push(report::Fleet { agents: n, project, bare });
@@ -130,6 +131,11 @@ fn log_tail(path: &Path) -> String {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| format!("({} unreadable: {e})", path.display()));
     let lines: Vec<&str> = text.lines().collect();
     lines[lines.len().saturating_sub(12)..].join("\n")
+}
+
+/// "1 agent", "5 agents": how messages name a fleet.
+fn agents(n: usize) -> String {
+    format!("{n} agent{}", if n == 1 { "" } else { "s" })
 }
 
 fn unix_now() -> f64 {

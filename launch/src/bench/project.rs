@@ -12,7 +12,7 @@ use swarm_common::scenario::Scenario;
 use swarm_common::summary::Summary;
 
 use super::memory::wait_with_peak_rss;
-use super::{free_loopback_endpoint, log_tail, unix_now};
+use super::{agents, free_loopback_endpoint, log_tail, unix_now};
 use crate::children::Proc;
 
 /// One project run's numbers.
@@ -101,6 +101,7 @@ pub fn run(exe: &Path, uavs: usize, ticks: u64, dir: &Path) -> Result<ProjectRun
 /// Drains the world's progress lines (its stdout), echoing one to stderr every few seconds.
 fn forward_progress(world: &mut Proc, n: usize) -> std::thread::JoinHandle<()> {
     let stdout = world.child.stdout.take().expect("the world's stdout is piped");
+    let fleet = agents(n);
     std::thread::spawn(move || {
         let mut last = Instant::now();
         for line in BufReader::new(stdout).lines().map_while(Result::ok) {
@@ -109,7 +110,7 @@ fn forward_progress(world: &mut Proc, n: usize) -> std::thread::JoinHandle<()> {
                 last = Instant::now();
                 let p = &v["progress"];
                 eprintln!(
-                    "bench: {n} agents, project: sim {:.1} s, {}/{n} arrived",
+                    "bench: {fleet}, project: sim {:.1} s, {}/{n} arrived",
                     p["sim_time_s"].as_f64().unwrap_or(0.0),
                     p["arrived"].as_u64().unwrap_or(0)
                 );

@@ -7,6 +7,7 @@ use std::fmt::Write;
 use serde_json::{json, Value};
 use swarm_common::summary::{Percentiles, Summary};
 
+use super::agents;
 use super::bare::BareRun;
 use super::project::ProjectRun;
 
@@ -85,17 +86,17 @@ impl Report {
         let ends: Vec<String> = self
             .fleets
             .iter()
-            .map(|f| format!("{} agents: {} ({})", f.agents, f.project.summary.status, f.project.summary.reason))
+            .map(|f| format!("{}: {} ({})", agents(f.agents), f.project.summary.status, f.project.summary.reason))
             .collect();
         let _ = writeln!(out, "\nProject runs ended — {}.", ends.join("; "));
-        let peak = |mib: Vec<f64>| max_mean(&mib).0;
+        let peak = |mib: &mut dyn Iterator<Item = f64>| mib.fold(0.0, f64::max);
         let _ = writeln!(
             out,
             "Peak memory: agent {:.1} MiB, world {:.1} MiB; an echo process of the bare loop (a bare zenoh client) \
              {:.1} MiB.",
-            peak(self.fleets.iter().flat_map(|f| f.project.agent_rss_mib.clone()).collect()),
-            peak(self.fleets.iter().map(|f| f.project.world_rss_mib).collect()),
-            peak(self.fleets.iter().flat_map(|f| f.bare.echo_rss_mib.clone()).collect()),
+            peak(&mut self.fleets.iter().flat_map(|f| f.project.agent_rss_mib.iter().copied())),
+            peak(&mut self.fleets.iter().map(|f| f.project.world_rss_mib)),
+            peak(&mut self.fleets.iter().flat_map(|f| f.bare.echo_rss_mib.iter().copied())),
         );
         let p = &self.paper;
         let _ = writeln!(
@@ -110,7 +111,7 @@ impl Report {
             .iter()
             .map(|f| {
                 let r = f.ratio();
-                format!("{} agents {} ({:.2}× / {:.2}×)", f.agents, verdict(f.ratio_met()), r.p50, r.p99)
+                format!("{} {} ({:.2}× / {:.2}×)", agents(f.agents), verdict(f.ratio_met()), r.p50, r.p99)
             })
             .collect();
         let _ = writeln!(out, "\nTargets:");
@@ -184,5 +185,60 @@ impl Report {
             "startup_met": self.startup().map(|s| s < MAX_STARTUP_S),
             "paper": paper,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn summary(p50: f64, p99: f64, startup_s: f64, wall_time_s: f64) -> Summary {
+        serde_json::from_value(json!({
+            "status": "timeout", "scenario": "bench-5", "seed": 7, "sim_time_s": 20.0,
+            "wall_time_s": wall_time_s, "startup_s": startup_s, "ticks": 2000, "collisions": [],
+            "min_separation_m": null, "tick_rtt_us": { "p50": p50, "p99": p99 }, "uavs": [],
+            "reason": "sim.max_time = 20 s reached", "run_id": "r", "clock": "lockstep",
+            "late_commands": 0, "rejected_messages": {},
+        }))
+        .unwrap()
+    }
+
+    fn report(project_p99: f64) -> Report {
+        let fleet = Fleet {
+            agents: 5,
+            project: ProjectRun {
+                summary: summary(300.0, project_p99, 0.4, 1.0),
+                agent_rss_mib: vec![12.0, 14.0],
+                world_rss_mib: 15.0,
+            },
+            bare: BareRun {
+                ticks: 2000,
+                tick_rtt_us: Percentiles { p50: 200.0, p99: 500.0 },
+                resends: 0,
+                echo_rss_mib: vec![11.0],
+            },
+        };
+        Report {
+            ticks_requested: 2000,
+            observation_bytes: 381,
+            command_bytes: 73,
+            fleets: vec![fleet],
+            paper: summary(350.0, 700.0, 0.5, 3.5),
+        }
+    }
+
+    #[test]
+    fn the_table_row_and_the_verdicts_follow_the_numbers() {
+        let md = report(750.0).markdown();
+        assert!(md.contains("| 5 | 2000 | 300 | 750 | 200 | 500 | 1.50 | 1.50 | 0.40 | 14.0 / 13.0 |"), "{md}");
+        assert!(md.contains("5 agents met (1.50× / 1.50×)"), "{md}");
+        assert!(md.contains("start-up of 5 agents < 1 s: met (0.40 s)"), "{md}");
+        assert!(md.contains("paper scenario wall time < 3 s: missed (3.50 s)"), "{md}");
+        assert!(report(760.0).markdown().contains("5 agents missed"));
+        let json = report(750.0).json();
+        assert_eq!(json["fleets"][0]["ratio"]["p99"], 1.5);
+        assert_eq!(json["fleets"][0]["project"]["agent_rss_mib"]["max"], 14.0);
+        assert_eq!(json["startup_met"], true);
+        assert_eq!(json["paper"]["wall_time_met"], false);
     }
 }

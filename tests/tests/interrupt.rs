@@ -1,0 +1,47 @@
+//! Ctrl-C (SIGINT) or SIGTERM to `launch run`: every child stops, and the run's files are
+//! still written, with status aborted.
+
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+use swarm_common::summary::Status;
+use swarm_tests::{processes_mentioning, scenario, summary, trajectory, Guard};
+
+fn interrupt_mid_run(signal: i32) -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("out");
+    let paper = scenario("paper.toml");
+    let run = Guard::launch(
+        "launch run",
+        &["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--realtime", "--quiet"],
+    )?;
+    // Wait until the clock runs (the world logs it), then interrupt launch alone.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !std::fs::read_to_string(out.join("logs/world.log")).unwrap_or_default().contains("starting the clock") {
+        assert!(Instant::now() < deadline, "the world never started its clock");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    // SAFETY: kill(2) on the pid of a child this test started.
+    unsafe { libc::kill(run.child.id() as libc::pid_t, signal) };
+    let output = run.wait(Duration::from_secs(20))?;
+    assert_eq!(output.status.code(), Some(1), "aborted is not success: {}", String::from_utf8_lossy(&output.stderr));
+    let s = summary(&out)?;
+    assert_eq!(s.status, Status::Aborted);
+    assert!(s.reason.contains("interrupted"), "{}", s.reason);
+    let rows = trajectory(&out)?;
+    assert_eq!(rows.len() as u64, s.ticks * s.uavs.len() as u64, "the trajectory is complete up to the abort");
+    assert!(s.ticks > 0);
+    assert!(processes_mentioning(out.to_str().unwrap()).is_empty(), "a child outlived launch");
+    Ok(())
+}
+
+#[test]
+fn sigint_to_launch_stops_every_child_and_leaves_complete_files() -> Result<()> {
+    interrupt_mid_run(libc::SIGINT)
+}
+
+#[test]
+fn sigterm_to_launch_stops_every_child_and_leaves_complete_files() -> Result<()> {
+    interrupt_mid_run(libc::SIGTERM)
+}
