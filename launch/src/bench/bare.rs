@@ -98,12 +98,7 @@ async fn bare_world(
     let mut publishers = Vec::with_capacity(n);
     for id in 0..n as u32 {
         let publisher = session.declare_publisher(wire::obs_key(run, id)).await.map_err(anyhow::Error::from_boxed)?;
-        let qos = format!("{:?} {:?}", publisher.congestion_control(), publisher.priority());
-        ensure!(
-            qos == wire::EXPECTED_QOS,
-            "the bench publisher's QoS is {qos}, not the project's {}",
-            wire::EXPECTED_QOS
-        );
+        wire::check_qos(&format!("{publisher:?}"))?;
         publishers.push(publisher);
     }
 
@@ -137,7 +132,8 @@ async fn bare_world(
             }
             _ = tokio::time::sleep(Duration::from_millis(100)) => {
                 echoes.check_running()?;
-                ensure!(Instant::now() < ready_by, "only {} of {n} echo processes were ready within {READY_TIMEOUT:?}", ready.len());
+                let (seen, limit) = (ready.len(), READY_TIMEOUT);
+                ensure!(Instant::now() < ready_by, "only {seen} of {n} echo processes were ready within {limit:?}");
             }
         }
     }
@@ -169,16 +165,18 @@ async fn bare_world(
                 _ = resend.tick() => {
                     for id in (0..n).filter(|&i| !answered[i]) {
                         resends += 1;
-                        publishers[id].put(wire::frame(tick, id as u32, obs_len)).await.map_err(anyhow::Error::from_boxed)?;
+                        let frame = wire::frame(tick, id as u32, obs_len);
+                        publishers[id].put(frame).await.map_err(anyhow::Error::from_boxed)?;
                     }
                 }
                 _ = tokio::time::sleep_until(deadline) => {
                     echoes.check_running()?;
                     let missing: Vec<usize> = (0..n).filter(|&i| !answered[i]).collect();
+                    let tail = log_tail(&echoes.logs[missing[0]]);
                     bail!(
-                        "echo processes {missing:?} did not answer tick {tick} within {TICK_TIMEOUT:?}; echo {} log ends:\n{}",
-                        missing[0],
-                        log_tail(&echoes.logs[missing[0]])
+                        "echo processes {missing:?} did not answer tick {tick} within {TICK_TIMEOUT:?}; \
+                         echo {} log ends:\n{tail}",
+                        missing[0]
                     );
                 }
             }

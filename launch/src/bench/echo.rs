@@ -5,7 +5,7 @@
 
 use std::time::Duration;
 
-use anyhow::{anyhow, bail, ensure, Result};
+use anyhow::{anyhow, bail, Result};
 use clap::Args;
 use swarm_common::bus::{self, BusOptions};
 use swarm_common::protocol::keys::RunId;
@@ -60,8 +60,7 @@ async fn serve(args: &EchoArgs) -> Result<()> {
         session.declare_subscriber(wire::obs_key(&args.run, args.id)).await.map_err(anyhow::Error::from_boxed)?;
     let replies =
         session.declare_publisher(wire::cmd_key(&args.run, args.id)).await.map_err(anyhow::Error::from_boxed)?;
-    let qos = format!("{:?} {:?}", replies.congestion_control(), replies.priority());
-    ensure!(qos == wire::EXPECTED_QOS, "the echo publisher's QoS is {qos}, not the project's {}", wire::EXPECTED_QOS);
+    wire::check_qos(&format!("{replies:?}"))?;
     let _alive = session
         .liveliness()
         .declare_token(wire::alive_key(&args.run, args.id))

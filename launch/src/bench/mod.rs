@@ -63,7 +63,7 @@ pub fn run(args: BenchArgs) -> Result<i32> {
     let mut fleets = Vec::with_capacity(args.agents.len());
     for &n in &args.agents {
         let n = n as usize;
-        let fleet = agents(n);
+        let fleet = fleet_name(n);
         eprintln!("bench: {fleet}, project: up to {} ticks on the real processes", args.ticks);
         let project = project::run(&exe, n, args.ticks, &args.out.join(format!("project-{n}")))?;
         let s = &project.summary;
@@ -134,7 +134,7 @@ fn log_tail(path: &Path) -> String {
 }
 
 /// "1 agent", "5 agents": how messages name a fleet.
-fn agents(n: usize) -> String {
+fn fleet_name(n: usize) -> String {
     format!("{n} agent{}", if n == 1 { "" } else { "s" })
 }
 

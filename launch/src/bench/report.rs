@@ -7,8 +7,8 @@ use std::fmt::Write;
 use serde_json::{json, Value};
 use swarm_common::summary::{Percentiles, Summary};
 
-use super::agents;
 use super::bare::BareRun;
+use super::fleet_name;
 use super::project::ProjectRun;
 
 /// The project's tick may cost at most this many times the bare loop's (p50 and p99).
@@ -39,10 +39,13 @@ impl Fleet {
     }
 }
 
+fn peak(mib: impl IntoIterator<Item = f64>) -> f64 {
+    mib.into_iter().fold(0.0, f64::max)
+}
+
 /// (max, mean) of per-process peak memory figures [MiB].
 fn max_mean(mib: &[f64]) -> (f64, f64) {
-    let max = mib.iter().copied().fold(0.0, f64::max);
-    (max, mib.iter().sum::<f64>() / mib.len().max(1) as f64)
+    (peak(mib.iter().copied()), mib.iter().sum::<f64>() / mib.len().max(1) as f64)
 }
 
 pub struct Report {
@@ -63,8 +66,9 @@ impl Report {
         let cpus = std::thread::available_parallelism().map_or(0, |n| n.get());
         let _ = writeln!(
             out,
-            "Lockstep tick round trip [µs] (world publishes every observation → every command back), beside a bare \
-             zenoh publish-and-reply loop of the same shape ({} B frames out, {} B back) in the same run; {cpus} CPUs.\n",
+            "Lockstep tick round trip [µs] (world publishes every observation → every command back), beside a \
+             bare zenoh publish-and-reply loop of the same shape ({} B frames out, {} B back) in the same run; \
+             {cpus} CPUs.\n",
             self.observation_bytes, self.command_bytes
         );
         let _ = writeln!(
@@ -76,27 +80,26 @@ impl Report {
         for f in &self.fleets {
             let (p, b, r) = (f.project.summary.tick_rtt_us, f.bare.tick_rtt_us, f.ratio());
             let (rss_max, rss_mean) = max_mean(&f.project.agent_rss_mib);
-            let _ =
-                writeln!(
+            let s = &f.project.summary;
+            let _ = writeln!(
                 out,
                 "| {} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} | {:.2} | {:.2} | {rss_max:.1} / {rss_mean:.1} |",
-                f.agents, f.project.summary.ticks, p.p50, p.p99, b.p50, b.p99, r.p50, r.p99, f.project.summary.startup_s
+                f.agents, s.ticks, p.p50, p.p99, b.p50, b.p99, r.p50, r.p99, s.startup_s
             );
         }
         let ends: Vec<String> = self
             .fleets
             .iter()
-            .map(|f| format!("{}: {} ({})", agents(f.agents), f.project.summary.status, f.project.summary.reason))
+            .map(|f| format!("{}: {} ({})", fleet_name(f.agents), f.project.summary.status, f.project.summary.reason))
             .collect();
         let _ = writeln!(out, "\nProject runs ended — {}.", ends.join("; "));
-        let peak = |mib: &mut dyn Iterator<Item = f64>| mib.fold(0.0, f64::max);
         let _ = writeln!(
             out,
             "Peak memory: agent {:.1} MiB, world {:.1} MiB; an echo process of the bare loop (a bare zenoh client) \
              {:.1} MiB.",
-            peak(&mut self.fleets.iter().flat_map(|f| f.project.agent_rss_mib.iter().copied())),
-            peak(&mut self.fleets.iter().map(|f| f.project.world_rss_mib)),
-            peak(&mut self.fleets.iter().flat_map(|f| f.bare.echo_rss_mib.iter().copied())),
+            peak(self.fleets.iter().flat_map(|f| f.project.agent_rss_mib.iter().copied())),
+            peak(self.fleets.iter().map(|f| f.project.world_rss_mib)),
+            peak(self.fleets.iter().flat_map(|f| f.bare.echo_rss_mib.iter().copied())),
         );
         let p = &self.paper;
         let _ = writeln!(
@@ -111,7 +114,7 @@ impl Report {
             .iter()
             .map(|f| {
                 let r = f.ratio();
-                format!("{} {} ({:.2}× / {:.2}×)", agents(f.agents), verdict(f.ratio_met()), r.p50, r.p99)
+                format!("{} {} ({:.2}× / {:.2}×)", fleet_name(f.agents), verdict(f.ratio_met()), r.p50, r.p99)
             })
             .collect();
         let _ = writeln!(out, "\nTargets:");

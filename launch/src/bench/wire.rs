@@ -6,6 +6,7 @@
 //! Its frames are therefore padded to the length of a representative encoded
 //! [`Observation`] and [`Command`], and carry only what matching a reply to its tick needs.
 
+use anyhow::{ensure, Result};
 use swarm_common::grid::Cell;
 use swarm_common::intent::{Intent, Mode};
 use swarm_common::protocol::keys::RunId;
@@ -18,9 +19,17 @@ use swarm_common::protocol::{self, AgentToWorld, Command, Neighbour, Observation
 pub const QOS_OVERWRITE: &str = r#"[{ key_exprs: ["bench/**"],
     config: { congestion_control: "block", priority: "real_time", express: true } }]"#;
 
-/// How a publisher's QoS reads (`{:?}` of its congestion control and priority) once the
-/// overwrite applied; checked so that a zenoh upgrade that ignores it cannot skew the result.
-pub const EXPECTED_QOS: &str = "Block RealTime";
+/// Checks a publisher's `{:?}` for the project's QoS, so that a zenoh release that ignored
+/// the overwrite could not silently make the comparison unfair.
+pub fn check_qos(publisher_debug: &str) -> Result<()> {
+    for field in ["congestion_control: Block", "priority: RealTime", "is_express: true"] {
+        ensure!(
+            publisher_debug.contains(field),
+            "a bench publisher lacks the project's QoS (`{field}`): {publisher_debug}"
+        );
+    }
+    Ok(())
+}
 
 pub fn obs_key(run: &RunId, id: u32) -> String {
     format!("bench/{run}/obs/{id}")
@@ -127,5 +136,15 @@ mod tests {
         assert_eq!(bytes.len(), obs);
         assert_eq!(parse(&bytes), Some((1_234_567, 15)));
         assert_eq!(parse(&[]), None);
+    }
+
+    #[test]
+    fn a_publisher_without_the_projects_qos_is_refused() {
+        let ours = "Publisher { congestion_control: Block, priority: RealTime, is_express: true, .. }";
+        assert!(check_qos(ours).is_ok());
+        let batched = "Publisher { congestion_control: Block, priority: RealTime, is_express: false, .. }";
+        let err = check_qos(batched).unwrap_err().to_string();
+        assert!(err.contains("is_express: true"), "{err}");
+        assert!(check_qos("Publisher { congestion_control: Drop, priority: Data, is_express: true }").is_err());
     }
 }
