@@ -254,7 +254,7 @@ impl Coordinator {
             Phase::Proposing { cell, next, tick, time } if input.tick > tick => {
                 self.confirm(cell, next, tick, time, input, &mut events)
             }
-            _ => {}
+            Phase::Holding { .. } | Phase::Proposing { .. } | Phase::Moving { .. } | Phase::Arrived { .. } => {}
         }
         CoordOutput { setpoint: self.setpoint(), intent: self.intent(), events }
     }
@@ -302,7 +302,13 @@ impl Coordinator {
         events: &mut Vec<CoordEvent>,
     ) {
         let others = || input.neighbours.iter().filter(|n| n.id != self.id);
-        let fresh = others().all(|n| n.intent.is_none() || n.intent_tick >= t0);
+        // Every neighbour's intent must be from the previous tick at least (and not older than
+        // the proposal): then two UAVs that commit at the same tick have both seen each other's
+        // proposals of that previous tick, and only the higher-ranked one goes. An older intent
+        // (a late command in real time, a missed lockstep deadline) cannot tell whether the
+        // neighbour has since proposed the same cell, so it blocks the commit.
+        let needed = t0.max(input.tick.saturating_sub(1));
+        let fresh = others().all(|n| n.intent.is_none() || n.intent_tick >= needed);
         if !fresh {
             if input.time >= proposed_at + self.policy.turn_time {
                 self.wait(cell, input, events);

@@ -80,9 +80,10 @@ pub fn world_config(opts: &BusOptions) -> Result<Config> {
 /// so that agents may start before the world.
 pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Config> {
     let (mut config, from_file) = base(opts)?;
-    if !from_file {
-        set(&mut config, "mode", "\"client\"")?;
-    }
+    // An agent is a client even when it shares a configuration file with its world: it must
+    // not run as a router or listen on the world's port.
+    set(&mut config, "mode", "\"client\"")?;
+    set(&mut config, "listen/endpoints", "[]")?;
     if let Some(endpoint) = opts.endpoint.as_deref().or((!from_file).then_some(DEFAULT_ENDPOINT)) {
         set(&mut config, "connect/endpoints", &endpoint_list(endpoint)?)?;
     }

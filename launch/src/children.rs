@@ -1,6 +1,7 @@
 //! The processes `launch run` starts, and the guarantee that none outlives it.
 
 use std::fs::File;
+use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -17,7 +18,10 @@ impl Proc {
     /// Starts `exe args…` with stderr sent to `log` (stdout piped when `pipe_stdout`).
     pub fn spawn(name: &str, exe: &Path, args: &[String], log: &Path, pipe_stdout: bool) -> Result<Self> {
         let log_file = File::create(log).with_context(|| format!("creating log file {}", log.display()))?;
+        // In a process group of its own, a child does not get the terminal's Ctrl-C: launch
+        // stops the world first (it writes its files and tells the agents), then the agents.
         let child = Command::new(exe)
+            .process_group(0)
             .args(args)
             .stdin(Stdio::null())
             .stdout(if pipe_stdout { Stdio::piped() } else { Stdio::null() })

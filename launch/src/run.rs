@@ -149,7 +149,7 @@ pub fn run(args: RunArgs) -> Result<i32> {
         // the world waiting for it: stop and say which one and why.
         for (i, agent) in agents.iter_mut().enumerate() {
             if let Some(status) = agent.child.try_wait()? {
-                if !status.success() {
+                if !status.success() && !interrupted.load(Ordering::SeqCst) {
                     world.terminate();
                     let _ = world.wait_timeout(Duration::from_secs(5));
                     bail!(

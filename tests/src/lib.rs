@@ -40,9 +40,11 @@ pub fn free_endpoint() -> String {
     format!("tcp/127.0.0.1:{}", listener.local_addr().expect("local addr").port())
 }
 
-/// A unique run id for a test.
+/// A unique run id for a test: the test's name, this process and a counter.
 pub fn run_id(test: &str) -> String {
-    format!("t-{test}-{}-{}", std::process::id(), Instant::now().elapsed().subsec_nanos())
+    static NEXT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    format!("t-{test}-{}-{n}", std::process::id())
 }
 
 /// A child process that is killed and reaped when dropped.

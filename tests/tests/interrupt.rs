@@ -5,15 +5,16 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use swarm_common::summary::Status;
-use swarm_tests::{processes_mentioning, scenario, summary, trajectory, Guard};
+use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, Guard};
 
 fn interrupt_mid_run(signal: i32) -> Result<()> {
     let dir = tempfile::tempdir()?;
     let out = dir.path().join("out");
     let paper = scenario("paper.toml");
+    let run_id = run_id("interrupt");
     let run = Guard::launch(
         "launch run",
-        &["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--realtime", "--quiet"],
+        &["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", &run_id, "--realtime", "--quiet"],
     )?;
     // Wait until the clock runs (the world logs it), then interrupt launch alone.
     let deadline = Instant::now() + Duration::from_secs(30);
@@ -32,7 +33,7 @@ fn interrupt_mid_run(signal: i32) -> Result<()> {
     let rows = trajectory(&out)?;
     assert_eq!(rows.len() as u64, s.ticks * s.uavs.len() as u64, "the trajectory is complete up to the abort");
     assert!(s.ticks > 0);
-    assert!(processes_mentioning(out.to_str().unwrap()).is_empty(), "a child outlived launch");
+    assert!(processes_mentioning(&run_id).is_empty(), "a child outlived launch");
     Ok(())
 }
 

@@ -6,13 +6,13 @@ use anyhow::Result;
 use swarm_common::grid::{Cell, Room};
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::Status;
-use swarm_tests::{launch, processes_mentioning, scenario, summary, trajectory};
+use swarm_tests::{launch, processes_mentioning, run_id, scenario, summary, trajectory};
 
 const TIMEOUT: Duration = Duration::from_secs(180);
 
-fn run_paper(out: &std::path::Path, extra: &[&str]) -> Result<std::process::Output> {
+fn run_paper(out: &std::path::Path, run: &str, extra: &[&str]) -> Result<std::process::Output> {
     let paper = scenario("paper.toml");
-    let mut args = vec!["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+    let mut args = vec!["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", run, "--quiet"];
     args.extend_from_slice(extra);
     launch(&args, TIMEOUT)
 }
@@ -21,7 +21,8 @@ fn run_paper(out: &std::path::Path, extra: &[&str]) -> Result<std::process::Outp
 fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-    let out = run_paper(&a, &[])?;
+    let (run_a, run_b) = (run_id("paper-a"), run_id("paper-b"));
+    let out = run_paper(&a, &run_a, &[])?;
     assert!(
         out.status.success(),
         "launch failed: {}\n{}",
@@ -36,6 +37,7 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
     assert_eq!(s.seed, scen.seed);
     assert_eq!(s.uavs.len(), 5);
     assert!(s.collisions.is_empty(), "{:?}", s.collisions);
+    assert_eq!(s.late_commands, 0, "a missed lockstep deadline would make the run irreproducible");
     assert!(s.min_separation_m.unwrap() > 2.0 * scen.vehicle.radius);
     assert!(s.tick_rtt_us.p50 > 0.0 && s.tick_rtt_us.p99 >= s.tick_rtt_us.p50);
     assert!((s.sim_time_s - s.ticks as f64 * scen.sim.tick_period()).abs() < 1e-9);
@@ -79,8 +81,9 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
         assert_eq!(settled, expected, "UAV {}", u.id);
     }
 
-    let out = run_paper(&b, &[])?;
+    let out = run_paper(&b, &run_b, &[])?;
     assert!(out.status.success());
+    assert_eq!(summary(&b)?.late_commands, 0);
     let (ta, tb) = (std::fs::read(a.join("trajectory.csv"))?, std::fs::read(b.join("trajectory.csv"))?);
     assert!(ta == tb, "two lockstep runs of the same scenario differ");
     assert!(
@@ -92,13 +95,15 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
 #[test]
 fn real_time_mode_completes_the_paper_scenario() -> Result<()> {
     let dir = tempfile::tempdir()?;
-    let out = run_paper(dir.path(), &["--realtime", "--speed", "4"])?;
+    let run = run_id("realtime");
+    let out = run_paper(dir.path(), &run, &["--realtime", "--speed", "4"])?;
     let s = summary(dir.path())?;
     assert!(out.status.success(), "{}: {}", s.status, s.reason);
     assert_eq!(s.clock, "realtime");
     assert_eq!(s.status, Status::Success);
     assert!(s.uavs.iter().all(|u| u.reached));
     assert!(s.collisions.is_empty());
+    assert!(processes_mentioning(&run).is_empty());
     eprintln!("real time ×4: {} ticks, {} late commands, wall {:.2} s", s.ticks, s.late_commands, s.wall_time_s);
     Ok(())
 }

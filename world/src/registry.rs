@@ -23,11 +23,19 @@ pub enum Slot {
 #[derive(Debug)]
 pub struct Registry {
     slots: Vec<Slot>,
+    /// Once the clock runs, no agent is admitted: a new agent would start from the UAV's
+    /// start cell, not from where the UAV is.
+    closed: bool,
 }
 
 impl Registry {
     pub fn new(uavs: usize) -> Self {
-        Self { slots: vec![Slot::Free; uavs] }
+        Self { slots: vec![Slot::Free; uavs], closed: false }
+    }
+
+    /// Admits no more agents (the clock has started).
+    pub fn close(&mut self) {
+        self.closed = true;
     }
 
     pub fn slot(&self, id: UavId) -> Option<Slot> {
@@ -50,6 +58,9 @@ impl Registry {
                  run binaries built from the same release",
                 hello.protocol, PROTOCOL_VERSION
             ));
+        }
+        if self.closed {
+            return Err("the run has started: this world admits agents only before its first tick".into());
         }
         let n = self.slots.len();
         let id = match hello.requested {
@@ -116,6 +127,14 @@ mod tests {
         assert_eq!(reg.join(&hello(Some(0)), now - RESERVATION), Ok(0));
         assert_eq!(reg.join(&hello(None), now), Err("all 2 UAVs of this scenario already have an agent".into()));
         assert_eq!(reg.join(&hello(None), now + RESERVATION * 2), Ok(0), "a stale reservation expires");
+    }
+
+    #[test]
+    fn no_agent_is_admitted_once_the_clock_runs() {
+        let mut reg = Registry::new(2);
+        reg.close();
+        let err = reg.join(&hello(None), Instant::now()).unwrap_err();
+        assert!(err.contains("the run has started"), "{err}");
     }
 
     #[test]

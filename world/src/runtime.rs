@@ -139,7 +139,6 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         }
     });
 
-    // Commands from every agent, checked before they reach the simulation.
     // Commands from every agent, checked in zenoh's delivery callback before they reach the
     // clock loop (one hop, no extra task).
     let cmd_run = run.clone();
@@ -200,6 +199,7 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         }
     }
     info!("all {n} agents alive; starting the clock");
+    registry.lock().expect("registry lock").close();
 
     let mut sim = WorldSim::new(&scenario);
     let mut trajectory = TrajectoryWriter::create(&opts.out)?;
@@ -211,7 +211,10 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     let tick_period = scenario.sim.tick_period();
     let mut realtime_ticker = match opts.clock {
         ClockMode::Realtime { speed } => {
-            let mut t = tokio::time::interval(Duration::from_secs_f64(tick_period / speed));
+            // The first tick is one period away: tick 0 integrates the commands that answer
+            // its observations, not the default hover.
+            let period = Duration::from_secs_f64(tick_period / speed);
+            let mut t = tokio::time::interval_at(tokio::time::Instant::now() + period, period);
             t.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
             Some(t)
         }
@@ -269,7 +272,8 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                             Some(BusEvent::Liveliness { id, alive }) => {
                                 registry.lock().expect("registry lock").liveliness(id, alive);
                                 if !alive {
-                                    warn!(uav = id, tick, "agent lost; holding its last command");
+                                    sim.abort(lost_reason(id, sim.time()));
+                                    break;
                                 }
                             }
                             None => bail!("the bus tasks stopped"),
@@ -316,7 +320,13 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                                 }
                             }
                             Some(BusEvent::Rejected(reason)) => reject(reason),
-                            Some(BusEvent::Liveliness { id, alive }) => registry.lock().expect("registry lock").liveliness(id, alive),
+                            Some(BusEvent::Liveliness { id, alive }) => {
+                                registry.lock().expect("registry lock").liveliness(id, alive);
+                                if !alive {
+                                    sim.abort(lost_reason(id, sim.time()));
+                                    break;
+                                }
+                            }
                             None => bail!("the bus tasks stopped"),
                         },
                         _ = ticker.tick() => break,
@@ -395,6 +405,12 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     info!(status = %summary.status, reason = %summary.reason, "run ended");
     session.close().await.map_err(anyhow::Error::from_boxed)?;
     Ok(summary)
+}
+
+/// Until the onboard failsafe exists, a UAV without its agent would fly on a stale command
+/// with nobody in control: the run ends instead, saying so.
+fn lost_reason(id: UavId, time: f64) -> String {
+    format!("the agent flying UAV {id} was lost at t = {time:.2} s (its liveliness token vanished); the run stops")
 }
 
 /// True when every live agent's command for `tick` has arrived.

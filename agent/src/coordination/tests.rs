@@ -119,6 +119,36 @@ fn a_commit_waits_for_intents_published_at_or_after_the_proposal() {
 }
 
 #[test]
+fn stale_intents_never_let_two_uavs_commit_to_one_cell() {
+    // A (rank 1) and B (rank 0) both want X = [1, 0, 0]; their intents reach each other late,
+    // as in real time when commands miss their tick.
+    let policy = PolicyParams { turn_time: 10.0, ..PolicyParams::default() };
+    let x = c(1, 0, 0);
+    let mut a = Bench::new(1, 1, c(0, 0, 0), c(2, 0, 0), policy.clone());
+    let mut b = Bench::new(0, 0, c(1, 1, 0), c(1, 0, 0), policy);
+    let (a_cell, b_cell) = (c(0, 0, 0), c(1, 1, 0));
+    a.tick = 9;
+    b.tick = 10;
+    // Tick 10: A proposes X, seeing B's tick-9 intent.
+    assert_eq!(a.step(&[holder(0, 0, b_cell, 9)], &[]).intent.proposal, Some(x));
+    // Tick 11: B, still seeing A's tick-9 intent, proposes X too; A sees B's tick-9 intent only.
+    assert_eq!(b.step(&[holder(1, 1, a_cell, 9)], &[]).intent.proposal, Some(x));
+    assert!(a.step(&[holder(0, 0, b_cell, 9)], &[]).events.is_empty(), "no commit on a stale intent");
+    // Tick 12: A sees B's tick-10 intent (before B proposed): still older than tick 11, so no
+    // commit; B sees A's tick-11 proposal and, outranking it, commits.
+    let out_a = a.step(&[holder(0, 0, b_cell, 10)], &[]);
+    let out_b = b.step(&[proposing(1, 1, a_cell, x, 11)], &[]);
+    assert_eq!(out_b.events, vec![CoordEvent::Committed(x)]);
+    assert!(!out_a.events.contains(&CoordEvent::Committed(x)), "{:?}", out_a.events);
+    // Tick 13: A sees B's target and gives up X.
+    let mut b_moving = holder(0, 0, b_cell, 12);
+    b_moving.intent.as_mut().unwrap().target = Some(x);
+    let out_a = a.step(&[b_moving], &[]);
+    assert!(!out_a.events.contains(&CoordEvent::Committed(x)));
+    assert_ne!(out_a.intent.target, Some(x));
+}
+
+#[test]
 fn of_two_proposals_for_one_cell_only_the_higher_rank_commits() {
     // Both shortest paths run through x and only through x.
     let (x, a, b) = (c(1, 1, 0), c(1, 0, 0), c(0, 1, 0));

@@ -149,7 +149,7 @@ impl Scenario {
         validate::vehicle(&room, &file.vehicle)?;
         validate::controller(&file.controller)?;
         validate::sim(&room, &file.sim)?;
-        validate::sensing(&file.sensing)?;
+        validate::sensing(&room, &file.sim, &file.sensing)?;
         validate::policy(&file.policy)?;
         let uavs = uavs::setups(&file, &obstacles)?;
         Ok(Scenario {

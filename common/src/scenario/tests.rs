@@ -341,6 +341,8 @@ fn sensing_and_policy_values_must_make_sense() {
         assert_invalid(with_uav(&format!("[policy]\nturn_time = {bad}")), "policy.turn_time", &["finite number > 0"]);
     }
     assert_invalid(with_uav("[policy]\nstuck_after = 0"), "policy.stuck_after", &["at least 1"]);
+    assert_invalid(with_uav("[sensing]\nrange = 2.05"), "sensing.range", &["too short", "2.1 m"]);
+    assert_eq!(with_uav("[sensing]\nrange = 2.1").unwrap().sensing.range, 2.1);
     assert_eq!(with_uav("[policy]\nmax_wait = 0").unwrap().policy.max_wait, 0);
 }
 

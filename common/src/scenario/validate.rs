@@ -217,8 +217,22 @@ fn control_rate(s: &SimParams) -> Result<(), ScenarioError> {
     Ok(())
 }
 
-pub(super) fn sensing(s: &SensingParams) -> Result<(), ScenarioError> {
-    positive("sensing.range", s.range)
+pub(super) fn sensing(room: &Room, sim: &SimParams, s: &SensingParams) -> Result<(), ScenarioError> {
+    positive("sensing.range", s.range)?;
+    // Two UAVs that may contest a cell are up to two cells apart (plus their settling
+    // tolerance); the priority rules are only safe if each sees the other.
+    let needed = 2.0 * room.cell + 2.0 * sim.arrive_tol;
+    if s.range < needed {
+        return Err(ScenarioError::invalid(
+            "sensing.range",
+            format!(
+                "{} m is too short: UAVs that may want the same cell are up to two cells apart, so the range must be \
+                 at least 2·room.cell + 2·sim.arrive_tol = {needed} m",
+                s.range
+            ),
+        ));
+    }
+    Ok(())
 }
 
 pub(super) fn policy(p: &PolicyParams) -> Result<(), ScenarioError> {
