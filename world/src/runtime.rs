@@ -148,7 +148,12 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         .callback(move |sample| {
             let key_id = cmd_run.uav_of_key(sample.key_expr().as_str());
             let event = match (protocol::decode::<AgentToWorld>(&sample.payload().to_bytes()), key_id) {
-                (Ok(AgentToWorld::Command(c)), Some(id)) if c.id == id && (id as usize) < n => BusEvent::Command(c),
+                (Ok(AgentToWorld::Command(c)), Some(id)) if c.id == id && (id as usize) < n => {
+                    match crate::sim::check_command(&c) {
+                        Ok(()) => BusEvent::Command(c),
+                        Err(reason) => BusEvent::Rejected(reason),
+                    }
+                }
                 (Ok(AgentToWorld::Command(_)), _) => BusEvent::Rejected("id_mismatch"),
                 (Ok(AgentToWorld::Leave { id, reason }), _) => {
                     info!(uav = id, %reason, "agent left");

@@ -35,6 +35,17 @@ pub struct TrajectoryRow {
     pub setpoint: Vector3<f64>,
 }
 
+/// Checks what the plant must never receive: a command whose thrust, moment or set-point is
+/// NaN or infinite is refused (the rotors' saturation stays the only physical limit).
+pub fn check_command(command: &Command) -> Result<(), &'static str> {
+    let finite = command.wrench().is_finite() && command.setpoint.iter().all(|v| v.is_finite());
+    if finite {
+        Ok(())
+    } else {
+        Err("non_finite")
+    }
+}
+
 /// Why a run ended, as decided by the simulation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ending {
@@ -377,5 +388,32 @@ impl WorldSim {
                 saturated_ticks: b.saturated_ticks,
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarm_common::intent::Mode;
+
+    fn command(thrust: f64, setpoint: [f64; 3]) -> Command {
+        Command {
+            id: 0,
+            tick: 0,
+            thrust,
+            moment: [0.0; 3],
+            setpoint,
+            intent: Intent { rank: 0, occupied: Cell::new(0, 0, 0), target: None, proposal: None, mode: Mode::Holding },
+            waits: 0,
+            temporary_goals: 0,
+        }
+    }
+
+    #[test]
+    fn non_finite_commands_are_refused() {
+        assert_eq!(check_command(&command(42.0, [0.5; 3])), Ok(()));
+        assert_eq!(check_command(&command(f64::NAN, [0.5; 3])), Err("non_finite"));
+        assert_eq!(check_command(&command(f64::INFINITY, [0.5; 3])), Err("non_finite"));
+        assert_eq!(check_command(&command(42.0, [0.5, f64::NAN, 0.5])), Err("non_finite"));
     }
 }
