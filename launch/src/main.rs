@@ -13,6 +13,7 @@ mod children;
 mod report;
 mod router;
 mod run;
+mod salvage;
 
 #[derive(Parser)]
 #[command(

@@ -172,14 +172,22 @@ pub fn run(args: RunArgs) -> Result<i32> {
     let summary_path = args.out.join("summary.json");
     let summary: Option<Summary> =
         std::fs::read_to_string(&summary_path).ok().and_then(|text| serde_json::from_str(&text).ok());
-    let summary = match summary {
-        Some(s) if world_status.code() != Some(2) => s,
-        _ => {
-            bail!(
-                "the world process failed ({world_status}) without a summary; its log ends:\n{}",
-                log_tail(&logs.join("world.log"))
+    let summary = match summary.filter(|s| s.run_id == run_id.as_str()) {
+        Some(s) => s,
+        // The world died after its clock started: keep what it wrote.
+        None if crate::salvage::partial_trajectory(&args.out).exists() => {
+            let reason = format!(
+                "the world process died mid-run ({world_status}); summary rebuilt by launch from the complete ticks of \
+                 trajectory.csv; the world's log ends: {}",
+                log_tail(&logs.join("world.log")).lines().last().unwrap_or("")
             );
+            let clock = if args.realtime { "realtime" } else { "lockstep" };
+            crate::salvage::salvage(&args.out, &scenario, &run_id, clock, reason)?
         }
+        None => bail!(
+            "the world process failed ({world_status}) without a summary; its log ends:\n{}",
+            log_tail(&logs.join("world.log"))
+        ),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);

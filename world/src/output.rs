@@ -28,7 +28,9 @@ impl TrajectoryWriter {
         let target = dir.join("trajectory.csv");
         let partial = dir.join("trajectory.csv.partial");
         let file = File::create(&partial).with_context(|| format!("creating {}", partial.display()))?;
-        let mut out = BufWriter::with_capacity(1 << 20, file);
+        // A small buffer reaches the disk often: if the world dies, `launch` keeps every complete
+        // tick that made it there.
+        let mut out = BufWriter::with_capacity(64 << 10, file);
         writeln!(out, "{TRAJECTORY_HEADER}")?;
         Ok(Self { out, partial, target })
     }

@@ -1,0 +1,96 @@
+//! When the world process dies mid-run (killed, crashed), it leaves no summary and an
+//! unfinished `trajectory.csv.partial`. `launch` then keeps what it can: the complete ticks of
+//! the trajectory, renamed into place, and a `summary.json` with status aborted whose paths
+//! are rebuilt from those rows by the world's own occupancy rule.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use nalgebra::Vector3;
+use swarm_common::grid::Cell;
+use swarm_common::params::SimParams;
+use swarm_common::protocol::keys::RunId;
+use swarm_common::scenario::Scenario;
+use swarm_common::summary::{Percentiles, Status, Summary, UavSummary};
+
+/// The partial trajectory the world writes while it runs.
+pub fn partial_trajectory(out: &Path) -> std::path::PathBuf {
+    out.join("trajectory.csv.partial")
+}
+
+/// Keeps the complete ticks of the partial trajectory and writes an aborted summary.
+pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: &str, reason: String) -> Result<Summary> {
+    let partial = partial_trajectory(out);
+    let text = fs::read_to_string(&partial).with_context(|| format!("reading {}", partial.display()))?;
+    let n = scenario.uav_count();
+    let mut lines: Vec<&str> = text.split_inclusive('\n').filter(|l| l.ends_with('\n')).collect();
+    let header = if lines.is_empty() { None } else { Some(lines.remove(0)) };
+    let ticks = lines.len() / n;
+    lines.truncate(ticks * n);
+    let mut kept = String::from(header.unwrap_or(""));
+    lines.iter().for_each(|l| kept.push_str(l));
+    let tmp = out.join("trajectory.csv.salvaged");
+    fs::write(&tmp, &kept).with_context(|| format!("writing {}", tmp.display()))?;
+    fs::rename(&tmp, out.join("trajectory.csv")).context("renaming the salvaged trajectory into place")?;
+    fs::remove_file(&partial).ok();
+
+    let room = scenario.room;
+    let mut uavs: Vec<UavSummary> = scenario
+        .uavs
+        .iter()
+        .map(|u| UavSummary {
+            id: u.id,
+            start: u.start,
+            goal: u.goal,
+            reached: false,
+            arrival_time_s: None,
+            moves: 0,
+            waits: 0,
+            temporary_goals: 0,
+            path: vec![u.start],
+            stuck: None,
+            saturated_ticks: 0,
+        })
+        .collect();
+    for line in &lines {
+        let v: Vec<f64> = line.trim_end().split(',').filter_map(|c| c.parse().ok()).collect();
+        if v.len() != 27 {
+            continue;
+        }
+        let Some(u) = uavs.get_mut(v[1] as usize) else { continue };
+        let x = Vector3::new(v[2], v[3], v[4]);
+        let speed = Vector3::new(v[5], v[6], v[7]).norm();
+        let Some(cell): Option<Cell> = room.cell_containing(&x) else { continue };
+        let settled = (x - room.centre(cell)).norm() < scenario.sim.arrive_tol && speed < SimParams::ARRIVE_SPEED;
+        if settled && u.path.last() != Some(&cell) {
+            u.path.push(cell);
+            u.moves += 1;
+        }
+        if settled && cell == u.goal && !u.reached && v[16] > 0.985 {
+            u.reached = true;
+            u.arrival_time_s = Some(v[0]);
+        }
+    }
+    let summary = Summary {
+        status: Status::Aborted,
+        scenario: scenario.name.clone(),
+        seed: scenario.seed,
+        sim_time_s: ticks as f64 * scenario.sim.tick_period(),
+        wall_time_s: 0.0,
+        startup_s: 0.0,
+        ticks: ticks as u64,
+        collisions: Vec::new(),
+        min_separation_m: None,
+        tick_rtt_us: Percentiles::default(),
+        uavs,
+        reason,
+        run_id: run_id.to_string(),
+        clock: clock.into(),
+        late_commands: 0,
+        rejected_messages: BTreeMap::new(),
+    };
+    swarm_world::output::write_summary(out, &summary)?;
+    Ok(summary)
+}
