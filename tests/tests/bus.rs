@@ -93,3 +93,27 @@ fn two_runs_on_one_zenoh_network_do_not_disturb_each_other() -> Result<()> {
     drop(agents);
     Ok(())
 }
+
+#[test]
+fn a_killed_agent_ends_the_run_as_aborted_naming_its_uav() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let (run, endpoint) = (run_id("agent-killed"), free_endpoint());
+    let paper = scenario("paper.toml");
+    let w = world(&run, &endpoint, paper.to_str().unwrap(), dir.path(), &["--realtime"])?;
+    let mut agents: Vec<Guard> =
+        (0..5).map(|i| agent(&run, &endpoint, &["--id", &i.to_string()])).collect::<Result<_>>()?;
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    while !dir.path().join("trajectory.csv.partial").exists() {
+        assert!(std::time::Instant::now() < deadline, "the clock never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    agents[2].child.kill()?;
+    let out = w.wait(Duration::from_secs(20))?;
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = summary(dir.path())?;
+    assert_eq!(s.status, Status::Aborted);
+    assert!(s.reason.contains("UAV 2 was lost"), "{}", s.reason);
+    assert!(s.collisions.is_empty());
+    Ok(())
+}

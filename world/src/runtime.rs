@@ -275,9 +275,7 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                             Some(BusEvent::Command(_)) => reject("future_tick"),
                             Some(BusEvent::Rejected(reason)) => reject(reason),
                             Some(BusEvent::Liveliness { id, alive }) => {
-                                registry.lock().expect("registry lock").liveliness(id, alive);
-                                if !alive {
-                                    sim.abort(lost_reason(id, sim.time()));
+                                if agent_lost(&registry, &mut sim, id, alive) {
                                     break;
                                 }
                             }
@@ -326,9 +324,7 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                             }
                             Some(BusEvent::Rejected(reason)) => reject(reason),
                             Some(BusEvent::Liveliness { id, alive }) => {
-                                registry.lock().expect("registry lock").liveliness(id, alive);
-                                if !alive {
-                                    sim.abort(lost_reason(id, sim.time()));
+                                if agent_lost(&registry, &mut sim, id, alive) {
                                     break;
                                 }
                             }
@@ -412,10 +408,18 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     Ok(summary)
 }
 
-/// Until the onboard failsafe exists, a UAV without its agent would fly on a stale command
-/// with nobody in control: the run ends instead, saying so.
-fn lost_reason(id: UavId, time: f64) -> String {
-    format!("the agent flying UAV {id} was lost at t = {time:.2} s (its liveliness token vanished); the run stops")
+/// Records a liveliness change; true when an agent was lost during the run. Until the
+/// onboard failsafe exists, a UAV without its agent would fly on a stale command with nobody
+/// in control, so the run ends instead, saying so.
+fn agent_lost(registry: &Mutex<Registry>, sim: &mut WorldSim, id: UavId, alive: bool) -> bool {
+    registry.lock().expect("registry lock").liveliness(id, alive);
+    if !alive {
+        let time = sim.time();
+        sim.abort(format!(
+            "the agent flying UAV {id} was lost at t = {time:.2} s (its liveliness token vanished); the run stops"
+        ));
+    }
+    !alive
 }
 
 /// True when every live agent's command for `tick` has arrived.
