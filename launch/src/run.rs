@@ -40,7 +40,7 @@ pub struct RunArgs {
     /// Run id [default: unique per run].
     #[arg(long, value_parser = RunId::new)]
     pub run_id: Option<RunId>,
-    /// Lockstep: seconds one tick waits for commands before holding the last ones.
+    /// Lockstep: seconds one tick waits for every command before the run is aborted.
     #[arg(long, default_value_t = 2.0)]
     pub tick_timeout: f64,
     /// Print only the final status line.

@@ -34,7 +34,7 @@ pub struct WorldArgs {
     /// Real-time speed factor (2 = twice as fast as real time).
     #[arg(long, default_value_t = 1.0, requires = "realtime", value_parser = positive_f64)]
     pub speed: f64,
-    /// Lockstep: seconds one tick waits for the agents' commands before holding the last ones.
+    /// Lockstep: seconds one tick waits for every agent's command before the run is aborted.
     #[arg(long, default_value_t = 2.0, value_parser = positive_f64)]
     pub tick_timeout: f64,
     /// Seconds to wait for every UAV to have an agent.

@@ -39,7 +39,7 @@ pub struct WorldOptions {
     pub run_id: RunId,
     pub bus: BusOptions,
     pub clock: ClockMode,
-    /// Lockstep: how long one tick waits for commands before it holds the last ones.
+    /// Lockstep: how long one tick waits for every command before the run is aborted.
     pub tick_timeout: Duration,
     /// How long the world waits for all agents to join before it gives up.
     pub join_timeout: Duration,
@@ -291,8 +291,15 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                             }
                         }
                         _ = tokio::time::sleep_until(tick_deadline) => {
+                            // An agent that is alive but silent (hung, stopped) would make every
+                            // tick wait for the deadline; with no failsafe to take over yet, the
+                            // run ends and says who.
                             late_commands += pending.len() as u64;
-                            warn!(tick, ?pending, "lockstep deadline passed; holding the last commands");
+                            sim.abort(format!(
+                                "UAV {pending:?} did not answer tick {tick} within the lockstep deadline of {:.1} s \
+                                 (--tick-timeout); the run stops",
+                                opts.tick_timeout.as_secs_f64()
+                            ));
                             break;
                         }
                         _ = stop.changed() => {
