@@ -73,6 +73,17 @@ pub fn world_config(opts: &BusOptions) -> Result<Config> {
         let joined = list.iter().map(|l| l.trim_matches(['[', ']'])).collect::<Vec<_>>().join(",");
         set(&mut config, "connect/endpoints", &format!("[{joined}]"))?;
     }
+    // A configuration file shared with the agents lists the world's own endpoint under
+    // `connect`; the world does not connect to itself.
+    let endpoints = |key: &str| -> Vec<String> {
+        config.get_json(key).ok().and_then(|j| serde_json::from_str::<Vec<String>>(&j).ok()).unwrap_or_default()
+    };
+    let listen = endpoints("listen/endpoints");
+    let connect = endpoints("connect/endpoints");
+    if connect.iter().any(|c| listen.contains(c)) {
+        let kept: Vec<String> = connect.into_iter().filter(|c| !listen.contains(c)).collect();
+        set(&mut config, "connect/endpoints", &serde_json::to_string(&kept)?)?;
+    }
     Ok(config)
 }
 
@@ -135,6 +146,13 @@ mod tests {
         let world = world_config(&opts).unwrap();
         let connect = world.get_json("connect/endpoints").unwrap();
         assert!(connect.contains("127.0.0.1:1") && connect.contains("127.0.0.1:2"), "{connect}");
+        let opts = BusOptions {
+            endpoint: Some("tcp/127.0.0.1:3".into()),
+            connect: vec!["tcp/127.0.0.1:3".into()],
+            ..BusOptions::default()
+        };
+        let connect = world_config(&opts).unwrap().get_json("connect/endpoints").unwrap();
+        assert!(!connect.contains("127.0.0.1:3"), "the world does not connect to itself: {connect}");
     }
 
     #[test]

@@ -141,3 +141,37 @@ fn a_hung_agent_ends_a_lockstep_run_at_the_deadline_instead_of_stalling_it() -> 
     assert!(s.late_commands >= 1);
     Ok(())
 }
+
+#[test]
+fn a_zenoh_config_file_is_passed_through_to_the_world_and_the_agents() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let endpoint = free_endpoint();
+    // One file for every process: the world listens on the endpoint, the agents connect to it.
+    let config = dir.path().join("zenoh.json5");
+    std::fs::write(
+        &config,
+        format!(
+            "{{ mode: \"router\", listen: {{ endpoints: [\"{endpoint}\"] }}, connect: {{ endpoints: [\"{endpoint}\"] }},\n  \
+             scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }}, delay: 0 }} }}\n"
+        ),
+    )?;
+    let out = dir.path().join("out");
+    let goal_swap = scenario("goal_swap.toml");
+    let o = launch(
+        &[
+            "run",
+            goal_swap.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--zenoh-config",
+            config.to_str().unwrap(),
+            "--quiet",
+        ],
+        TIMEOUT,
+    )?;
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    assert_eq!(summary(&out)?.status, Status::Success);
+    let world_log = std::fs::read_to_string(out.join("logs/world.log"))?;
+    assert!(!world_log.contains("CONNECTION_TO_SELF"), "the world tried to connect to itself:\n{world_log}");
+    Ok(())
+}
