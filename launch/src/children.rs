@@ -8,6 +8,19 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 
+/// A loopback endpoint on a port that was free a moment ago (the OS picks it).
+pub fn free_loopback_endpoint() -> Result<String> {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").context("finding a free port on 127.0.0.1")?;
+    Ok(format!("tcp/127.0.0.1:{}", listener.local_addr()?.port()))
+}
+
+/// The last lines of a child's log, for an error message.
+pub fn log_tail(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| format!("({} unreadable: {e})", path.display()));
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(12)..].join("\n")
+}
+
 /// A started child process with a name for messages. Dropping it stops the process
 /// (SIGTERM, then SIGKILL after a grace period) and reaps it.
 pub struct Proc {

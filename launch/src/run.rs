@@ -2,7 +2,6 @@
 //! runs, a readable summary at the end.
 
 use std::io::{BufRead, BufReader, IsTerminal};
-use std::net::TcpListener;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -15,7 +14,7 @@ use swarm_common::protocol::keys::RunId;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Status, Summary};
 
-use crate::children::Proc;
+use crate::children::{free_loopback_endpoint, log_tail, Proc};
 use crate::report;
 
 #[derive(Debug, Args)]
@@ -49,11 +48,6 @@ pub struct RunArgs {
     /// Print summary.json to stdout instead of the readable summary.
     #[arg(long)]
     pub json: bool,
-}
-
-fn free_loopback_endpoint() -> Result<String> {
-    let listener = TcpListener::bind("127.0.0.1:0").context("finding a free port on 127.0.0.1")?;
-    Ok(format!("tcp/127.0.0.1:{}", listener.local_addr()?.port()))
 }
 
 /// Runs the scenario; the exit code is 0 only when the run's status is success.
@@ -197,13 +191,6 @@ pub fn run(args: RunArgs) -> Result<i32> {
         print!("{}", report::render(&summary, started.elapsed().as_secs_f64()));
     }
     Ok(if summary.status == Status::Success { 0 } else { 1 })
-}
-
-/// The last lines of a child's log, for error messages.
-fn log_tail(path: &std::path::Path) -> String {
-    let log = std::fs::read_to_string(path).unwrap_or_default();
-    let lines: Vec<&str> = log.lines().collect();
-    lines[lines.len().saturating_sub(8)..].join("\n")
 }
 
 /// A progress bar on an interactive terminal, a plain line every few seconds otherwise.

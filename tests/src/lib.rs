@@ -118,6 +118,16 @@ pub fn launch(args: &[&str], timeout: Duration) -> Result<Output> {
     Guard::launch(&format!("launch {}", args.join(" ")), args)?.wait(timeout)
 }
 
+/// Waits until the world writing to `out` has started its clock (it creates
+/// `trajectory.csv.partial` just before the first tick); fails after `timeout`.
+pub fn wait_for_clock(out: &Path, timeout: Duration) {
+    let deadline = Instant::now() + timeout;
+    while !out.join("trajectory.csv.partial").exists() {
+        assert!(Instant::now() < deadline, "the world at {} never started its clock", out.display());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 /// Reads `<dir>/summary.json`.
 pub fn summary(dir: &Path) -> Result<Summary> {
     let path = dir.join("summary.json");

@@ -4,7 +4,7 @@ use std::time::Duration;
 
 use anyhow::Result;
 use swarm_common::summary::Status;
-use swarm_tests::{free_endpoint, launch, processes_mentioning, run_id, scenario, summary, Guard};
+use swarm_tests::{free_endpoint, launch, processes_mentioning, run_id, scenario, summary, wait_for_clock, Guard};
 
 const TIMEOUT: Duration = Duration::from_secs(120);
 
@@ -102,11 +102,7 @@ fn a_killed_agent_ends_the_run_as_aborted_naming_its_uav() -> Result<()> {
     let w = world(&run, &endpoint, paper.to_str().unwrap(), dir.path(), &["--realtime"])?;
     let mut agents: Vec<Guard> =
         (0..5).map(|i| agent(&run, &endpoint, &["--id", &i.to_string()])).collect::<Result<_>>()?;
-    let deadline = std::time::Instant::now() + Duration::from_secs(30);
-    while !dir.path().join("trajectory.csv.partial").exists() {
-        assert!(std::time::Instant::now() < deadline, "the clock never started");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_clock(dir.path(), Duration::from_secs(30));
     std::thread::sleep(Duration::from_millis(300));
     agents[2].child.kill()?;
     let out = w.wait(Duration::from_secs(20))?;
@@ -126,11 +122,7 @@ fn a_hung_agent_ends_a_lockstep_run_at_the_deadline_instead_of_stalling_it() -> 
     let w = world(&run, &endpoint, goal_swap.to_str().unwrap(), dir.path(), &["--tick-timeout", "0.5"])?;
     let agents: Vec<Guard> =
         (0..2).map(|i| agent(&run, &endpoint, &["--id", &i.to_string()])).collect::<Result<_>>()?;
-    let deadline = std::time::Instant::now() + Duration::from_secs(30);
-    while !dir.path().join("trajectory.csv.partial").exists() {
-        assert!(std::time::Instant::now() < deadline, "the clock never started");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_clock(dir.path(), Duration::from_secs(30));
     // SAFETY: kill(2) on a process this test started.
     unsafe { libc::kill(agents[1].child.id() as libc::pid_t, libc::SIGSTOP) };
     let out = w.wait(Duration::from_secs(20))?;

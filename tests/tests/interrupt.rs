@@ -1,11 +1,11 @@
 //! Ctrl-C (SIGINT) or SIGTERM to `launch run`: every child stops, and the run's files are
 //! still written, with status aborted.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::Result;
 use swarm_common::summary::Status;
-use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, Guard};
+use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, wait_for_clock, Guard};
 
 fn interrupt_mid_run(signal: i32) -> Result<()> {
     let dir = tempfile::tempdir()?;
@@ -16,12 +16,8 @@ fn interrupt_mid_run(signal: i32) -> Result<()> {
         "launch run",
         &["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", &run_id, "--realtime", "--quiet"],
     )?;
-    // Wait until the clock runs (the world logs it), then interrupt launch alone.
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while !std::fs::read_to_string(out.join("logs/world.log")).unwrap_or_default().contains("starting the clock") {
-        assert!(Instant::now() < deadline, "the world never started its clock");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    // Wait until the clock runs, then interrupt launch alone.
+    wait_for_clock(&out, Duration::from_secs(30));
     std::thread::sleep(Duration::from_millis(300));
     // SAFETY: kill(2) on the pid of a child this test started.
     unsafe { libc::kill(run.child.id() as libc::pid_t, signal) };

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use swarm_common::summary::Status;
-use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, Guard};
+use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, wait_for_clock, Guard};
 
 #[test]
 fn a_killed_world_stops_every_agent_and_launch_still_leaves_the_files() -> Result<()> {
@@ -17,11 +17,7 @@ fn a_killed_world_stops_every_agent_and_launch_still_leaves_the_files() -> Resul
         "launch run",
         &["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", &run, "--realtime", "--quiet"],
     )?;
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while !std::fs::read_to_string(out.join("logs/world.log")).unwrap_or_default().contains("starting the clock") {
-        assert!(Instant::now() < deadline, "the world never started its clock");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_clock(&out, Duration::from_secs(30));
     std::thread::sleep(Duration::from_millis(1500));
     let world_pid = processes_mentioning(&run)
         .into_iter()

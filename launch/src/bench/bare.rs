@@ -14,8 +14,9 @@ use swarm_common::protocol::keys::RunId;
 use swarm_common::summary::Percentiles;
 
 use super::memory::wait_with_peak_rss;
-use super::{free_loopback_endpoint, log_tail, wire};
+use super::wire;
 use crate::children::Proc;
+use crate::children::{free_loopback_endpoint, log_tail};
 
 /// One bare loop's numbers.
 pub struct BareRun {

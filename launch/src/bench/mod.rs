@@ -19,7 +19,6 @@ mod project;
 mod report;
 mod wire;
 
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -29,7 +28,7 @@ use swarm_common::summary::Summary;
 
 pub use echo::{echo, EchoArgs};
 
-use crate::children::Proc;
+use crate::children::{log_tail, Proc};
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -118,19 +117,6 @@ fn run_paper(exe: &Path, scenario: &Path, out: &Path) -> Result<Summary> {
         Some(summary) if status.code() != Some(2) => Ok(summary),
         _ => bail!("the paper run failed ({status}) without a summary; its log ends:\n{}", log_tail(&log)),
     }
-}
-
-/// A loopback endpoint on a port that was free a moment ago (the OS picks it).
-fn free_loopback_endpoint() -> Result<String> {
-    let listener = TcpListener::bind("127.0.0.1:0").context("finding a free port on 127.0.0.1")?;
-    Ok(format!("tcp/127.0.0.1:{}", listener.local_addr()?.port()))
-}
-
-/// The last lines of a child's log, for an error message.
-fn log_tail(path: &Path) -> String {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| format!("({} unreadable: {e})", path.display()));
-    let lines: Vec<&str> = text.lines().collect();
-    lines[lines.len().saturating_sub(12)..].join("\n")
 }
 
 /// "1 agent", "5 agents": how messages name a fleet.

@@ -12,8 +12,9 @@ use swarm_common::scenario::Scenario;
 use swarm_common::summary::Summary;
 
 use super::memory::wait_with_peak_rss;
-use super::{fleet_name, free_loopback_endpoint, log_tail, unix_now};
+use super::{fleet_name, unix_now};
 use crate::children::Proc;
+use crate::children::{free_loopback_endpoint, log_tail};
 
 /// One project run's numbers.
 pub struct ProjectRun {
