@@ -41,7 +41,7 @@ fn main() {
             let t1 = Instant::now();
             for (agent, obs) in agents.iter_mut().zip(&observations) {
                 let command = agent.on_observation(obs);
-                sim.set_command(command);
+                sim.set_command(command).expect("an onboard command is valid");
             }
             let t2 = Instant::now();
             std::hint::black_box(sim.advance());

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::Args;
-use swarm_common::bus::BusOptions;
+use swarm_common::bus::{BusOptions, Secure};
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::PROTOCOL_VERSION;
@@ -16,7 +16,7 @@ pub struct AgentArgs {
     /// Run id of the world to join.
     #[arg(long, default_value = "swarm", value_parser = RunId::new)]
     pub run: RunId,
-    /// UAV to fly; without it the world assigns a free one.
+    /// UAV to fly; without it the world assigns a free one (not in secure mode).
     #[arg(long)]
     pub id: Option<UavId>,
     /// Zenoh endpoint of the world or of a zenoh router [default: tcp/127.0.0.1:7447, or the config file's].
@@ -25,6 +25,10 @@ pub struct AgentArgs {
     /// Zenoh JSON5 configuration file to start from.
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
+    /// Secure mode: log in with UAV <ID>'s credentials from this folder (its
+    /// `agent-<ID>.json5` is the only file it needs).
+    #[arg(long, value_name = "DIR", requires = "id")]
+    pub secure: Option<PathBuf>,
     /// Seconds to keep trying to reach the world and join.
     #[arg(long, default_value_t = 30.0)]
     pub join_timeout: f64,
@@ -41,6 +45,7 @@ impl AgentArgs {
                 endpoint: self.endpoint.clone(),
                 config_file: self.zenoh_config.clone(),
                 connect: Vec::new(),
+                secure: self.secure.clone().zip(self.id).map(|(dir, id)| Secure::Agent { dir, id }),
             },
             id: self.id,
             join_timeout: Duration::from_secs_f64(self.join_timeout.max(0.1)),

@@ -169,6 +169,8 @@ pub struct Coordinator {
     decide_at: f64,
     stats: CoordStats,
     planner: Planner,
+    /// The last A* path planned, from the cell it was planned at to the goal of that time.
+    plan: Vec<Cell>,
 }
 
 impl Coordinator {
@@ -199,6 +201,7 @@ impl Coordinator {
             decide_at: f64::NEG_INFINITY,
             stats,
             planner: Planner::new(room),
+            plan: Vec::new(),
         }
     }
 
@@ -218,6 +221,13 @@ impl Coordinator {
 
     pub fn stats(&self) -> &CoordStats {
         &self.stats
+    }
+
+    /// The A* path last planned, trimmed to start at the cell occupied or flown to: the cells
+    /// still ahead of the UAV as it knows them now (empty before the first plan, once arrived,
+    /// or when no path was found).
+    pub fn plan(&self) -> &[Cell] {
+        &self.plan
     }
 
     /// The cell whose centre the controller should fly to.
@@ -267,6 +277,14 @@ impl Coordinator {
     fn enter(&mut self, cell: Cell, time: f64, events: &mut Vec<CoordEvent>) {
         self.stats.moves += 1;
         self.stats.path.push(cell);
+        if let Some(at) = self.plan.iter().position(|&c| c == cell) {
+            self.plan.drain(..at);
+        } else {
+            self.plan.clear();
+        }
+        if cell == self.goal {
+            self.plan.clear();
+        }
         events.push(CoordEvent::Entered(cell));
         if self.temporary_goal.take().is_some() {
             events.push(CoordEvent::GoalRestored);
@@ -350,8 +368,16 @@ impl Coordinator {
         in_the_way.dedup();
         let map = input.map;
         let blocked = |c: Cell| map.is_known_obstacle(c) || in_the_way.binary_search(&c).is_ok();
-        let path = self.planner.plan(cell, self.current_goal(), blocked).ok()?;
-        path.get(1).copied()
+        match self.planner.plan(cell, self.current_goal(), blocked) {
+            Ok(path) => {
+                self.plan = path;
+                self.plan.get(1).copied()
+            }
+            Err(_) => {
+                self.plan.clear();
+                None
+            }
+        }
     }
 
     fn wait(&mut self, cell: Cell, input: &CoordInput, events: &mut Vec<CoordEvent>) {

@@ -3,7 +3,8 @@
 //!
 //! # Layout
 //! Sans-io core (plain functions of their inputs; no bus, no clock):
-//! - [`controller`]: the Lee–Leok–McClamroch geometric controller on SE(3) (SPEC §3).
+//! - [`controller`]: the Lee–Leok–McClamroch geometric controller on SE(3) (SPEC §3); it
+//!   lives in `swarm_common::controller` because the world's failsafe flies it too.
 //! - [`astar`]: 6-connected A* over the grid with a Manhattan heuristic.
 //! - [`local_map`]: obstacles remembered once sensed, unknown cells assumed free.
 //! - [`prediction`]: a neighbour's next cell from its observed moves.
@@ -16,7 +17,7 @@
 
 pub mod astar;
 pub mod cli;
-pub mod controller;
+pub use swarm_common::controller;
 pub mod coordination;
 pub mod local_map;
 pub mod onboard;

@@ -108,6 +108,8 @@ impl Onboard {
             intent: out.intent,
             waits: stats.waits,
             temporary_goals: stats.temporary_goals,
+            goal: self.coordinator.current_goal(),
+            plan: self.coordinator.plan().to_vec(),
         };
         self.last = Some(command.clone());
         command

@@ -5,7 +5,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
-use swarm_common::bus::{self, BusOptions};
+use swarm_common::bus::{self, BusOptions, Secure};
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentConfig, AgentToWorld, Hello, JoinReply, WorldToAgent};
@@ -59,9 +59,12 @@ async fn join(session: &zenoh::Session, opts: &AgentOptions) -> Result<std::resu
     let deadline = Instant::now() + opts.join_timeout;
     let hello = Hello { protocol: opts.protocol, requested: opts.id };
     let payload = protocol::encode_as(opts.protocol, &hello);
+    // A UAV asked for by id is joined on its own key: the only one secure mode's access
+    // control lets this agent query.
+    let key = opts.id.map_or_else(|| opts.run_id.join(), |id| opts.run_id.join_uav(id));
     loop {
         let replies = session
-            .get(opts.run_id.join())
+            .get(&key)
             .payload(payload.clone())
             .timeout(Duration::from_millis(500))
             .await
@@ -86,7 +89,22 @@ async fn join(session: &zenoh::Session, opts: &AgentOptions) -> Result<std::resu
 }
 
 pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
-    let session = bus::open(bus::agent_config(&opts.bus, opts.join_timeout)?, "agent").await?;
+    let session = match bus::open(bus::agent_config(&opts.bus, opts.join_timeout)?, "agent").await {
+        Ok(session) => session,
+        Err(e) => match &opts.bus.secure {
+            // A refused login and an unreachable world look the same from here: name both.
+            Some(Secure::Agent { dir, id }) => {
+                return Err(e.context(format!(
+                    "secure mode: the world did not accept the login of agent {id} from {} within {:.1} s, or is not \
+                     reachable: check that the file comes from the credentials folder the world was started with \
+                     (--secure) and that the world runs",
+                    swarm_common::secure::agent_file(dir, *id).display(),
+                    opts.join_timeout.as_secs_f64()
+                )))
+            }
+            _ => return Err(e),
+        },
+    };
     let run = opts.run_id.clone();
     let config = match join(&session, &opts).await? {
         Ok(config) => config,

@@ -5,12 +5,19 @@
 //! zenoh JSON5 file passed with `--zenoh-config` is the base instead, so the same binaries
 //! run across machines (agents connecting to the world or to zenoh routers); an explicit
 //! `--endpoint` still overrides its listen/connect list.
+//!
+//! Secure mode ([`Secure`], module [`crate::secure`]) adds user/password authentication and
+//! the world's access control on top of either base.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use zenoh::Config;
+
+use crate::intent::UavId;
+use crate::protocol::keys::RunId;
+use crate::secure;
 
 /// Where a process meets the bus.
 #[derive(Debug, Clone, Default)]
@@ -22,6 +29,18 @@ pub struct BusOptions {
     /// Further endpoints the world connects to (other worlds' or zenoh routers), so
     /// several runs or machines share one zenoh network.
     pub connect: Vec<String>,
+    /// Secure mode: which credentials of a secure run's folder this process uses.
+    pub secure: Option<Secure>,
+}
+
+/// A process's part in a secure run (see [`crate::secure`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Secure {
+    /// The world: it accepts only the logins of the folder's dictionary and enforces the
+    /// access control of the folder's run.
+    World(PathBuf),
+    /// The agent flying UAV `id`: it logs in with its own credentials from the folder.
+    Agent { dir: PathBuf, id: UavId },
 }
 
 /// The endpoint used when none is given.
@@ -84,6 +103,22 @@ pub fn world_config(opts: &BusOptions) -> Result<Config> {
         let kept: Vec<String> = connect.into_iter().filter(|c| !listen.contains(c)).collect();
         set(&mut config, "connect/endpoints", &serde_json::to_string(&kept)?)?;
     }
+    match &opts.secure {
+        None => {}
+        Some(Secure::World(dir)) => {
+            let manifest = secure::load_manifest(dir)?;
+            let run = RunId::new(&manifest.run).map_err(anyhow::Error::msg).context("the credentials' run id")?;
+            let dictionary = dir.join(secure::DICTIONARY_FILE);
+            // Zenoh reads the dictionary when the session opens, from wherever the process runs.
+            let dictionary = std::fs::canonicalize(&dictionary)
+                .with_context(|| format!("reading the login dictionary {}", dictionary.display()))?;
+            let dictionary = dictionary.to_str().context("the dictionary's path is not UTF-8")?;
+            set(&mut config, "transport/auth/usrpwd/dictionary_file", &serde_json::to_string(dictionary)?)?;
+            let acl = serde_json::to_string(&secure::access_control(&run, manifest.uavs))?;
+            set(&mut config, "access_control", &acl)?;
+        }
+        Some(Secure::Agent { id, .. }) => bail!("agent {id}'s credentials given to the world's session"),
+    }
     Ok(config)
 }
 
@@ -102,6 +137,15 @@ pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Conf
     // An agent started together with its world retries quickly: the default first retry
     // after 1 s would dominate a run's start-up.
     set(&mut config, "connect/retry", "{ period_init_ms: 50, period_max_ms: 1000, period_increase_factor: 2 }")?;
+    match &opts.secure {
+        None => {}
+        Some(Secure::Agent { dir, id }) => {
+            let login = secure::load_login(dir, *id)?;
+            set(&mut config, "transport/auth/usrpwd/user", &serde_json::to_string(&login.user)?)?;
+            set(&mut config, "transport/auth/usrpwd/password", &serde_json::to_string(&login.password)?)?;
+        }
+        Some(Secure::World(dir)) => bail!("the world's credentials folder {} given to an agent", dir.display()),
+    }
     Ok(config)
 }
 
@@ -153,6 +197,28 @@ mod tests {
         };
         let connect = world_config(&opts).unwrap().get_json("connect/endpoints").unwrap();
         assert!(!connect.contains("127.0.0.1:3"), "the world does not connect to itself: {connect}");
+    }
+
+    #[test]
+    fn secure_mode_adds_the_dictionary_and_access_control_to_the_world_and_a_login_to_the_agent() {
+        let dir = std::env::temp_dir().join(format!("swarm-bus-secure-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let run = RunId::new("sec").unwrap();
+        secure::generate(&dir, &run, 2, secure::Existing::Keep).unwrap();
+        let world =
+            world_config(&BusOptions { secure: Some(Secure::World(dir.clone())), ..BusOptions::default() }).unwrap();
+        assert!(world.get_json("transport/auth/usrpwd/dictionary_file").unwrap().contains("dictionary.txt"));
+        assert_eq!(world.get_json("access_control/enabled").unwrap(), "true");
+        assert!(world.get_json("access_control/rules").unwrap().contains("swarm/sec/uav/1/cmd"));
+        let opts = BusOptions { secure: Some(Secure::Agent { dir: dir.clone(), id: 1 }), ..BusOptions::default() };
+        let agent = agent_config(&opts, Duration::from_secs(1)).unwrap();
+        assert_eq!(agent.get_json("transport/auth/usrpwd/user").unwrap(), "\"agent1\"");
+        let password = secure::load_login(&dir, 1).unwrap().password;
+        assert_eq!(agent.get_json("transport/auth/usrpwd/password").unwrap(), format!("\"{password}\""));
+        assert!(world_config(&opts).is_err(), "an agent's login is not the world's");
+        let plain = world_config(&BusOptions::default()).unwrap();
+        assert_eq!(plain.get_json("access_control/enabled").unwrap(), "false", "the default has no access control");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

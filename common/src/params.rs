@@ -172,3 +172,38 @@ impl Default for PolicyParams {
         Self { kind: PolicyKind::Paper, max_wait: 2, turn_time: 1.0, stuck_after: 20 }
     }
 }
+
+/// What the failsafe does once it has held for `[failsafe] hold_time`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailsafeAction {
+    /// Keep holding at the last set-point until the run ends (or the agent rejoins).
+    Hold,
+    /// Descend cell by cell, into cells no other UAV holds or claims, to the lowest free
+    /// cell of the column (the floor cell, or the cell on top of an obstacle), and hover
+    /// there. The model has no ground contact: touching the floor is a boundary collision,
+    /// so "landed" means settled in that lowest cell.
+    Land,
+}
+
+/// `[failsafe]`: the onboard failsafe the world flies for a UAV whose agent is lost (after
+/// PX4's offboard-loss failsafe: a set-point stream that stops triggers a hold).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FailsafeParams {
+    /// Simulated seconds without a fresh command from a live agent (hung, cut off, or late
+    /// past the lockstep deadline) before the failsafe takes over; until then the last
+    /// command is held (zero-order hold). An agent whose liveliness token vanishes (killed)
+    /// is taken over at once. Default 1.
+    pub loss_timeout: f64,
+    /// Simulated seconds the failsafe holds at the last set-point before `action`. Default 5.
+    pub hold_time: f64,
+    /// `"land"` (default) or `"hold"`.
+    pub action: FailsafeAction,
+}
+
+impl Default for FailsafeParams {
+    fn default() -> Self {
+        Self { loss_timeout: 1.0, hold_time: 5.0, action: FailsafeAction::Land }
+    }
+}

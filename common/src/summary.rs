@@ -63,6 +63,22 @@ pub struct Summary {
     pub late_commands: u64,
     /// Messages dropped, by reason.
     pub rejected_messages: BTreeMap<String, u64>,
+    /// What went wrong with agents and vehicles, in order: `lost` (liveliness token gone),
+    /// `silent` (no command within the lockstep deadline), `failsafe` (the world's failsafe
+    /// took over), `descend`, `landed`, `rejoined`, `released` (a rejoined agent flies again),
+    /// `faulted` (the state diverged; the UAV is frozen). `events.csv` has these and the
+    /// coordination events (waits, temporary goals, arrivals).
+    #[serde(default)]
+    pub faults: Vec<EventRecord>,
+}
+
+/// One thing that happened to one UAV (`summary.json` `faults`, and `events.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EventRecord {
+    pub time_s: f64,
+    pub uav: u32,
+    pub event: String,
+    pub detail: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -81,6 +97,13 @@ pub struct UavSummary {
     pub stuck: Option<String>,
     /// Control ticks in which at least one rotor saturated.
     pub saturated_ticks: u64,
+    /// Where the world's failsafe is for this UAV at the end (`hold`, `descend`, `landed`),
+    /// if it took over and no rejoined agent took back.
+    #[serde(default)]
+    pub failsafe: Option<String>,
+    /// Why the UAV was frozen (its state diverged), if it was.
+    #[serde(default)]
+    pub faulted: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -8,8 +8,11 @@ use clap::{Parser, Subcommand};
 use swarm_agent::cli::AgentArgs;
 use swarm_world::cli::WorldArgs;
 
+mod batch;
 mod bench;
 mod children;
+mod credentials;
+mod plot;
 mod report;
 mod router;
 mod run;
@@ -34,8 +37,15 @@ enum Command {
     World(WorldArgs),
     /// Run only one agent process.
     Agent(AgentArgs),
+    /// Write a secure run's credentials (one login per UAV) for `world --secure` and `agent --secure`.
+    Credentials(credentials::CredentialsArgs),
+    /// Draw the paper's figures (Fig. 5a/5b paths, Fig. 6 one step, a timeline) from a run folder.
+    Plot(plot::PlotArgs),
     /// Run a bare zenoh router that worlds and agents of several runs or machines share.
     Router(router::RouterArgs),
+    /// Run many random scenarios (UAV counts × seeds) in parallel; tables of success, deadlock and
+    /// collision rates, makespan, path lengths, and a plot of success against UAV count.
+    Batch(batch::BatchArgs),
     /// Measure the tick round trip beside a bare zenoh loop, start-up, memory and the paper run.
     Bench(bench::BenchArgs),
     /// One echo process of `launch bench`'s bare loop.
@@ -54,6 +64,13 @@ fn main() -> ExitCode {
         },
         Command::World(args) => swarm_world::cli::main_with(args),
         Command::Agent(args) => swarm_agent::cli::main_with(args),
+        Command::Batch(args) => match batch::run(args) {
+            Ok(code) => code,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                2
+            }
+        },
         Command::Bench(args) => match bench::run(args) {
             Ok(code) => code,
             Err(e) => {
@@ -62,6 +79,20 @@ fn main() -> ExitCode {
             }
         },
         Command::BenchEcho(args) => bench::echo(args),
+        Command::Credentials(args) => match credentials::run(args) {
+            Ok(code) => code,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                2
+            }
+        },
+        Command::Plot(args) => match plot::run(args) {
+            Ok(code) => code,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                2
+            }
+        },
         Command::Router(args) => match router::run(args) {
             Ok(code) => code,
             Err(e) => {

@@ -21,8 +21,12 @@ pub struct RouterArgs {
 /// Serves until SIGINT or SIGTERM.
 pub fn run(args: RouterArgs) -> Result<i32> {
     bus::init_tracing();
-    let opts =
-        BusOptions { endpoint: Some(args.endpoint.clone()), config_file: args.zenoh_config, connect: args.connect };
+    let opts = BusOptions {
+        endpoint: Some(args.endpoint.clone()),
+        config_file: args.zenoh_config,
+        connect: args.connect,
+        secure: None,
+    };
     let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build()?;
     runtime.block_on(async {
         let session = bus::open(bus::world_config(&opts)?, "router").await?;

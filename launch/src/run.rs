@@ -14,6 +14,8 @@ use swarm_common::protocol::keys::RunId;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Status, Summary};
 
+use swarm_world::record::LiveAddr;
+
 use crate::children::{free_loopback_endpoint, log_tail, Proc};
 use crate::report;
 
@@ -21,7 +23,7 @@ use crate::report;
 pub struct RunArgs {
     /// Scenario file (TOML, SPEC §5), e.g. scenarios/paper.toml.
     pub scenario: PathBuf,
-    /// Output folder: summary.json, trajectory.csv and logs/.
+    /// Output folder: summary.json, trajectory.csv, run.mcap and logs/.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
     /// Tick on the wall clock instead of in lockstep.
@@ -36,6 +38,10 @@ pub struct RunArgs {
     /// Zenoh JSON5 configuration file passed to the world and the agents.
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
+    /// Secure mode: fresh credentials in <out>/secure/; the world accepts only their logins and
+    /// lets each agent use only its own UAV's keys.
+    #[arg(long)]
+    pub secure: bool,
     /// Run id [default: unique per run].
     #[arg(long, value_parser = RunId::new)]
     pub run_id: Option<RunId>,
@@ -48,6 +54,14 @@ pub struct RunArgs {
     /// Print summary.json to stdout instead of the readable summary.
     #[arg(long)]
     pub json: bool,
+    /// Also serve the run live to Foxglove (its WebSocket protocol) on HOST:PORT; best with
+    /// --realtime. Put it after the scenario: `launch run scenarios/paper.toml --live`.
+    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1, default_missing_value = "127.0.0.1:8765",
+          value_parser = LiveAddr::parse)]
+    pub live: Option<LiveAddr>,
+    /// Do not write <out>/run.mcap (the Foxglove recording).
+    #[arg(long)]
+    pub no_record: bool,
 }
 
 /// Runs the scenario; the exit code is 0 only when the run's status is success.
@@ -71,6 +85,10 @@ pub fn run(args: RunArgs) -> Result<i32> {
             RunId::new(&format!("run-{}-{}", std::process::id(), (launched_at * 1e3) as u64)).expect("valid run id")
         }
     };
+    let secure_dir = args.secure.then(|| args.out.join("secure"));
+    if let Some(dir) = &secure_dir {
+        swarm_common::secure::generate(dir, &run_id, n, swarm_common::secure::Existing::Replace)?;
+    }
     let exe = std::env::current_exe().context("locating the launch executable")?;
     let mut common: Vec<String> = vec!["--run".into(), run_id.to_string()];
     if !endpoint.is_empty() {
@@ -98,14 +116,34 @@ pub fn run(args: RunArgs) -> Result<i32> {
         args.tick_timeout.to_string(),
     ];
     world_args.extend(common.iter().cloned());
+    if let Some(dir) = &secure_dir {
+        world_args.extend(["--secure".into(), dir.display().to_string()]);
+    }
     if args.realtime {
         world_args.extend(["--realtime".into(), "--speed".into(), args.speed.to_string()]);
+    }
+    if let Some(addr) = &args.live {
+        // A port already taken fails here, before any process starts, rather than in the world.
+        if addr.port != 0 {
+            std::net::TcpListener::bind((addr.host.as_str(), addr.port)).with_context(|| {
+                format!("cannot serve the live view on {addr}: choose another with --live HOST:PORT")
+            })?;
+        }
+        world_args.extend(["--live".into(), addr.to_string()]);
+        eprintln!("live view on ws://{addr}: in Foxglove, open a connection → Foxglove WebSocket → ws://{addr}");
+    }
+    if args.no_record {
+        world_args.push("--no-record".into());
     }
     let mut world = Proc::spawn("world", &exe, &world_args, &logs.join("world.log"), true)?;
     let mut agents = Vec::with_capacity(n);
     for i in 0..n {
         let mut a: Vec<String> = vec!["agent".into()];
         a.extend(common.iter().cloned());
+        if let Some(dir) = &secure_dir {
+            // A secure agent logs in as its UAV, so it asks for that UAV.
+            a.extend(["--secure".into(), dir.display().to_string(), "--id".into(), i.to_string()]);
+        }
         agents.push(Proc::spawn(&format!("agent {i}"), &exe, &a, &logs.join(format!("agent-{i}.log")), false)?);
     }
     if !args.quiet && !args.json {

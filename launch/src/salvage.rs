@@ -52,6 +52,8 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: &str, rea
             path: vec![u.start],
             stuck: None,
             saturated_ticks: 0,
+            failsafe: None,
+            faulted: None,
         })
         .collect();
     for line in &lines {
@@ -90,6 +92,7 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: &str, rea
         clock: clock.into(),
         late_commands: 0,
         rejected_messages: BTreeMap::new(),
+        faults: Vec::new(),
     };
     swarm_world::output::write_summary(out, &summary)?;
     Ok(summary)

@@ -95,46 +95,6 @@ fn two_runs_on_one_zenoh_network_do_not_disturb_each_other() -> Result<()> {
 }
 
 #[test]
-fn a_killed_agent_ends_the_run_as_aborted_naming_its_uav() -> Result<()> {
-    let dir = tempfile::tempdir()?;
-    let (run, endpoint) = (run_id("agent-killed"), free_endpoint());
-    let paper = scenario("paper.toml");
-    let w = world(&run, &endpoint, paper.to_str().unwrap(), dir.path(), &["--realtime"])?;
-    let mut agents: Vec<Guard> =
-        (0..5).map(|i| agent(&run, &endpoint, &["--id", &i.to_string()])).collect::<Result<_>>()?;
-    wait_for_clock(dir.path(), Duration::from_secs(30));
-    std::thread::sleep(Duration::from_millis(300));
-    agents[2].child.kill()?;
-    let out = w.wait(Duration::from_secs(20))?;
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
-    let s = summary(dir.path())?;
-    assert_eq!(s.status, Status::Aborted);
-    assert!(s.reason.contains("UAV 2 was lost"), "{}", s.reason);
-    assert!(s.collisions.is_empty());
-    Ok(())
-}
-
-#[test]
-fn a_hung_agent_ends_a_lockstep_run_at_the_deadline_instead_of_stalling_it() -> Result<()> {
-    let dir = tempfile::tempdir()?;
-    let (run, endpoint) = (run_id("agent-hung"), free_endpoint());
-    let goal_swap = scenario("goal_swap.toml");
-    let w = world(&run, &endpoint, goal_swap.to_str().unwrap(), dir.path(), &["--tick-timeout", "0.5"])?;
-    let agents: Vec<Guard> =
-        (0..2).map(|i| agent(&run, &endpoint, &["--id", &i.to_string()])).collect::<Result<_>>()?;
-    wait_for_clock(dir.path(), Duration::from_secs(30));
-    // SAFETY: kill(2) on a process this test started.
-    unsafe { libc::kill(agents[1].child.id() as libc::pid_t, libc::SIGSTOP) };
-    let out = w.wait(Duration::from_secs(20))?;
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
-    let s = summary(dir.path())?;
-    assert_eq!(s.status, Status::Aborted, "{}", s.reason);
-    assert!(s.reason.contains("UAV [1] did not answer"), "{}", s.reason);
-    assert!(s.late_commands >= 1);
-    Ok(())
-}
-
-#[test]
 fn a_zenoh_config_file_is_passed_through_to_the_world_and_the_agents() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let endpoint = free_endpoint();

@@ -4,16 +4,17 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::Args;
-use swarm_common::bus::BusOptions;
+use swarm_common::bus::{BusOptions, Secure};
 use swarm_common::protocol::keys::RunId;
 
+use crate::record::{LiveAddr, RecordOptions};
 use crate::runtime::{ClockMode, WorldOptions};
 
 #[derive(Debug, Clone, Args)]
 pub struct WorldArgs {
     /// Scenario file (TOML, SPEC §5).
     pub scenario: PathBuf,
-    /// Output folder for summary.json and trajectory.csv.
+    /// Output folder for summary.json, trajectory.csv and run.mcap.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
     /// Run id: namespaces every key, so several runs can share a network.
@@ -28,6 +29,10 @@ pub struct WorldArgs {
     /// Zenoh JSON5 configuration file to start from.
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
+    /// Secure mode: accept only the agents' logins in this credentials folder (from `launch
+    /// credentials` or `launch run --secure`) and let each use only its own UAV's keys.
+    #[arg(long, value_name = "DIR")]
+    pub secure: Option<PathBuf>,
     /// Tick on the wall clock instead of in lockstep.
     #[arg(long)]
     pub realtime: bool,
@@ -46,6 +51,13 @@ pub struct WorldArgs {
     /// Print progress as JSON lines on stdout.
     #[arg(long)]
     pub progress: bool,
+    /// Also serve the run live over the Foxglove WebSocket protocol on HOST:PORT (e.g.
+    /// 127.0.0.1:8765); open Foxglove and connect to ws://HOST:PORT.
+    #[arg(long, value_name = "HOST:PORT", value_parser = LiveAddr::parse)]
+    pub live: Option<LiveAddr>,
+    /// Do not write run.mcap (the Foxglove recording).
+    #[arg(long)]
+    pub no_record: bool,
 }
 
 fn positive_f64(s: &str) -> Result<f64, String> {
@@ -67,12 +79,14 @@ impl WorldArgs {
                 endpoint: self.endpoint.clone(),
                 config_file: self.zenoh_config.clone(),
                 connect: self.connect.clone(),
+                secure: self.secure.clone().map(Secure::World),
             },
             clock: if self.realtime { ClockMode::Realtime { speed: self.speed } } else { ClockMode::Lockstep },
             tick_timeout: Duration::from_secs_f64(self.tick_timeout),
             join_timeout: Duration::from_secs_f64(self.join_timeout),
             launched_at: self.launched_at,
             progress: self.progress,
+            record: RecordOptions { file: !self.no_record, live: self.live.clone() },
         }
     }
 }

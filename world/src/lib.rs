@@ -16,15 +16,18 @@
 //! - [`registry`]: which agent flies which UAV (join handshake, liveliness).
 //! - [`runtime`]: the zenoh session, the lockstep and real-time clocks.
 //! - [`output`]: `trajectory.csv` and `summary.json`.
+//! - [`record`]: `run.mcap` for Foxglove, and the live view over Foxglove's WebSocket protocol.
 //! - [`cli`]: the process's arguments; `src/main.rs` is only `main`.
 
 pub mod cli;
 pub mod collision;
 pub mod dynamics;
+pub mod failsafe;
 pub mod fleet;
 pub mod integrator;
 pub mod mixer;
 pub mod output;
+pub mod record;
 pub mod registry;
 pub mod runtime;
 pub mod sensing;

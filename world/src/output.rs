@@ -8,7 +8,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use swarm_common::summary::Summary;
+use swarm_common::summary::{EventRecord, Summary};
 
 use crate::sim::TrajectoryRow;
 
@@ -87,11 +87,45 @@ impl TrajectoryWriter {
 
 /// Writes `<dir>/summary.json` atomically.
 pub fn write_summary(dir: &Path, summary: &Summary) -> Result<()> {
-    let target = dir.join("summary.json");
-    let partial = dir.join("summary.json.partial");
-    let text = serde_json::to_string_pretty(summary)?;
-    fs::write(&partial, text + "\n").with_context(|| format!("writing {}", partial.display()))?;
-    fs::rename(&partial, &target).with_context(|| format!("renaming into {}", target.display()))?;
+    let text = serde_json::to_string_pretty(summary)? + "\n";
+    write_atomic(&dir.join("summary.json"), text.as_bytes())
+}
+
+/// Copies the scenario's text to `<dir>/scenario.toml`, so the folder holds what is needed to
+/// replay the run (`launch run <dir>/scenario.toml`) and to draw it (`launch plot <dir>`).
+pub fn write_scenario(dir: &Path, text: &str) -> Result<()> {
+    write_atomic(&dir.join(SCENARIO_FILE), text.as_bytes())
+}
+
+/// Writes `<dir>/events.csv` atomically: `t,id,event,detail`, one row per event in order
+/// (detail is quoted when it holds a comma or a quote).
+pub fn write_events(dir: &Path, events: &[EventRecord]) -> Result<()> {
+    let mut text = String::from(EVENTS_HEADER);
+    text.push('\n');
+    for e in events {
+        let detail = if e.detail.contains([',', '"', '\n']) {
+            format!("\"{}\"", e.detail.replace('"', "\"\"").replace('\n', " "))
+        } else {
+            e.detail.clone()
+        };
+        text.push_str(&format!("{},{},{},{}\n", e.time_s, e.uav, e.event, detail));
+    }
+    write_atomic(&dir.join("events.csv"), text.as_bytes())
+}
+
+/// The header of `events.csv`.
+pub const EVENTS_HEADER: &str = "t,id,event,detail";
+
+/// The name of the scenario copy in an output folder.
+pub const SCENARIO_FILE: &str = "scenario.toml";
+
+/// Writes `target` through `<target>.partial` and a rename.
+fn write_atomic(target: &Path, bytes: &[u8]) -> Result<()> {
+    let mut partial = target.as_os_str().to_owned();
+    partial.push(".partial");
+    let partial = PathBuf::from(partial);
+    fs::write(&partial, bytes).with_context(|| format!("writing {}", partial.display()))?;
+    fs::rename(&partial, target).with_context(|| format!("renaming into {}", target.display()))?;
     Ok(())
 }
 

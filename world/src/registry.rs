@@ -4,6 +4,7 @@
 use std::time::{Duration, Instant};
 
 use swarm_common::intent::UavId;
+use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{Hello, PROTOCOL_VERSION};
 
 /// How long an id handed out by a join stays reserved for an agent whose liveliness token
@@ -23,8 +24,7 @@ pub enum Slot {
 #[derive(Debug)]
 pub struct Registry {
     slots: Vec<Slot>,
-    /// Once the clock runs, no agent is admitted: a new agent would start from the UAV's
-    /// start cell, not from where the UAV is.
+    /// Once the clock runs, only UAVs whose agent was lost are admitted (a rejoin).
     closed: bool,
 }
 
@@ -33,7 +33,7 @@ impl Registry {
         Self { slots: vec![Slot::Free; uavs], closed: false }
     }
 
-    /// Admits no more agents (the clock has started).
+    /// Admits no more new agents, only rejoins of lost UAVs (the clock has started).
     pub fn close(&mut self) {
         self.closed = true;
     }
@@ -59,10 +59,23 @@ impl Registry {
                 hello.protocol, PROTOCOL_VERSION
             ));
         }
-        if self.closed {
-            return Err("the run has started: this world admits agents only before its first tick".into());
-        }
         let n = self.slots.len();
+        if self.closed {
+            // Once the clock runs, only a UAV whose agent was lost can be flown again: the
+            // new agent starts from where the failsafe holds it.
+            let lost: Vec<usize> = (0..n).filter(|&i| self.slots[i] == Slot::Lost).collect();
+            let id = match hello.requested {
+                Some(id) if lost.contains(&(id as usize)) => id,
+                None if !lost.is_empty() => lost[0] as UavId,
+                _ => {
+                    return Err(format!(
+                        "the run has started: only a UAV whose agent was lost can be joined again (lost now: {lost:?})"
+                    ))
+                }
+            };
+            self.slots[id as usize] = Slot::Reserved(now);
+            return Ok(id);
+        }
         let id = match hello.requested {
             Some(id) if id as usize >= n => {
                 return Err(format!("UAV {id} does not exist: this scenario has UAVs 0..={}", n - 1));
@@ -93,6 +106,19 @@ impl Registry {
 
     pub fn is_alive(&self, id: UavId) -> bool {
         self.slot(id) == Some(Slot::Alive)
+    }
+}
+
+/// A join on a UAV's own key (`swarm/<run>/join/<k>`, the only join key secure mode lets
+/// agent k query) must ask for that UAV: the key binds the login to the id.
+pub fn check_join_key(run: &RunId, key: &str, hello: &Hello) -> Result<(), String> {
+    match (run.join_key_uav(key)?, hello.requested) {
+        (None, _) => Ok(()),
+        (Some(k), Some(id)) if k == id => Ok(()),
+        (Some(k), requested) => Err(format!(
+            "a join on {key} must ask for UAV {k}, this one asked for {}",
+            requested.map_or_else(|| "any free UAV".to_owned(), |id| format!("UAV {id}"))
+        )),
     }
 }
 
@@ -130,11 +156,36 @@ mod tests {
     }
 
     #[test]
-    fn no_agent_is_admitted_once_the_clock_runs() {
-        let mut reg = Registry::new(2);
+    fn a_join_on_a_uav_key_must_ask_for_that_uav() {
+        let run = RunId::new("r").unwrap();
+        assert_eq!(check_join_key(&run, &run.join(), &hello(None)), Ok(()));
+        assert_eq!(check_join_key(&run, &run.join(), &hello(Some(2))), Ok(()));
+        assert_eq!(check_join_key(&run, &run.join_uav(2), &hello(Some(2))), Ok(()));
+        let err = check_join_key(&run, &run.join_uav(2), &hello(Some(3))).unwrap_err();
+        assert!(err.contains("must ask for UAV 2") && err.contains("asked for UAV 3"), "{err}");
+        let err = check_join_key(&run, &run.join_uav(2), &hello(None)).unwrap_err();
+        assert!(err.contains("any free UAV"), "{err}");
+        assert!(check_join_key(&run, "swarm/r/join/2/x", &hello(Some(2))).is_err());
+    }
+
+    #[test]
+    fn once_the_clock_runs_only_lost_uavs_are_admitted() {
+        let mut reg = Registry::new(3);
+        let now = Instant::now();
+        for id in 0..3 {
+            reg.join(&hello(Some(id)), now).unwrap();
+            reg.liveliness(id, true);
+        }
         reg.close();
-        let err = reg.join(&hello(None), Instant::now()).unwrap_err();
-        assert!(err.contains("the run has started"), "{err}");
+        let err = reg.join(&hello(None), now).unwrap_err();
+        assert!(err.contains("the run has started") && err.contains("lost now: []"), "{err}");
+        reg.liveliness(1, false);
+        let err = reg.join(&hello(Some(2)), now).unwrap_err();
+        assert!(err.contains("lost now: [1]"), "{err}");
+        assert_eq!(reg.join(&hello(None), now), Ok(1));
+        assert_eq!(reg.slot(1), Some(Slot::Reserved(now)));
+        reg.liveliness(1, true);
+        assert!(reg.is_alive(1));
     }
 
     #[test]

@@ -7,8 +7,9 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use swarm_common::bus::{self, BusOptions};
+use swarm_common::grid::Cell;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentConfig, AgentToWorld, Command, Hello, JoinReply, RunEnd, WorldToAgent};
@@ -20,8 +21,9 @@ use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 
 use crate::output::{self, TrajectoryWriter};
+use crate::record::{RecordOptions, Recorder};
 use crate::registry::Registry;
-use crate::sim::WorldSim;
+use crate::sim::{self, WorldSim};
 
 /// How the world's clock runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,6 +49,8 @@ pub struct WorldOptions {
     pub launched_at: Option<f64>,
     /// Print progress as JSON lines on stdout (for `launch`).
     pub progress: bool,
+    /// `run.mcap` and the live view.
+    pub record: RecordOptions,
 }
 
 /// An event from the bus, funnelled into the clock loop.
@@ -60,14 +64,16 @@ fn unix_now() -> f64 {
     SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
 }
 
-fn agent_config(scenario: &Scenario, id: UavId) -> AgentConfig {
+/// What agent `id` is told when it joins; `start` is the UAV's start cell before the clock
+/// runs, and the cell the failsafe holds it at for a rejoin.
+fn agent_config(scenario: &Scenario, id: UavId, start: Cell) -> AgentConfig {
     let uav = &scenario.uavs[id as usize];
     AgentConfig {
         id,
         rank: id,
         room_size: scenario.room.size,
         cell: scenario.room.cell,
-        start: uav.start,
+        start,
         goal: uav.goal,
         vehicle: scenario.vehicle.clone(),
         controller: scenario.controller.clone(),
@@ -81,7 +87,14 @@ fn agent_config(scenario: &Scenario, id: UavId) -> AgentConfig {
 pub async fn run(opts: WorldOptions) -> Result<Summary> {
     let process_start = unix_now();
     let scenario = Scenario::load(&opts.scenario)?;
+    // Credentials for another run are refused before anything is written.
+    if let Some(bus::Secure::World(dir)) = &opts.bus.secure {
+        swarm_common::secure::load_manifest(dir)?.check(dir, &opts.run_id, scenario.uav_count())?;
+    }
     output::prepare_dir(&opts.out)?;
+    let text = std::fs::read_to_string(&opts.scenario)
+        .with_context(|| format!("reading scenario {}", opts.scenario.display()))?;
+    output::write_scenario(&opts.out, &text)?;
     let n = scenario.uav_count();
     let run = opts.run_id.clone();
 
@@ -91,19 +104,28 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     let registry = Arc::new(Mutex::new(Registry::new(n)));
     let (events_tx, mut events) = mpsc::unbounded_channel::<BusEvent>();
 
-    // Joins: answered from the registry, with the agent's configuration.
-    let queryable = session.declare_queryable(run.join()).await.map_err(anyhow::Error::from_boxed)?;
+    // Joins, on the plain key or a UAV's own: answered from the registry, with the agent's
+    // configuration.
+    let queryable = session.declare_queryable(run.join_any()).await.map_err(anyhow::Error::from_boxed)?;
+    let join_run = run.clone();
     let join_registry = registry.clone();
     let join_scenario = scenario.clone();
     let join_events = events_tx.clone();
+    // Where each UAV is to be taken over from (its start cell until the clock runs, then the
+    // cell its failsafe holds it at), updated by the clock loop.
+    let resume_cells = Arc::new(Mutex::new(scenario.uavs.iter().map(|u| u.start).collect::<Vec<Cell>>()));
+    let join_resume = resume_cells.clone();
     tokio::spawn(async move {
         while let Ok(query) = queryable.recv_async().await {
             let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
             let reply = match protocol::decode::<Hello>(&bytes) {
-                Ok(hello) => match join_registry.lock().expect("registry lock").join(&hello, Instant::now()) {
+                Ok(hello) => match crate::registry::check_join_key(&join_run, query.key_expr().as_str(), &hello)
+                    .and_then(|()| join_registry.lock().expect("registry lock").join(&hello, Instant::now()))
+                {
                     Ok(id) => {
                         info!(uav = id, "agent joined");
-                        JoinReply::Welcome(agent_config(&join_scenario, id))
+                        let start = join_resume.lock().expect("resume lock")[id as usize];
+                        JoinReply::Welcome(agent_config(&join_scenario, id, start))
                     }
                     Err(reason) => {
                         warn!(%reason, "join refused");
@@ -142,6 +164,7 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     // Commands from every agent, checked in zenoh's delivery callback before they reach the
     // clock loop (one hop, no extra task).
     let cmd_run = run.clone();
+    let limits = sim::command_limits(&scenario.vehicle);
     let cmd_events = events_tx.clone();
     let _commands = session
         .declare_subscriber(run.cmd_all())
@@ -149,7 +172,7 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
             let key_id = cmd_run.uav_of_key(sample.key_expr().as_str());
             let event = match (protocol::decode::<AgentToWorld>(&sample.payload().to_bytes()), key_id) {
                 (Ok(AgentToWorld::Command(c)), Some(id)) if c.id == id && (id as usize) < n => {
-                    match crate::sim::check_command(&c) {
+                    match crate::sim::check_command_within(&c, limits) {
                         Ok(()) => BusEvent::Command(c),
                         Err(reason) => BusEvent::Rejected(reason),
                     }
@@ -180,7 +203,14 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     }
 
     let mut rejected: BTreeMap<String, u64> = BTreeMap::new();
-    let mut reject = |reason: &str| *rejected.entry(reason.to_owned()).or_insert(0) += 1;
+    // Counted always, logged at a limited rate: the 1st, 2nd, 4th, 8th … of each reason.
+    let mut reject = |reason: &str| {
+        let count = rejected.entry(reason.to_owned()).or_insert(0);
+        *count += 1;
+        if count.is_power_of_two() {
+            warn!(reason, count = *count, "message dropped");
+        }
+    };
 
     // Readiness: every UAV has a live agent (its subscriber is declared before its token).
     let deadline = tokio::time::Instant::now() + opts.join_timeout;
@@ -208,6 +238,7 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
 
     let mut sim = WorldSim::new(&scenario);
     let mut trajectory = TrajectoryWriter::create(&opts.out)?;
+    let mut recorder = Recorder::start(&scenario, &opts.out, &opts.record).await?;
     let first_tick = Instant::now();
     let startup_s = unix_now() - opts.launched_at.unwrap_or(process_start);
     let mut rtts: Vec<f64> = Vec::new();
@@ -231,6 +262,8 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         let _ = stop_tx.send(true);
     });
     let interrupted = "the world was interrupted (SIGINT/SIGTERM)";
+    // Lockstep: agents that missed a deadline, not waited for until they answer in time again.
+    let mut silent = vec![false; n];
 
     while sim.ending().is_none() {
         if *stop.borrow() {
@@ -241,7 +274,9 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         let observations = sim.observations();
         let published = Instant::now();
         for (id, obs) in observations.iter().enumerate() {
-            if registry.lock().expect("registry lock").is_alive(id as UavId) {
+            if registry.lock().expect("registry lock").is_alive(id as UavId) && !sim.in_failsafe(id as UavId)
+                || sim.awaits_agent(id as UavId)
+            {
                 publishers[id]
                     .put(protocol::encode(&WorldToAgent::Observation(obs.clone())))
                     .await
@@ -260,7 +295,15 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                 loop {
                     let pending: Vec<usize> = {
                         let reg = registry.lock().expect("registry lock");
-                        (0..n).filter(|&i| !answered[i] && reg.is_alive(i as UavId)).collect()
+                        (0..n)
+                            .filter(|&i| {
+                                let id = i as UavId;
+                                !answered[i]
+                                    && !silent[i]
+                                    && reg.is_alive(id)
+                                    && (!sim.in_failsafe(id) || sim.awaits_agent(id))
+                            })
+                            .collect()
                     };
                     if pending.is_empty() {
                         break;
@@ -268,17 +311,29 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                     tokio::select! {
                         event = events.recv() => match event {
                             Some(BusEvent::Command(c)) if c.tick == tick => {
-                                answered[c.id as usize] = true;
-                                sim.set_command(c);
+                                let i = c.id as usize;
+                                if answered[i] {
+                                    reject(sim::reject::DUPLICATE);
+                                } else {
+                                    match sim.set_command(c) {
+                                        Ok(()) => {
+                                            answered[i] = true;
+                                            silent[i] = false;
+                                        }
+                                        Err(reason) => {
+                                            // A UAV the failsafe flies (or a faulted one) is not
+                                            // waited for; after a command beyond the limits the
+                                            // world keeps waiting for a valid one.
+                                            answered[i] = reason != sim::reject::BEYOND_LIMITS;
+                                            reject(reason);
+                                        }
+                                    }
+                                }
                             }
                             Some(BusEvent::Command(c)) if c.tick < tick => reject("stale_tick"),
                             Some(BusEvent::Command(_)) => reject("future_tick"),
                             Some(BusEvent::Rejected(reason)) => reject(reason),
-                            Some(BusEvent::Liveliness { id, alive }) => {
-                                if agent_lost(&registry, &mut sim, id, alive) {
-                                    break;
-                                }
-                            }
+                            Some(BusEvent::Liveliness { id, alive }) => liveliness_changed(&registry, &mut sim, id, alive),
                             None => bail!("the bus tasks stopped"),
                         },
                         _ = resend.tick() => {
@@ -291,15 +346,16 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                             }
                         }
                         _ = tokio::time::sleep_until(tick_deadline) => {
-                            // An agent that is alive but silent (hung, stopped) would make every
-                            // tick wait for the deadline; with no failsafe to take over yet, the
-                            // run ends and says who.
+                            // An agent that is alive but silent (hung, stopped): the world stops
+                            // waiting for it, holds its last command, and its failsafe takes
+                            // over after [failsafe] loss_timeout of sim time. It is waited for
+                            // again once it answers a tick in time.
                             late_commands += pending.len() as u64;
-                            sim.abort(format!(
-                                "UAV {pending:?} did not answer tick {tick} within the lockstep deadline of {:.1} s \
-                                 (--tick-timeout); the run stops",
-                                opts.tick_timeout.as_secs_f64()
-                            ));
+                            for &i in &pending {
+                                warn!(uav = i, tick, "no command within the lockstep deadline; not waiting for it");
+                                silent[i] = true;
+                                sim.agent_silent(i as UavId, opts.tick_timeout.as_secs_f64());
+                            }
                             break;
                         }
                         _ = stop.changed() => {
@@ -317,11 +373,15 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                     tokio::select! {
                         event = events.recv() => match event {
                             Some(BusEvent::Command(c)) => {
-                                let newer = sim.command(c.id).is_none_or(|held| c.tick >= held.tick);
+                                let held = sim.command(c.id).map(|held| held.tick);
                                 if c.tick > tick {
                                     reject("future_tick")
-                                } else if newer {
-                                    sim.set_command(c)
+                                } else if held == Some(c.tick) && !sim.awaits_agent(c.id) {
+                                    reject(sim::reject::DUPLICATE)
+                                } else if held.is_none_or(|h| c.tick > h) || sim.awaits_agent(c.id) {
+                                    if let Err(reason) = sim.set_command(c) {
+                                        reject(reason)
+                                    }
                                 } else {
                                     reject("stale_tick")
                                 }
@@ -330,11 +390,7 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                                 }
                             }
                             Some(BusEvent::Rejected(reason)) => reject(reason),
-                            Some(BusEvent::Liveliness { id, alive }) => {
-                                if agent_lost(&registry, &mut sim, id, alive) {
-                                    break;
-                                }
-                            }
+                            Some(BusEvent::Liveliness { id, alive }) => liveliness_changed(&registry, &mut sim, id, alive),
                             None => bail!("the bus tasks stopped"),
                         },
                         _ = ticker.tick() => break,
@@ -346,7 +402,7 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                 }
                 let reg = registry.lock().expect("registry lock");
                 late_commands += (0..n as UavId)
-                    .filter(|&i| reg.is_alive(i) && sim.command(i).is_none_or(|c| c.tick < tick))
+                    .filter(|&i| reg.is_alive(i) && !sim.in_failsafe(i) && sim.command(i).is_none_or(|c| c.tick < tick))
                     .count() as u64;
                 if let Some(rtt) = answered_at {
                     rtts.push(rtt.as_secs_f64() * 1e6);
@@ -358,6 +414,13 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         }
         let rows = sim.advance();
         trajectory.write(&rows)?;
+        recorder.tick(&rows, &sim)?;
+        {
+            let mut resume = resume_cells.lock().expect("resume lock");
+            for (id, cell) in resume.iter_mut().enumerate() {
+                *cell = sim.resume_cell(id as UavId);
+            }
+        }
         if opts.progress && last_progress.elapsed() > Duration::from_millis(200) {
             last_progress = Instant::now();
             let arrived = sim.uav_summaries().iter().filter(|u| u.reached).count();
@@ -388,6 +451,8 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         }
     }
     trajectory.finish()?;
+    recorder.finish().await?;
+    output::write_events(&opts.out, sim.events())?;
     let summary = Summary {
         status: ending.status,
         scenario: scenario.name.clone(),
@@ -408,25 +473,37 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         },
         late_commands,
         rejected_messages: rejected,
+        faults: sim.faults(),
     };
     output::write_summary(&opts.out, &summary)?;
     info!(status = %summary.status, reason = %summary.reason, "run ended");
-    session.close().await.map_err(anyhow::Error::from_boxed)?;
+    // The run is over and its files are written: a session that cannot close cleanly (an
+    // agent cut off from the network still holds a transport) is worth a warning, not a failure.
+    if let Err(e) = session.close().await {
+        warn!("closing the zenoh session: {e}");
+    }
     Ok(summary)
 }
 
-/// Records a liveliness change; true when an agent was lost during the run. Until the
-/// onboard failsafe exists, a UAV without its agent would fly on a stale command with nobody
-/// in control, so the run ends instead, saying so.
-fn agent_lost(registry: &Mutex<Registry>, sim: &mut WorldSim, id: UavId, alive: bool) -> bool {
+/// Records a liveliness change during the run: a lost agent's UAV is taken over by the
+/// failsafe; a token that appears for a UAV the failsafe flies is a rejoined agent.
+fn liveliness_changed(registry: &Mutex<Registry>, sim: &mut WorldSim, id: UavId, alive: bool) {
+    let was_alive = registry.lock().expect("registry lock").is_alive(id);
     registry.lock().expect("registry lock").liveliness(id, alive);
-    if !alive {
-        let time = sim.time();
-        sim.abort(format!(
-            "the agent flying UAV {id} was lost at t = {time:.2} s (its liveliness token vanished); the run stops"
-        ));
+    if (id as usize) >= sim.uav_count() {
+        return;
     }
-    !alive
+    match (was_alive, alive) {
+        (true, false) => {
+            warn!(uav = id, "agent lost; the failsafe takes over");
+            sim.agent_lost(id);
+        }
+        (false, true) if sim.in_failsafe(id) => {
+            info!(uav = id, "agent rejoined");
+            sim.agent_rejoined(id);
+        }
+        _ => {}
+    }
 }
 
 /// True when every live agent's command for `tick` has arrived.

@@ -5,16 +5,18 @@
 //! lockstep run is reproducible bit for bit, and a test or a benchmark can drive it alone.
 
 use nalgebra::Vector3;
+use swarm_common::controller::Controller;
 use swarm_common::grid::{Cell, Occupancy, Room};
 use swarm_common::intent::{Intent, Mode, UavId};
-use swarm_common::params::SimParams;
+use swarm_common::params::{FailsafeParams, SimParams};
 use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{Command, Neighbour, Observation};
 use swarm_common::scenario::Scenario;
 use swarm_common::state::{RigidBodyState, Wrench};
-use swarm_common::summary::{CollisionRecord, Status, UavSummary};
+use swarm_common::summary::{CollisionRecord, EventRecord, Status, UavSummary};
 
 use crate::collision::{self, Collision};
+use crate::failsafe::{self, Failsafe, Phase, Transition};
 use crate::fleet::Fleet;
 use crate::mixer::Actuation;
 use crate::sensing::{ObstacleColumns, Sensing};
@@ -46,6 +48,41 @@ pub fn check_command(command: &Command) -> Result<(), &'static str> {
     }
 }
 
+/// [`check_command`], and the vehicle's limits ([`command_limits`]).
+pub fn check_command_within(command: &Command, (max_thrust, max_moment): (f64, f64)) -> Result<(), &'static str> {
+    check_command(command)?;
+    if command.thrust.abs() > max_thrust || command.moment.iter().any(|m| m.abs() > max_moment) {
+        return Err(reject::BEYOND_LIMITS);
+    }
+    Ok(())
+}
+
+/// The largest thrust [N] and moment [N·m] a command may ask for: [`COMMAND_LIMIT_FACTOR`]
+/// times what the vehicle's rotors can produce (no limit when they are unlimited).
+pub fn command_limits(v: &swarm_common::params::VehicleParams) -> (f64, f64) {
+    let max_thrust = 4.0 * v.rotor_limit();
+    let max_moment = max_thrust * v.arm.max(v.torque_coeff);
+    (COMMAND_LIMIT_FACTOR * max_thrust, COMMAND_LIMIT_FACTOR * max_moment)
+}
+
+/// A command further than this factor beyond what the vehicle can produce is garbage, not a
+/// controller asking for more than the rotors give (which saturation handles).
+pub const COMMAND_LIMIT_FACTOR: f64 = 10.0;
+
+/// A state this fast [m/s] or spinning this fast [rad/s] has diverged: the UAV is faulted.
+const EXPLODED_SPEED: f64 = 1e3;
+const EXPLODED_RATE: f64 = 1e4;
+
+/// The reasons a command is refused, as counted in `summary.json` `rejected_messages`.
+pub mod reject {
+    pub const NON_FINITE: &str = "non_finite";
+    pub const BEYOND_LIMITS: &str = "beyond_limits";
+    /// The world's failsafe flies this UAV; only an agent that joins again takes back.
+    pub const FAILSAFE_ACTIVE: &str = "failsafe_active";
+    pub const FAULTED: &str = "faulted";
+    pub const DUPLICATE: &str = "duplicate";
+}
+
 /// Why a run ended, as decided by the simulation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ending {
@@ -65,6 +102,16 @@ struct UavBook {
     intent: Option<(Intent, u64)>,
     stuck: Option<String>,
     saturated_ticks: u64,
+    /// Sim time of the tick the last accepted command answered.
+    last_command_time: f64,
+    failsafe: Option<Failsafe>,
+    /// A new agent joined for this UAV while the failsafe flies it: its first command takes back.
+    rejoined: bool,
+    faulted: Option<String>,
+    /// Waits and temporary goals reported by agents before the current one (a rejoined agent
+    /// counts from zero).
+    waits_before: u32,
+    temporary_goals_before: u32,
 }
 
 pub struct WorldSim {
@@ -83,6 +130,13 @@ pub struct WorldSim {
     min_separation: Option<f64>,
     last_progress_time: f64,
     ending: Option<Ending>,
+    failsafe: FailsafeParams,
+    /// The failsafe's controller (the scenario's vehicle and gains).
+    controller: Controller,
+    heading: Vector3<f64>,
+    events: Vec<EventRecord>,
+    /// Largest thrust [N] and moment [N·m] a command may ask for (see [`COMMAND_LIMIT_FACTOR`]).
+    command_limits: (f64, f64),
 }
 
 impl WorldSim {
@@ -101,6 +155,12 @@ impl WorldSim {
                 intent: None,
                 stuck: None,
                 saturated_ticks: 0,
+                last_command_time: 0.0,
+                failsafe: None,
+                rejoined: false,
+                faulted: None,
+                waits_before: 0,
+                temporary_goals_before: 0,
             })
             .collect();
         let mut sim = Self {
@@ -118,6 +178,11 @@ impl WorldSim {
             min_separation: None,
             last_progress_time: 0.0,
             ending: None,
+            failsafe: scenario.failsafe.clone(),
+            controller: Controller::new(&scenario.vehicle, &scenario.controller),
+            heading: Vector3::from(scenario.controller.heading).normalize(),
+            events: Vec::new(),
+            command_limits: command_limits(&scenario.vehicle),
         };
         sim.update_occupancy();
         sim
@@ -184,15 +249,143 @@ impl WorldSim {
     }
 
     /// Takes an agent's command; it holds until a newer one arrives (zero-order hold).
-    /// The caller has checked that `command.id` is one of this run's UAVs.
-    pub fn set_command(&mut self, command: Command) {
+    /// The caller has checked that `command.id` is one of this run's UAVs and that it is
+    /// finite ([`check_command`]). Refused, with the reason to count: a command beyond the
+    /// vehicle's limits, one for a faulted UAV, and one for a UAV the failsafe flies unless a
+    /// new agent has joined for it (its first command takes back).
+    pub fn set_command(&mut self, command: Command) -> Result<(), &'static str> {
+        if command.thrust.abs() > self.command_limits.0
+            || command.moment.iter().any(|m| m.abs() > self.command_limits.1)
+        {
+            return Err(reject::BEYOND_LIMITS);
+        }
+        let time = self.time();
+        let period = self.sim.tick_period();
         let book = &mut self.books[command.id as usize];
+        if book.faulted.is_some() {
+            return Err(reject::FAULTED);
+        }
+        if book.failsafe.is_some() {
+            if !book.rejoined {
+                return Err(reject::FAILSAFE_ACTIVE);
+            }
+            book.failsafe = None;
+            book.rejoined = false;
+            self.events.push(event(time, command.id, "released", "a rejoined agent flies the UAV again".into()));
+        }
+        let book = &mut self.books[command.id as usize];
+        let (waits, temps) = book.command.as_ref().map_or((0, 0), |c| (c.waits, c.temporary_goals));
+        let restarted = command.waits < waits || command.temporary_goals < temps;
+        if restarted {
+            book.waits_before += waits;
+            book.temporary_goals_before += temps;
+        }
+        let (waits, temps) = if restarted { (0, 0) } else { (waits, temps) };
+        let previous_goal = book.command.as_ref().map_or(book.goal, |c| c.goal);
+        let mut new_events = Vec::new();
+        if command.waits > waits {
+            new_events.push(("wait", format!("{} in all", book.waits_before + command.waits)));
+        }
+        if command.temporary_goals > temps {
+            new_events.push(("temporary_goal", cell_text(command.goal)));
+        } else if command.goal == book.goal && previous_goal != book.goal {
+            new_events.push(("goal_restored", cell_text(command.goal)));
+        }
+        if let Mode::Stuck(reason) = command.intent.mode {
+            if book.stuck.is_none() {
+                new_events.push(("stuck", format!("{reason:?}")));
+            }
+        }
         book.stuck = match command.intent.mode {
             Mode::Stuck(reason) => Some(format!("{reason:?}")),
             Mode::Holding | Mode::Moving | Mode::Arrived => None,
         };
         book.intent = Some((command.intent, command.tick));
+        book.last_command_time = command.tick as f64 * period;
+        let id = command.id;
         book.command = Some(command);
+        for (kind, detail) in new_events {
+            self.events.push(event(time, id, kind, detail));
+        }
+        Ok(())
+    }
+
+    /// The agent flying `id` is gone (its liveliness token vanished): the failsafe takes over
+    /// at once.
+    pub fn agent_lost(&mut self, id: UavId) {
+        let time = self.time();
+        self.events.push(event(time, id, "lost", "liveliness token vanished".into()));
+        self.books[id as usize].rejoined = false;
+        self.engage_failsafe(id as usize, "agent lost (liveliness)".into());
+    }
+
+    /// The agent flying `id` missed the lockstep deadline: the world stops waiting for it,
+    /// holds its last command, and the failsafe takes over after `[failsafe] loss_timeout`.
+    pub fn agent_silent(&mut self, id: UavId, deadline_s: f64) {
+        let time = self.time();
+        self.events.push(event(
+            time,
+            id,
+            "silent",
+            format!("no command within the {deadline_s:.1} s lockstep deadline"),
+        ));
+    }
+
+    /// A new agent joined for `id` (after a loss); its first command takes over from the
+    /// failsafe.
+    pub fn agent_rejoined(&mut self, id: UavId) {
+        let time = self.time();
+        let book = &mut self.books[id as usize];
+        book.rejoined = true;
+        self.events.push(event(time, id, "rejoined", format!("starts from {}", cell_text(self.resume_cell(id)))));
+    }
+
+    /// The cell a (re)joining agent starts from: where the failsafe flies to, or the start
+    /// cell before the clock runs.
+    pub fn resume_cell(&self, id: UavId) -> Cell {
+        let book = &self.books[id as usize];
+        book.failsafe.as_ref().map_or(book.occupied, |f| f.cell)
+    }
+
+    /// True when a rejoined agent's first command is awaited for `id` (the failsafe flies it
+    /// until then).
+    pub fn awaits_agent(&self, id: UavId) -> bool {
+        self.books.get(id as usize).is_some_and(|b| b.failsafe.is_some() && b.rejoined)
+    }
+
+    /// True when the failsafe flies `id` (nobody waits for its commands).
+    pub fn in_failsafe(&self, id: UavId) -> bool {
+        self.books.get(id as usize).is_some_and(|b| b.failsafe.is_some() || b.faulted.is_some())
+    }
+
+    /// Everything that happened to the UAVs, in order (`events.csv`).
+    pub fn events(&self) -> &[EventRecord] {
+        &self.events
+    }
+
+    /// The fault events (`summary.json` `faults`).
+    pub fn faults(&self) -> Vec<EventRecord> {
+        const FAULTS: [&str; 8] =
+            ["lost", "silent", "failsafe", "descend", "landed", "rejoined", "released", "faulted"];
+        self.events.iter().filter(|e| FAULTS.contains(&e.event.as_str())).cloned().collect()
+    }
+
+    fn engage_failsafe(&mut self, i: usize, reason: String) {
+        let time = self.time();
+        let book = &mut self.books[i];
+        if book.failsafe.is_some() || book.faulted.is_some() {
+            return;
+        }
+        let cell = book
+            .command
+            .as_ref()
+            .and_then(|c| self.room.cell_containing(&Vector3::from(c.setpoint)))
+            .unwrap_or(book.occupied);
+        let rank = book.intent.map_or(i as u32, |(intent, _)| intent.rank);
+        let fs = Failsafe::engage(time, cell, book.occupied, rank, reason.clone()).with_heading(self.heading);
+        book.intent = Some((fs.intent(), self.tick));
+        book.failsafe = Some(fs);
+        self.events.push(event(time, i as UavId, "failsafe", format!("{reason}; holds at {}", cell_text(cell))));
     }
 
     /// The last command held for a UAV.
@@ -206,15 +399,21 @@ impl WorldSim {
     /// the tick just integrated (state at its start).
     pub fn advance(&mut self) -> Vec<TrajectoryRow> {
         let time = self.time();
-        let commands: Vec<Wrench> = self
-            .books
-            .iter()
-            .map(|b| {
-                b.command
-                    .as_ref()
-                    .map_or(Wrench { thrust: self.hover_thrust, moment: Vector3::zeros() }, Command::wrench)
-            })
-            .collect();
+        // A live agent whose last command is older than the loss timeout (hung, cut off):
+        // the failsafe takes over. (A tick's worth of slack: in real time the command of the
+        // current tick may still be on its way.)
+        let timeout = self.failsafe.loss_timeout;
+        for i in 0..self.books.len() {
+            let b = &self.books[i];
+            let silent_for = time - b.last_command_time;
+            if b.failsafe.is_none() && b.faulted.is_none() && silent_for >= timeout - 1e-9 {
+                self.engage_failsafe(
+                    i,
+                    format!("no command for {silent_for:.2} s ([failsafe] loss_timeout = {timeout} s)"),
+                );
+            }
+        }
+        let commands = self.wrenches(time);
         let start_states: Vec<RigidBodyState> = self.fleet.states().to_vec();
         let steps = self.sim.steps_per_tick();
         let mut actuations: Vec<Actuation> = Vec::new();
@@ -223,7 +422,9 @@ impl WorldSim {
             if step == 0 {
                 actuations = a;
             }
-            self.check_collisions(time + (step + 1) as f64 * self.sim.dt);
+            let t = time + (step + 1) as f64 * self.sim.dt;
+            self.check_faults(t, &start_states);
+            self.check_collisions(t);
         }
         let rows = start_states
             .iter()
@@ -233,19 +434,105 @@ impl WorldSim {
                 if actuations[i].saturated {
                     book.saturated_ticks += 1;
                 }
-                TrajectoryRow {
-                    time,
-                    id: i as UavId,
-                    state: *s,
-                    applied: actuations[i].applied,
-                    setpoint: book.command.as_ref().map_or(self.room.centre(book.start), |c| Vector3::from(c.setpoint)),
-                }
+                let setpoint = match &book.failsafe {
+                    Some(fs) => self.room.centre(fs.cell),
+                    None => book.command.as_ref().map_or(self.room.centre(book.start), |c| Vector3::from(c.setpoint)),
+                };
+                TrajectoryRow { time, id: i as UavId, state: *s, applied: actuations[i].applied, setpoint }
             })
             .collect();
         self.tick += 1;
         self.update_occupancy();
+        // The failsafes' claims, fresh every tick, so the agents can commit around them.
+        for book in &mut self.books {
+            if let Some(fs) = &book.failsafe {
+                book.intent = Some((fs.intent(), self.tick));
+            }
+        }
         self.check_end();
         rows
+    }
+
+    /// The wrench each UAV's rotors are asked for this tick: the held command, the failsafe's,
+    /// or a hover before the first command.
+    fn wrenches(&mut self, time: f64) -> Vec<Wrench> {
+        let hover = Wrench { thrust: self.hover_thrust, moment: Vector3::zeros() };
+        let states = self.fleet.states().to_vec();
+        // What every UAV holds or claims, for the failsafes to keep out of.
+        let claims: Vec<(usize, Vec<Cell>)> = self
+            .books
+            .iter()
+            .enumerate()
+            .map(|(j, b)| {
+                let mut cells: Vec<Cell> = self.room.cell_containing(&states[j].x).into_iter().collect();
+                if let Some((intent, _)) = b.intent {
+                    cells.extend(intent.held_cells());
+                    cells.extend(intent.proposal);
+                }
+                (j, cells)
+            })
+            .collect();
+        let mut transitions = Vec::new();
+        let mut out = Vec::with_capacity(self.books.len());
+        for i in 0..self.books.len() {
+            let book = &mut self.books[i];
+            let wrench = match book.failsafe.as_mut() {
+                Some(fs) => {
+                    let settled = failsafe::settled_in(&self.room, &self.sim, &states[i]);
+                    let taken = |c: Cell| claims.iter().any(|(j, cells)| *j != i && cells.contains(&c));
+                    let (w, t) = fs.step(
+                        time,
+                        &states[i],
+                        settled,
+                        &self.failsafe,
+                        &self.room,
+                        &self.obstacles,
+                        taken,
+                        &self.controller,
+                    );
+                    if let Some(t) = t {
+                        transitions.push((i, t));
+                    }
+                    w
+                }
+                None => book.command.as_ref().map_or(hover, Command::wrench),
+            };
+            out.push(wrench);
+        }
+        for (i, t) in transitions {
+            let (kind, cell) = match t {
+                Transition::Descending(c) => ("descend", c),
+                Transition::Landed(c) => ("landed", c),
+            };
+            self.events.push(event(time, i as UavId, kind, cell_text(cell)));
+        }
+        out
+    }
+
+    /// A UAV whose state turned non-finite or exploded is faulted: put back to its state at
+    /// the start of the tick and frozen there (rotors idle); the others fly on.
+    fn check_faults(&mut self, time: f64, start_states: &[RigidBodyState]) {
+        for i in 0..self.books.len() {
+            if !self.fleet.is_active(i) {
+                continue;
+            }
+            let s = self.fleet.state(i);
+            let why = if !s.is_finite() {
+                Some("its state became NaN or infinite".to_string())
+            } else if s.v.norm() > EXPLODED_SPEED || s.omega.norm() > EXPLODED_RATE {
+                Some(format!("its state exploded (|v| = {:.3e} m/s, |Ω| = {:.3e} rad/s)", s.v.norm(), s.omega.norm()))
+            } else {
+                None
+            };
+            if let Some(why) = why {
+                self.fleet.set_state(i, start_states[i]);
+                self.fleet.set_active(i, false);
+                let book = &mut self.books[i];
+                book.failsafe = None;
+                book.faulted = Some(format!("{why} at t = {time:.3} s; frozen at its last finite state"));
+                self.events.push(event(time, i as UavId, "faulted", why));
+            }
+        }
     }
 
     fn check_collisions(&mut self, time: f64) {
@@ -294,7 +581,8 @@ impl WorldSim {
     /// 0.1 m/s (SPEC §4); entering a new cell is progress.
     fn update_occupancy(&mut self) {
         let time = self.time();
-        for (book, s) in self.books.iter_mut().zip(self.fleet.states()) {
+        let mut arrivals = Vec::new();
+        for (i, (book, s)) in self.books.iter_mut().zip(self.fleet.states()).enumerate() {
             let Some(cell) = self.room.cell_containing(&s.x) else { continue };
             let settled =
                 (s.x - self.room.centre(cell)).norm() < self.sim.arrive_tol && s.v.norm() < SimParams::ARRIVE_SPEED;
@@ -309,7 +597,11 @@ impl WorldSim {
             let hovering = s.r[(2, 2)] > ARRIVAL_MIN_UPRIGHT && s.omega.norm() < ARRIVAL_MAX_RATE;
             if settled && hovering && cell == book.goal && book.arrival_time.is_none() {
                 book.arrival_time = Some(time);
+                arrivals.push((i, cell));
             }
+        }
+        for (i, cell) in arrivals {
+            self.events.push(event(time, i as UavId, "arrived", cell_text(cell)));
         }
     }
 
@@ -318,14 +610,51 @@ impl WorldSim {
             return;
         }
         let time = self.time();
-        let unfinished: Vec<usize> = (0..self.books.len()).filter(|&i| self.books[i].arrival_time.is_none()).collect();
+        // UAVs the failsafe has put down (or holds for good) and faulted ones are out of the
+        // run: nothing more will happen to them unless an agent joins again.
+        let out_of_run = |b: &UavBook| {
+            b.faulted.is_some()
+                || b.failsafe.as_ref().is_some_and(|f| {
+                    !b.rejoined
+                        && (f.phase == Phase::Landed
+                            || (self.failsafe.action == swarm_common::params::FailsafeAction::Hold
+                                && f.occupied == f.cell))
+                })
+        };
+        let unfinished: Vec<usize> = (0..self.books.len())
+            .filter(|&i| self.books[i].arrival_time.is_none() && !out_of_run(&self.books[i]))
+            .collect();
+        let lost: Vec<usize> = (0..self.books.len())
+            .filter(|&i| self.books[i].arrival_time.is_none() && out_of_run(&self.books[i]))
+            .collect();
         let ending = if let Some(c) = self.collisions.first() {
             Some((
                 Status::Collision,
                 format!("{} collision at t = {:.2} s involving UAV {:?}", c.kind, c.time_s, c.uavs),
             ))
-        } else if unfinished.is_empty() {
+        } else if unfinished.is_empty() && lost.is_empty() {
             Some((Status::Success, format!("all {} UAVs reached their goals", self.books.len())))
+        } else if unfinished.is_empty() {
+            let who: Vec<String> = lost
+                .iter()
+                .map(|&i| {
+                    let b = &self.books[i];
+                    match (&b.faulted, &b.failsafe) {
+                        (Some(why), _) => format!("UAV {i} faulted ({why})"),
+                        (None, Some(f)) => format!("UAV {i} {} by the failsafe ({})", f.phase.name(), f.reason),
+                        (None, None) => format!("UAV {i}"),
+                    }
+                })
+                .collect();
+            Some((
+                Status::Aborted,
+                format!(
+                    "{} of {} UAVs reached their goals; {}",
+                    self.books.len() - lost.len(),
+                    self.books.len(),
+                    who.join("; ")
+                ),
+            ))
         } else if unfinished
             .iter()
             .all(|&i| matches!(self.books[i].intent, Some((Intent { mode: Mode::Stuck(_), .. }, _))))
@@ -381,14 +710,25 @@ impl WorldSim {
                 reached: b.arrival_time.is_some(),
                 arrival_time_s: b.arrival_time,
                 moves: (b.path.len() - 1) as u32,
-                waits: b.command.as_ref().map_or(0, |c| c.waits),
-                temporary_goals: b.command.as_ref().map_or(0, |c| c.temporary_goals),
+                waits: b.waits_before + b.command.as_ref().map_or(0, |c| c.waits),
+                temporary_goals: b.temporary_goals_before + b.command.as_ref().map_or(0, |c| c.temporary_goals),
                 path: b.path.clone(),
                 stuck: b.stuck.clone(),
                 saturated_ticks: b.saturated_ticks,
+                failsafe: b.failsafe.as_ref().map(|f| f.phase.name().to_owned()),
+                faulted: b.faulted.clone(),
             })
             .collect()
     }
+}
+
+fn event(time_s: f64, uav: UavId, kind: &str, detail: String) -> EventRecord {
+    EventRecord { time_s, uav, event: kind.to_owned(), detail }
+}
+
+/// A cell as `[i,j,k]`.
+fn cell_text(c: Cell) -> String {
+    format!("[{},{},{}]", c.0[0], c.0[1], c.0[2])
 }
 
 #[cfg(test)]
@@ -406,6 +746,8 @@ mod tests {
             intent: Intent { rank: 0, occupied: Cell::new(0, 0, 0), target: None, proposal: None, mode: Mode::Holding },
             waits: 0,
             temporary_goals: 0,
+            goal: Cell::new(0, 0, 0),
+            plan: Vec::new(),
         }
     }
 

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::grid::Cell;
 use crate::intent::{Intent, UavId};
 use crate::state::Wrench;
 
@@ -33,6 +34,11 @@ pub struct Command {
     pub waits: u32,
     /// Temporary goals taken so far.
     pub temporary_goals: u32,
+    /// The goal planned for now: the temporary goal while one is active, else the real goal.
+    pub goal: Cell,
+    /// The A* path as the agent knows it now, from the cell it occupies (or flies to) to
+    /// `goal`; empty when it has no path or has arrived. For recordings and figures only.
+    pub plan: Vec<Cell>,
 }
 
 impl Command {
@@ -44,7 +50,6 @@ impl Command {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::Cell;
     use crate::intent::{Mode, StuckReason};
     use crate::protocol::{decode, encode, golden::hex};
 
@@ -65,13 +70,15 @@ mod tests {
             },
             waits: 2,
             temporary_goals: 1,
+            goal: Cell::new(3, 0, 0),
+            plan: vec![Cell::new(1, 0, 0), Cell::new(2, 0, 0), Cell::new(3, 0, 0)],
         });
         let bytes = encode(&cmd);
         assert_eq!(decode::<AgentToWorld>(&bytes), Ok(cmd));
         let zero = "0000000000000000";
         let half = "000000000000e03f";
         let expected = [
-            "01",
+            "02", // envelope version
             "00",
             "03",
             "01",
@@ -90,6 +97,11 @@ mod tests {
             "01", // intent: Moving is variant 1
             "02",
             "01",
+            "060000", // goal [3, 0, 0], zig-zag varints
+            "03",     // plan: 3 cells
+            "020000",
+            "040000",
+            "060000",
         ]
         .concat();
         assert_eq!(hex(&bytes), expected);
@@ -98,8 +110,8 @@ mod tests {
             ..Intent { rank: 0, occupied: Cell::new(0, 0, 0), target: None, proposal: None, mode: Mode::Holding }
         };
         // envelope, rank 0, occupied [0,0,0], no target, no proposal, Stuck (3) of TemporaryGoalOutOfRoom (1)
-        assert_eq!(hex(&encode(&stuck)), ["01", "00", "000000", "00", "00", "03", "01"].concat());
+        assert_eq!(hex(&encode(&stuck)), ["02", "00", "000000", "00", "00", "03", "01"].concat());
         let leave = AgentToWorld::Leave { id: 1, reason: "bye".into() };
-        assert_eq!(hex(&encode(&leave)), "01010103627965");
+        assert_eq!(hex(&encode(&leave)), "02010103627965");
     }
 }

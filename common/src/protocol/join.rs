@@ -60,11 +60,11 @@ mod tests {
         let bytes = encode(&Hello { protocol: 1, requested: Some(3) });
         assert_eq!(
             hex(&bytes),
-            "0101" /* envelope v1, protocol 1 */
+            "0201" /* envelope v2, protocol 1 */
                 .to_owned()
                 + "0103"
         );
-        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "010100");
+        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "020100");
     }
 
     #[test]
@@ -88,7 +88,7 @@ mod tests {
         assert_eq!(
             hex(&bytes),
             concat!(
-                "01", // envelope version
+                "02", // envelope version
                 "00", // Welcome
                 "02",
                 "02",               // id, rank
@@ -120,6 +120,6 @@ mod tests {
             )
         );
         let refused = JoinReply::Refused { reason: "no".into() };
-        assert_eq!(hex(&encode(&refused)), "0101026e6f");
+        assert_eq!(hex(&encode(&refused)), "0201026e6f");
     }
 }

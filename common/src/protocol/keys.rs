@@ -1,7 +1,8 @@
 //! Key expressions, namespaced by a run id so that several runs can share one network.
 //!
 //! ```text
-//! swarm/<run>/join              queryable (world): Hello → JoinReply
+//! swarm/<run>/join              queryable (world): Hello → JoinReply, any free UAV
+//! swarm/<run>/join/<id>         the same for UAV <id> (secure mode lets only agent <id> ask here)
 //! swarm/<run>/world/alive       liveliness token of the world
 //! swarm/<run>/uav/<id>/alive    liveliness token of agent <id>
 //! swarm/<run>/uav/<id>/obs      world → agent <id>: WorldToAgent
@@ -34,6 +35,33 @@ impl RunId {
 
     pub fn join(&self) -> String {
         format!("swarm/{}/join", self.0)
+    }
+
+    /// The join key of one UAV: secure mode's access control lets only that UAV's agent
+    /// query it, and the world answers it only for a [`crate::protocol::Hello`] that asks
+    /// for that UAV.
+    pub fn join_uav(&self, id: UavId) -> String {
+        format!("swarm/{}/join/{id}", self.0)
+    }
+
+    /// Every join key, the plain one included (`**` matches zero chunks too).
+    pub fn join_any(&self) -> String {
+        format!("swarm/{}/join/**", self.0)
+    }
+
+    /// The UAV a join key names: `None` for the plain key, `Some(id)` for
+    /// [`RunId::join_uav`]; an error for any other key.
+    pub fn join_key_uav(&self, key: &str) -> Result<Option<UavId>, String> {
+        let plain = self.join();
+        match key.strip_prefix(plain.as_str()) {
+            Some("") => Ok(None),
+            Some(rest) => rest
+                .strip_prefix('/')
+                .and_then(|id| id.parse().ok())
+                .map(Some)
+                .ok_or_else(|| format!("{key} is not a join key: join on {plain} or {plain}/<uav id>")),
+            None => Err(format!("{key} is not a join key of run {}", self.0)),
+        }
     }
 
     pub fn world_alive(&self) -> String {
@@ -86,6 +114,17 @@ mod tests {
         assert_eq!(run.uav_of_key(&run.cmd(12)), Some(12));
         assert_eq!(run.uav_of_key("swarm/other/uav/1/cmd"), None);
         assert_eq!(run.uav_of_key("swarm/paper-1/uav/x/cmd"), None);
+    }
+
+    #[test]
+    fn join_keys_name_their_uav_or_none() {
+        let run = RunId::new("r").unwrap();
+        assert_eq!(run.join_key_uav(&run.join()), Ok(None));
+        assert_eq!(run.join_key_uav(&run.join_uav(7)), Ok(Some(7)));
+        assert_eq!(run.join_uav(7), "swarm/r/join/7");
+        for bad in ["swarm/r/join/x", "swarm/r/join/1/2", "swarm/r/joined", "swarm/other/join/1"] {
+            assert!(run.join_key_uav(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

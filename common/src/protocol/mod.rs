@@ -20,7 +20,7 @@ pub use join::{AgentConfig, Hello, JoinReply};
 pub use world_to_agent::{Neighbour, Observation, RunEnd, WorldToAgent};
 
 /// Version of the wire protocol. Bump it with every change of a message's encoding.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// The largest message either side accepts [bytes]. An observation of a UAV that senses
 /// the whole default sphere (≈ 120 cells) and a dozen neighbours is about 1 KiB.
@@ -42,6 +42,8 @@ pub enum DecodeError {
         "peer speaks protocol version {got}, this build speaks {expected}: run binaries built from the same release"
     )]
     Version { got: u16, expected: u16 },
+    #[error("message ends early: a truncated message")]
+    Truncated,
     #[error("bytes do not decode as a message: {0}")]
     Malformed(String),
     #[error("{0} trailing bytes after the message")]
@@ -54,6 +56,7 @@ impl DecodeError {
         match self {
             DecodeError::Oversized { .. } => "oversized",
             DecodeError::Version { .. } => "version",
+            DecodeError::Truncated => "truncated",
             DecodeError::Malformed(_) => "malformed",
             DecodeError::Trailing(_) => "trailing",
         }
@@ -77,16 +80,22 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, DecodeError> {
     if bytes.len() > MAX_MESSAGE_BYTES {
         return Err(DecodeError::Oversized { len: bytes.len(), max: MAX_MESSAGE_BYTES });
     }
-    let (version, rest): (u16, &[u8]) =
-        postcard::take_from_bytes(bytes).map_err(|e| DecodeError::Malformed(e.to_string()))?;
+    let (version, rest): (u16, &[u8]) = postcard::take_from_bytes(bytes).map_err(malformed)?;
     if version != PROTOCOL_VERSION {
         return Err(DecodeError::Version { got: version, expected: PROTOCOL_VERSION });
     }
-    let (body, rest) = postcard::take_from_bytes(rest).map_err(|e| DecodeError::Malformed(e.to_string()))?;
+    let (body, rest) = postcard::take_from_bytes(rest).map_err(malformed)?;
     if !rest.is_empty() {
         return Err(DecodeError::Trailing(rest.len()));
     }
     Ok(body)
+}
+
+fn malformed(e: postcard::Error) -> DecodeError {
+    match e {
+        postcard::Error::DeserializeUnexpectedEnd => DecodeError::Truncated,
+        e => DecodeError::Malformed(e.to_string()),
+    }
 }
 
 #[cfg(test)]
@@ -114,7 +123,8 @@ mod tests {
         bytes[0] = 9;
         assert_eq!(decode::<u32>(&bytes), Err(DecodeError::Version { got: 9, expected: PROTOCOL_VERSION }));
         let bytes = encode(&300u32);
-        assert!(matches!(decode::<u32>(&bytes[..2]), Err(DecodeError::Malformed(_))));
+        assert_eq!(decode::<u32>(&bytes[..2]), Err(DecodeError::Truncated));
+        assert!(matches!(decode::<bool>(&encode(&7u8)), Err(DecodeError::Malformed(_))));
         let mut long = bytes.clone();
         long.push(0);
         assert_eq!(decode::<u32>(&long), Err(DecodeError::Trailing(1)));

@@ -7,7 +7,7 @@
 use serde::Deserialize;
 
 use super::ObstacleBox;
-use crate::params::{ControllerGains, PolicyParams, SensingParams, SimParams, VehicleParams};
+use crate::params::{ControllerGains, FailsafeParams, PolicyParams, SensingParams, SimParams, VehicleParams};
 
 /// The whole file. Missing tables and keys take the paper's values.
 #[derive(Debug, Deserialize)]
@@ -37,6 +37,8 @@ pub(super) struct ScenarioFile {
     pub sensing: SensingParams,
     #[serde(default)]
     pub policy: PolicyParams,
+    #[serde(default)]
+    pub failsafe: FailsafeParams,
 }
 
 fn default_name() -> String {
@@ -52,6 +54,7 @@ fn default_seed() -> u64 {
 #[serde(deny_unknown_fields, default)]
 pub(super) struct RoomFile {
     /// Cells along x, y, z.
+    #[serde(deserialize_with = "crate::exact::array")]
     pub size: [u32; 3],
     /// Cell edge (m).
     pub cell: f64,
@@ -68,15 +71,21 @@ impl Default for RoomFile {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct UavFile {
+    #[serde(deserialize_with = "crate::exact::array")]
     pub start: [i32; 3],
+    #[serde(deserialize_with = "crate::exact::array")]
     pub goal: [i32; 3],
     /// Initial position (m).
+    #[serde(default, deserialize_with = "crate::exact::option_array")]
     pub position: Option<[f64; 3]>,
     /// Initial velocity (m/s).
+    #[serde(default, deserialize_with = "crate::exact::option_array")]
     pub velocity: Option<[f64; 3]>,
     /// Initial attitude R as its three rows.
+    #[serde(default, deserialize_with = "crate::exact::option_matrix3")]
     pub attitude: Option<[[f64; 3]; 3]>,
     /// Initial body angular velocity Ω (rad/s).
+    #[serde(default, deserialize_with = "crate::exact::option_array")]
     pub angular_velocity: Option<[f64; 3]>,
 }
 

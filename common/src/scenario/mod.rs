@@ -51,13 +51,16 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::grid::{Cell, Occupancy, Room};
-use crate::params::{ControllerGains, PolicyParams, SensingParams, SimParams, VehicleParams};
+use crate::params::{ControllerGains, FailsafeParams, PolicyParams, SensingParams, SimParams, VehicleParams};
 use crate::state::RigidBodyState;
 
 /// Most cells a room may have along one axis.
 pub const MAX_AXIS_CELLS: u32 = 4096;
 /// Most cells a room may have in all (2²⁴; a dense map of bytes is then 16 MiB).
 pub const MAX_ROOM_CELLS: u64 = 1 << 24;
+
+/// The most UAVs a scenario may have: each is a process of its own.
+pub const MAX_UAVS: u32 = 1024;
 
 /// A validated scenario: everything a run needs, with every default filled in.
 #[derive(Debug, Clone, PartialEq)]
@@ -78,6 +81,7 @@ pub struct Scenario {
     pub sim: SimParams,
     pub sensing: SensingParams,
     pub policy: PolicyParams,
+    pub failsafe: FailsafeParams,
 }
 
 /// An `[[obstacle]]` table: the box of cells `min ≤ (i, j, k) < max` (min inclusive, max
@@ -85,7 +89,9 @@ pub struct Scenario {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObstacleBox {
+    #[serde(deserialize_with = "crate::exact::array")]
     pub min: [i32; 3],
+    #[serde(deserialize_with = "crate::exact::array")]
     pub max: [i32; 3],
 }
 
@@ -144,6 +150,19 @@ impl Scenario {
     /// Parses and validates a scenario file's text.
     pub fn from_toml_str(text: &str) -> Result<Scenario, ScenarioError> {
         let file: file::ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse(e.to_string()))?;
+        // These parameter tables also travel on the wire (postcard, fixed-size arrays), so
+        // their length check is here rather than in their Deserialize.
+        let value: toml::Table = text.parse().map_err(|e: toml::de::Error| ScenarioError::Parse(e.to_string()))?;
+        for (table, key) in [("vehicle", "inertia"), ("controller", "heading")] {
+            if let Some(list) = value.get(table).and_then(|t| t.get(key)).and_then(toml::Value::as_array) {
+                if list.len() != 3 {
+                    return Err(ScenarioError::invalid(
+                        &format!("{table}.{key}"),
+                        format!("expected a list of 3 numbers, found {}", list.len()),
+                    ));
+                }
+            }
+        }
         let room = validate::room(&file.room)?;
         let obstacles = validate::obstacles(&room, &file.obstacle)?;
         validate::vehicle(&room, &file.vehicle)?;
@@ -151,6 +170,7 @@ impl Scenario {
         validate::sim(&room, &file.sim)?;
         validate::sensing(&room, &file.sim, &file.sensing)?;
         validate::policy(&file.policy)?;
+        validate::failsafe(&file.failsafe)?;
         let uavs = uavs::setups(&file, &obstacles)?;
         Ok(Scenario {
             name: file.name,
@@ -164,6 +184,7 @@ impl Scenario {
             sim: file.sim,
             sensing: file.sensing,
             policy: file.policy,
+            failsafe: file.failsafe,
         })
     }
 

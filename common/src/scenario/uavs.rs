@@ -6,6 +6,7 @@ use std::collections::HashMap;
 use nalgebra::{Matrix3, Vector3};
 
 use super::file::{ScenarioFile, UavFile};
+use super::MAX_UAVS;
 use super::{random, ObstacleBox, ScenarioError, UavSetup};
 use crate::geometry::orthogonality_error;
 use crate::grid::{Cell, Occupancy, Room};
@@ -24,6 +25,14 @@ pub(super) fn setups(file: &ScenarioFile, obstacles: &Occupancy) -> Result<Vec<U
         )),
         (None, None) => Err(no_uavs()),
         (Some(list), None) if list.is_empty() => Err(no_uavs()),
+        (Some(list), None) if list.len() > MAX_UAVS as usize => Err(ScenarioError::invalid(
+            "uav",
+            format!("{} UAVs are more than the limit of {MAX_UAVS} (one process each)", list.len()),
+        )),
+        (None, Some(r)) if r.uavs > MAX_UAVS => Err(ScenarioError::invalid(
+            "random.uavs",
+            format!("{} UAVs are more than the limit of {MAX_UAVS} (one process each)", r.uavs),
+        )),
         (Some(list), None) => {
             let free = obstacles.free_count();
             if list.len() > free {

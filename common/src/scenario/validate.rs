@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use super::file::RoomFile;
 use super::{ObstacleBox, ScenarioError, MAX_AXIS_CELLS, MAX_ROOM_CELLS};
 use crate::grid::{Occupancy, Room};
-use crate::params::{ControllerGains, PolicyParams, SensingParams, SimParams, VehicleParams};
+use crate::params::{ControllerGains, FailsafeParams, PolicyParams, SensingParams, SimParams, VehicleParams};
 use crate::GRAVITY;
 
 /// Tolerance on 1/(dt·control_hz) being a whole number, relative.
@@ -49,10 +49,25 @@ pub(super) fn room(file: &RoomFile) -> Result<Room, ScenarioError> {
         ));
     }
     positive("room.cell", file.cell)?;
+    let longest = size.iter().copied().max().unwrap_or(1) as f64 * file.cell;
+    if !longest.is_finite() || longest > MAX_EXTENT_M {
+        return Err(ScenarioError::invalid(
+            "room.cell",
+            format!(
+                "{} m cells make the room {longest:e} m long, more than the limit of {MAX_EXTENT_M:e} m",
+                file.cell
+            ),
+        ));
+    }
     Ok(Room { size, cell: file.cell })
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// Beyond these the arithmetic of the model loses its meaning (products overflow); no real
+/// room or vehicle comes near.
+const MAX_EXTENT_M: f64 = 1e6;
+const MAX_MASS_KG: f64 = 1e6;
 
 /// Checks every box and returns their union.
 pub(super) fn obstacles(room: &Room, boxes: &[ObstacleBox]) -> Result<Occupancy, ScenarioError> {
@@ -89,6 +104,12 @@ pub(super) fn obstacles(room: &Room, boxes: &[ObstacleBox]) -> Result<Occupancy,
 
 pub(super) fn vehicle(room: &Room, v: &VehicleParams) -> Result<(), ScenarioError> {
     positive("vehicle.mass", v.mass)?;
+    if !(v.mass * GRAVITY).is_finite() || v.mass > MAX_MASS_KG {
+        return Err(ScenarioError::invalid(
+            "vehicle.mass",
+            format!("{} kg is more than the limit of {MAX_MASS_KG:e} kg", v.mass),
+        ));
+    }
     for (axis, &j) in v.inertia.iter().enumerate() {
         if !(j.is_finite() && j > 0.0) {
             return Err(ScenarioError::invalid(
@@ -241,6 +262,17 @@ pub(super) fn policy(p: &PolicyParams) -> Result<(), ScenarioError> {
         return Err(ScenarioError::invalid(
             "policy.stuck_after",
             "must be at least 1: a UAV would report itself stuck before its first wait",
+        ));
+    }
+    Ok(())
+}
+
+pub(super) fn failsafe(f: &FailsafeParams) -> Result<(), ScenarioError> {
+    positive("failsafe.loss_timeout", f.loss_timeout)?;
+    if f.hold_time.is_nan() || f.hold_time < 0.0 {
+        return Err(ScenarioError::invalid(
+            "failsafe.hold_time",
+            format!("must be a number >= 0 (inf holds forever), got {}", f.hold_time),
         ));
     }
     Ok(())

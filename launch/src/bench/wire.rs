@@ -120,6 +120,8 @@ pub fn command_len() -> usize {
         },
         waits: 2,
         temporary_goals: 0,
+        goal: Cell::new(9, 4, 2),
+        plan: (4..10).map(|x| Cell::new(x, 4, 2)).collect(),
     };
     protocol::encode(&AgentToWorld::Command(command)).len()
 }

@@ -1,0 +1,11 @@
+//! `swarm_common::protocol::decode::<AgentToWorld>` on arbitrary bytes: never panics, and whatever
+//! decodes re-encodes canonically and is refused when truncated, extended, re-versioned or
+//! oversized (swarm_fuzz::checks::message).
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+use swarm_common::protocol::AgentToWorld;
+
+fuzz_target!(|data: &[u8]| {
+    swarm_fuzz::checks::message::<AgentToWorld>(data);
+});

@@ -1,0 +1,310 @@
+//! The scenario of each run of a batch, as the TOML text written to its folder. Pure: the same
+//! source, UAV count and seed give the same text on every machine. Every text is parsed back
+//! with [`Scenario::from_toml_str`] before it is returned, so a batch never starts a run the
+//! world would refuse.
+//!
+//! Two sources:
+//! - a base scenario file: everything is kept but `name`, `seed` and the UAVs, which become
+//!   `[random] uavs = N` (any `[[uav]]` tables are dropped); `--policy` may replace
+//!   `[policy] kind`.
+//! - a generated room: `size` cells of 1 m, the paper's parameters, and obstacles drawn from
+//!   the seed (below).
+//!
+//! # The generated obstacles
+//! 1. k = round(density × cells) cells are drawn without replacement: the first k steps of a
+//!    Fisher–Yates shuffle of the cell indices (x fastest), with
+//!    `ChaCha8Rng::seed_from_u64(seed)` on stream [`OBSTACLE_STREAM`] (the `[random]` draw of the
+//!    UAVs uses stream 0 of the same seed, so the two are independent).
+//! 2. Free cells not 6-connected to the largest free region (ties: the one holding the lowest
+//!    cell index) are blocked too, so that every goal can be reached from every start: a failure
+//!    is then the coordination's, not the map's. The density written in the file's header
+//!    comment is the one asked; the blocked count includes these pockets.
+//! 3. The blocked cells are written as `[[obstacle]]` boxes, one per run of blocked cells along x.
+//!
+//! The same seed gives the same room for every UAV count, so counts are compared on equal maps.
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use swarm_common::grid::{Cell, Occupancy, Room};
+use swarm_common::params::PolicyKind;
+use swarm_common::scenario::{ObstacleBox, Scenario};
+
+use super::args::policy_name;
+
+/// The ChaCha stream of the obstacle draw.
+pub const OBSTACLE_STREAM: u64 = 1;
+
+/// Where a batch's scenarios come from.
+#[derive(Debug, Clone)]
+pub enum Source {
+    Base { path: PathBuf, table: toml::Table, policy: Option<PolicyKind> },
+    Room { size: [u32; 3], density: f64, policy: PolicyKind },
+}
+
+impl Source {
+    /// Reads and parses a base scenario file (it is validated per run, with its UAVs replaced).
+    pub fn base(path: &Path, policy: Option<PolicyKind>) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("--base {}: cannot read the file", path.display()))?;
+        let table: toml::Table =
+            toml::from_str(&text).with_context(|| format!("--base {}: not a TOML scenario file", path.display()))?;
+        Ok(Source::Base { path: path.to_path_buf(), table, policy })
+    }
+
+    /// A short description for messages and the results' header.
+    pub fn describe(&self) -> String {
+        match self {
+            Source::Base { path, .. } => format!("base scenario {}", path.display()),
+            Source::Room { size, density, policy } => format!(
+                "generated rooms of {}×{}×{} cells, obstacle density {density}, policy {}",
+                size[0],
+                size[1],
+                size[2],
+                policy_name(*policy)
+            ),
+        }
+    }
+}
+
+/// The scenario text of the run with `uavs` UAVs and `seed`, validated.
+pub fn scenario_text(source: &Source, uavs: u32, seed: u64) -> Result<String> {
+    let text = match source {
+        Source::Base { path, table, policy } => from_base(path, table, *policy, uavs, seed)?,
+        Source::Room { size, density, policy } => generated(*size, *density, *policy, uavs, seed)?,
+    };
+    Scenario::from_toml_str(&text).with_context(|| format!("the scenario for {uavs} UAVs and seed {seed}"))?;
+    Ok(text)
+}
+
+fn from_base(path: &Path, table: &toml::Table, policy: Option<PolicyKind>, uavs: u32, seed: u64) -> Result<String> {
+    let mut t = table.clone();
+    let name = t.get("name").and_then(|v| v.as_str()).unwrap_or("unnamed").to_owned();
+    t.insert("name".into(), format!("{name}-{uavs}u-seed{seed}").into());
+    t.insert("seed".into(), toml::Value::Integer(seed as i64));
+    t.remove("uav");
+    let mut random = toml::Table::new();
+    random.insert("uavs".into(), toml::Value::Integer(uavs as i64));
+    t.insert("random".into(), random.into());
+    if let Some(kind) = policy {
+        let entry = t.entry("policy").or_insert_with(|| toml::Table::new().into());
+        let Some(policy_table) = entry.as_table_mut() else {
+            bail!("--base {}: `policy` is not a table", path.display());
+        };
+        policy_table.insert("kind".into(), policy_name(kind).into());
+    }
+    let body = toml::to_string(&t).context("writing the scenario as TOML")?;
+    Ok(format!(
+        "# launch batch: {} with seed {seed} and {uavs} random UAVs (its [[uav]] tables, if any, dropped)\n{body}",
+        path.display()
+    ))
+}
+
+#[derive(Serialize)]
+struct GeneratedFile {
+    name: String,
+    seed: u64,
+    room: RoomTable,
+    obstacle: Vec<ObstacleBox>,
+    random: RandomTable,
+    policy: PolicyTable,
+}
+
+#[derive(Serialize)]
+struct RoomTable {
+    size: [u32; 3],
+    cell: f64,
+}
+
+#[derive(Serialize)]
+struct RandomTable {
+    uavs: u32,
+}
+
+#[derive(Serialize)]
+struct PolicyTable {
+    kind: String,
+}
+
+fn generated(size: [u32; 3], density: f64, policy: PolicyKind, uavs: u32, seed: u64) -> Result<String> {
+    let obstacles = random_obstacles(size, density, seed);
+    let free = obstacles.free_count();
+    if free < 2 * uavs as usize {
+        bail!(
+            "seed {seed}: the room of {size:?} cells with obstacle density {density} leaves {free} connected free cells, \
+             but {uavs} UAVs need {} (distinct starts and goals); use fewer UAVs, a larger --room or a lower --density",
+            2 * uavs
+        );
+    }
+    let file = GeneratedFile {
+        name: format!("room{}x{}x{}-d{density}-{uavs}u-seed{seed}", size[0], size[1], size[2]),
+        seed,
+        room: RoomTable { size, cell: 1.0 },
+        obstacle: x_runs(&obstacles),
+        random: RandomTable { uavs },
+        policy: PolicyTable { kind: policy_name(policy) },
+    };
+    let body = toml::to_string(&file).context("writing the scenario as TOML")?;
+    let blocked = obstacles.room().cell_count() - free;
+    Ok(format!(
+        "# launch batch: a generated room, obstacle density {density} asked, {blocked} of {} cells blocked (isolated \
+         pockets included), seed {seed}, {uavs} random UAVs\n{body}",
+        obstacles.room().cell_count()
+    ))
+}
+
+/// The obstacle map of a generated room (steps 1 and 2 of the module docs).
+pub fn random_obstacles(size: [u32; 3], density: f64, seed: u64) -> Occupancy {
+    let room = Room { size, cell: 1.0 };
+    let n = room.cell_count();
+    let k = ((density * n as f64).round() as usize).min(n);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(OBSTACLE_STREAM);
+    let mut cells: Vec<u32> = (0..n as u32).collect();
+    for i in 0..k {
+        let j = rng.gen_range(i as u64..n as u64) as usize;
+        cells.swap(i, j);
+    }
+    let mut occupancy = Occupancy::empty(room);
+    cells[..k].iter().for_each(|&i| occupancy.block(room.cell_at_index(i as usize)));
+    keep_largest_free_region(&mut occupancy);
+    occupancy
+}
+
+/// Blocks every free cell outside the largest 6-connected free region.
+fn keep_largest_free_region(occupancy: &mut Occupancy) {
+    let room = *occupancy.room();
+    const NONE: u32 = u32::MAX;
+    let mut region = vec![NONE; room.cell_count()];
+    let mut sizes: Vec<usize> = Vec::new();
+    let mut queue = VecDeque::new();
+    for first in 0..room.cell_count() {
+        if region[first] != NONE || occupancy.is_blocked(room.cell_at_index(first)) {
+            continue;
+        }
+        let label = sizes.len() as u32;
+        region[first] = label;
+        queue.push_back(first);
+        let mut size = 0;
+        while let Some(i) = queue.pop_front() {
+            size += 1;
+            for c in room.cell_at_index(i).neighbours6() {
+                if let Some(j) = room.index(c) {
+                    if region[j] == NONE && occupancy.is_free(c) {
+                        region[j] = label;
+                        queue.push_back(j);
+                    }
+                }
+            }
+        }
+        sizes.push(size);
+    }
+    // The first region of the largest size: `max_by_key` would pick the last.
+    let Some(largest) = sizes.iter().copied().max() else { return };
+    let keep = sizes.iter().position(|&s| s == largest).expect("the maximum is in the list") as u32;
+    for (i, &r) in region.iter().enumerate() {
+        if r != NONE && r != keep {
+            occupancy.block(room.cell_at_index(i));
+        }
+    }
+}
+
+/// The blocked cells as boxes, one per maximal run along x.
+fn x_runs(occupancy: &Occupancy) -> Vec<ObstacleBox> {
+    let [sx, sy, sz] = occupancy.room().size.map(|s| s as i32);
+    let mut boxes = Vec::new();
+    for k in 0..sz {
+        for j in 0..sy {
+            let mut i = 0;
+            while i < sx {
+                if occupancy.is_blocked(Cell::new(i, j, k)) {
+                    let start = i;
+                    while i < sx && occupancy.is_blocked(Cell::new(i, j, k)) {
+                        i += 1;
+                    }
+                    boxes.push(ObstacleBox { min: [start, j, k], max: [i, j + 1, k + 1] });
+                } else {
+                    i += 1;
+                }
+            }
+        }
+    }
+    boxes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Whether the free cells form one 6-connected region (filling pockets changes nothing).
+    fn connected(o: &Occupancy) -> bool {
+        let mut filled = o.clone();
+        keep_largest_free_region(&mut filled);
+        &filled == o
+    }
+
+    #[test]
+    fn generated_rooms_are_valid_connected_and_repeatable() {
+        for seed in 0..40 {
+            for density in [0.0, 0.1, 0.3] {
+                let text =
+                    scenario_text(&Source::Room { size: [8, 7, 5], density, policy: PolicyKind::Paper }, 4, seed)
+                        .unwrap();
+                let s = Scenario::from_toml_str(&text).unwrap();
+                assert_eq!(s.uav_count(), 4);
+                assert_eq!(s.seed, seed);
+                assert!(connected(&s.obstacles), "seed {seed}, density {density}: one free region");
+                let asked = (density * s.room.cell_count() as f64).round() as usize;
+                let blocked = s.room.cell_count() - s.obstacles.free_count();
+                assert!(blocked >= asked, "at least the cells drawn are blocked: {blocked} < {asked}");
+                let again =
+                    scenario_text(&Source::Room { size: [8, 7, 5], density, policy: PolicyKind::Paper }, 4, seed)
+                        .unwrap();
+                assert_eq!(text, again);
+            }
+        }
+    }
+
+    #[test]
+    fn the_map_depends_on_the_seed_not_on_the_uav_count() {
+        let source = Source::Room { size: [10, 10, 4], density: 0.2, policy: PolicyKind::Paper };
+        let map = |uavs, seed| Scenario::from_toml_str(&scenario_text(&source, uavs, seed).unwrap()).unwrap().obstacles;
+        assert_eq!(map(2, 3), map(6, 3));
+        assert_ne!(map(2, 3), map(2, 4));
+    }
+
+    #[test]
+    fn pockets_are_filled() {
+        // A wall at x = 2 splits a 5×1×1 room into 2 and 2 free cells; the first region stays.
+        let mut o = Occupancy::empty(Room { size: [5, 1, 1], cell: 1.0 });
+        o.block(Cell::new(2, 0, 0));
+        keep_largest_free_region(&mut o);
+        let free: Vec<i32> = (0..5).filter(|&i| o.is_free(Cell::new(i, 0, 0))).collect();
+        assert_eq!(free, vec![0, 1]);
+        assert_eq!(x_runs(&o), vec![ObstacleBox { min: [2, 0, 0], max: [5, 1, 1] }]);
+    }
+
+    #[test]
+    fn a_room_too_full_for_the_uavs_is_refused_naming_the_seed() {
+        let e = scenario_text(&Source::Room { size: [3, 3, 1], density: 0.5, policy: PolicyKind::Paper }, 3, 11)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("seed 11") && e.contains("3 UAVs need 6"), "{e}");
+    }
+
+    #[test]
+    fn a_base_file_keeps_its_room_and_takes_the_seed_and_uavs() {
+        let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/goal_swap.toml"));
+        let source = Source::base(path, Some(PolicyKind::Paper)).unwrap();
+        let base = Scenario::load(path).unwrap();
+        let s = Scenario::from_toml_str(&scenario_text(&source, 3, 42).unwrap()).unwrap();
+        assert_eq!((s.seed, s.uav_count()), (42, 3));
+        assert_eq!((s.room, &s.obstacles, &s.sim), (base.room, &base.obstacles, &base.sim));
+        let e = scenario_text(&source, 10_000, 1).unwrap_err();
+        assert!(format!("{e:#}").contains("random.uavs"), "{e:#}");
+    }
+}

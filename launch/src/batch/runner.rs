@@ -1,0 +1,158 @@
+//! Runs a batch's scenarios, `jobs` at a time, each as its own `launch run` process (which
+//! picks its own free loopback port and unique run id, so parallel runs do not meet on the
+//! bus). A run that fails becomes an error row; nothing a run does stops the batch.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use swarm_common::scenario::Scenario;
+use swarm_common::summary::Summary;
+
+use super::generate::{scenario_text, Source};
+use super::output::{slim, write_atomic, Keep, RUNS_DIR};
+use super::progress::Progress;
+use super::record::{flown_path_length, Outcome, RunRecord};
+
+/// One run of the batch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Job {
+    pub uavs: u32,
+    pub seed: u64,
+}
+
+impl Job {
+    /// The run's folder, relative to `--out`.
+    pub fn folder(&self) -> String {
+        format!("{RUNS_DIR}/{}u-seed{}", self.uavs, self.seed)
+    }
+}
+
+pub struct Runner<'a> {
+    pub exe: PathBuf,
+    pub out: &'a Path,
+    pub source: &'a Source,
+    pub keep: Keep,
+    pub interrupted: &'a AtomicBool,
+}
+
+impl Runner<'_> {
+    /// Runs every job on `workers` threads; the records come back in job order.
+    pub fn run_all(&self, jobs: &[Job], workers: usize, progress: &mut Progress) -> Vec<RunRecord> {
+        let next = AtomicUsize::new(0);
+        let (tx, rx) = mpsc::channel::<(usize, RunRecord)>();
+        let mut records: Vec<Option<RunRecord>> = vec![None; jobs.len()];
+        std::thread::scope(|scope| {
+            for _ in 0..workers.min(jobs.len()) {
+                let tx = tx.clone();
+                let next = &next;
+                scope.spawn(move || loop {
+                    if self.interrupted.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(job) = jobs.get(i) else { break };
+                    if tx.send((i, self.run_one(*job))).is_err() {
+                        break;
+                    }
+                });
+            }
+            drop(tx);
+            for (i, record) in rx {
+                progress.finished(&record);
+                records[i] = Some(record);
+            }
+        });
+        records.into_iter().flatten().collect()
+    }
+
+    fn run_one(&self, job: Job) -> RunRecord {
+        let folder = job.folder();
+        let started = Instant::now();
+        match self.try_run(job, &folder) {
+            Ok(record) => record,
+            Err(e) => RunRecord::failed(
+                job.uavs,
+                job.seed,
+                Outcome::Error,
+                format!("{e:#}"),
+                started.elapsed().as_secs_f64(),
+                folder,
+            ),
+        }
+    }
+
+    fn try_run(&self, job: Job, folder: &str) -> Result<RunRecord> {
+        let dir = self.out.join(folder);
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let scenario = dir.join("scenario.toml");
+        let text = scenario_text(self.source, job.uavs, job.seed)?;
+        let cell = Scenario::from_toml_str(&text)?.room.cell;
+        write_atomic(&scenario, text.as_bytes())?;
+        let log_path = dir.join("launch.log");
+        let log = File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
+        let started = Instant::now();
+        // In the batch's own process group: a Ctrl-C at the terminal reaches every `launch run`,
+        // which then stops its world gracefully (the run ends as aborted, its files written).
+        let mut child = Command::new(&self.exe)
+            .arg("run")
+            .arg(&scenario)
+            .arg("--out")
+            .arg(&dir)
+            .arg("--quiet")
+            .stdin(Stdio::null())
+            .stdout(Stdio::from(log.try_clone()?))
+            .stderr(Stdio::from(log))
+            .spawn()
+            .with_context(|| format!("starting {} run", self.exe.display()))?;
+        let mut signalled = false;
+        let status = loop {
+            if let Some(status) = child.try_wait()? {
+                break status;
+            }
+            if self.interrupted.load(Ordering::SeqCst) && !signalled {
+                // An interrupt that did not come from the terminal (SIGTERM to the batch alone).
+                // SAFETY: kill(2) with a pid we own and a valid signal number has no memory effects.
+                unsafe {
+                    libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+                }
+                signalled = true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let wall = started.elapsed().as_secs_f64();
+        let interrupted = self.interrupted.load(Ordering::SeqCst);
+        let summary: Option<Summary> = std::fs::read_to_string(dir.join("summary.json"))
+            .ok()
+            .and_then(|text| serde_json::from_str(&text).ok())
+            .filter(|_| matches!(status.code(), Some(0 | 1)));
+        let Some(summary) = summary else {
+            let outcome = if interrupted { Outcome::Interrupted } else { Outcome::Error };
+            let reason = format!("launch run failed ({status}): {}", error_line(&log_path));
+            return Ok(RunRecord::failed(job.uavs, job.seed, outcome, reason, wall, folder.to_owned()));
+        };
+        let flown = flown_path_length(&dir.join("trajectory.csv")).ok();
+        let mut record = RunRecord::from_summary(&summary, cell, flown, wall, folder.to_owned());
+        if interrupted && !record.succeeded() {
+            record.status = Outcome::Interrupted;
+        }
+        if record.succeeded() && self.keep == Keep::Failed {
+            slim(&dir)?;
+        }
+        Ok(record)
+    }
+}
+
+/// The line of `launch run`'s output that says what went wrong: its `error:` line, else its
+/// last non-empty line.
+fn error_line(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .find(|l| l.starts_with("error:"))
+        .or_else(|| text.lines().rev().find(|l| !l.trim().is_empty()))
+        .map_or_else(|| format!("no output in {}", path.display()), str::to_owned)
+}

@@ -1,0 +1,255 @@
+//! `launch batch` end to end: real `launch run` processes over real zenoh sessions, the tables
+//! checked against the runs' own summaries, failed runs' folders kept, bad input refused with
+//! every existing file left as it was.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use swarm_common::scenario::Scenario;
+use swarm_tests::{launch, processes_mentioning, scenario, summary, Guard};
+
+const BATCH_TIMEOUT: Duration = Duration::from_secs(300);
+
+/// One CSV row, by column name.
+type Row = BTreeMap<String, String>;
+
+/// A CSV file's rows (no field of these files holds a comma except the last one of batch.csv,
+/// `reason`, which is kept whole).
+fn csv(path: &Path) -> Result<Vec<Row>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().context("empty csv")?.split(',').map(str::to_owned).collect();
+    lines
+        .map(|line| {
+            let fields: Vec<&str> = line.splitn(header.len(), ',').collect();
+            assert_eq!(fields.len(), header.len(), "{}: {line}", path.display());
+            Ok(header.iter().cloned().zip(fields.iter().map(|f| f.to_string())).collect())
+        })
+        .collect()
+}
+
+fn num(row: &Row, key: &str) -> f64 {
+    row[key].parse().unwrap_or_else(|_| panic!("{key} = `{}` is not a number", row[key]))
+}
+
+/// Every file under `dir` with its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for entry in std::fs::read_dir(dir).unwrap().map(|e| e.unwrap()) {
+            let path = entry.path();
+            if path.is_dir() {
+                walk(&path, out);
+            } else {
+                out.insert(path.clone(), std::fs::read(&path).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, &mut out);
+    out
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn a_small_batch_writes_one_row_per_run_and_per_uav_count() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("batch");
+    let o = launch(
+        &[
+            "batch",
+            "--room",
+            "5,5,2",
+            "--density",
+            "0.1",
+            "--uavs",
+            "2,1",
+            "--seeds",
+            "0..3",
+            "--jobs",
+            "2",
+            "--out",
+            s(&out),
+            "--quiet",
+        ],
+        BATCH_TIMEOUT,
+    )?;
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{:?}: {stderr}", o.status);
+
+    let runs = csv(&out.join("batch.csv"))?;
+    let keys: Vec<(u32, u64)> = runs.iter().map(|r| (r["uavs"].parse().unwrap(), r["seed"].parse().unwrap())).collect();
+    assert_eq!(keys, vec![(1, 0), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2)], "one row per run, by UAV count then seed");
+    let all_succeeded = runs.iter().all(|r| r["status"] == "success");
+    assert_eq!(o.status.code(), Some(if all_succeeded { 0 } else { 1 }));
+    for r in &runs {
+        let folder = out.join(&r["folder"]);
+        // The folder holds what is needed to replay the run: its scenario, with this seed and count.
+        let scenario = Scenario::load(&folder.join("scenario.toml"))?;
+        assert_eq!(
+            (scenario.uav_count().to_string(), scenario.seed.to_string()),
+            (r["uavs"].clone(), r["seed"].clone())
+        );
+        assert_eq!(scenario.room.size, [5, 5, 2]);
+        let sum = summary(&folder)?;
+        assert_eq!(sum.status.as_str(), r["status"]);
+        assert_eq!(r["waits"], sum.uavs.iter().map(|u| u.waits).sum::<u32>().to_string());
+        assert_eq!(r["temporary_goals"], sum.uavs.iter().map(|u| u.temporary_goals).sum::<u32>().to_string());
+        assert_eq!(num(r, "sum_grid_path_m"), sum.uavs.iter().map(|u| u.moves).sum::<u32>() as f64);
+        if r["status"] == "success" {
+            let last = sum.uavs.iter().filter_map(|u| u.arrival_time_s).fold(0.0, f64::max);
+            assert_eq!(num(r, "makespan_s"), last);
+            // A UAV occupies a cell within arrive_tol = 0.05 m of its centre, so between two 1 m
+            // cells it flies at least 0.9 m; and it flies no detours.
+            let (flown, grid) = (num(r, "sum_path_length_m"), num(r, "sum_grid_path_m"));
+            assert!(flown >= 0.9 * grid && flown <= 1.5 * grid + 1.0, "{r:?}");
+            assert!(!folder.join("trajectory.csv").exists(), "a successful run drops its trajectory");
+        } else {
+            assert!(folder.join("trajectory.csv").exists(), "a failed run keeps its trajectory: {r:?}");
+        }
+    }
+
+    let results = csv(&out.join("results.csv"))?;
+    assert_eq!(results.iter().map(|r| r["uavs"].as_str()).collect::<Vec<_>>(), ["1", "2"]);
+    for g in &results {
+        assert_eq!(g["runs"], "3");
+        let outcomes = ["success", "deadlock", "collision", "timeout", "aborted", "error"];
+        let counted: f64 = outcomes.iter().map(|k| num(g, k)).sum();
+        assert_eq!(counted, 3.0, "{g:?}");
+        let rates: f64 = outcomes.iter().map(|k| num(g, &format!("{k}_rate"))).sum();
+        assert!((rates - 1.0).abs() < 1e-3, "rates add up to 1: {rates}");
+        let successes = runs.iter().filter(|r| r["uavs"] == g["uavs"] && r["status"] == "success").count();
+        assert_eq!(num(g, "success"), successes as f64);
+    }
+    let md = std::fs::read_to_string(out.join("results.md"))?;
+    assert!(md.contains("--seeds 0..3") && md.contains("0..3 (3 seeds)"), "{md}");
+    for n in [1, 2] {
+        assert_eq!(md.lines().filter(|l| l.starts_with(&format!("| {n} | 3 | "))).count(), 1, "{md}");
+    }
+    for ext in ["png", "svg"] {
+        let plot = out.join(format!("success_vs_uavs.{ext}"));
+        assert!(std::fs::metadata(&plot).map(|m| m.len() > 1000).unwrap_or(false), "{} is drawn", plot.display());
+    }
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("batch.json"))?)?;
+    assert_eq!(json["runs"].as_array().unwrap().len(), 6);
+    assert_eq!(processes_mentioning(s(&out)), Vec::<u32>::new(), "no process is left behind");
+    Ok(())
+}
+
+/// A base file whose runs cannot finish in time: every run is a timeout.
+fn short_base(dir: &Path) -> Result<PathBuf> {
+    let text = std::fs::read_to_string(scenario("paper.toml"))? + "\n[sim]\nmax_time = 1.0\n";
+    let path = dir.join("short.toml");
+    std::fs::write(&path, text)?;
+    Ok(path)
+}
+
+#[test]
+fn failed_runs_keep_their_folders_and_bad_input_leaves_every_file_intact() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let base = short_base(dir.path())?;
+    let out = dir.path().join("batch");
+    let o = launch(&["batch", "--base", s(&base), "--uavs", "2", "--seeds", "0..2", "--out", s(&out)], BATCH_TIMEOUT)?;
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let runs = csv(&out.join("batch.csv"))?;
+    assert_eq!(runs.len(), 2);
+    for r in &runs {
+        assert_eq!(r["status"], "timeout", "{r:?}");
+        assert_eq!(r["makespan_s"], "", "no makespan without every arrival");
+        let folder = out.join(&r["folder"]);
+        for kept in ["scenario.toml", "summary.json", "trajectory.csv", "logs/world.log", "launch.log"] {
+            assert!(folder.join(kept).exists(), "{} keeps {kept}", folder.display());
+        }
+        let replay = Scenario::load(&folder.join("scenario.toml"))?;
+        assert_eq!((replay.sim.max_time, replay.obstacle_boxes.len()), (1.0, 2), "the base's room and parameters");
+    }
+    let results = csv(&out.join("results.csv"))?;
+    assert_eq!((results[0]["timeout_rate"].as_str(), results[0]["success_rate"].as_str()), ("1.0000", "0.0000"));
+    let md = std::fs::read_to_string(out.join("results.md"))?;
+    assert!(md.contains("Runs that did not succeed (2)") && md.contains("runs/2u-seed1"), "{md}");
+
+    let before = snapshot(&out);
+    let foreign = dir.path().join("foreign");
+    std::fs::create_dir(&foreign)?;
+    std::fs::write(foreign.join("notes.txt"), "mine")?;
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "")?;
+    let under_file = file.join("out");
+    let missing = dir.path().join("missing.toml");
+    let (b, o) = (s(&base), s(&out));
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--base", b, "--uavs", "2", "--seeds", "5..5", "--out", o], "empty"),
+        (vec!["--base", b, "--uavs", "2", "--seeds", "9..3", "--out", o], "reversed"),
+        (vec!["--base", b, "--uavs", "0", "--seeds", "0..2", "--out", o], "at least 1"),
+        (vec!["--base", b, "--uavs", "2,2", "--seeds", "0..2", "--out", o], "twice"),
+        (vec!["--base", b, "--uavs", "2000", "--seeds", "0..2", "--out", o], "random.uavs"),
+        (vec!["--room", "2,2,1", "--uavs", "3", "--seeds", "0..2", "--out", o], "3 UAVs need 6"),
+        (vec!["--room", "6,6,2", "--density", "1.5", "--uavs", "2", "--seeds", "0..2", "--out", o], "[0, 1)"),
+        (vec!["--base", b, "--policy", "greedy", "--uavs", "2", "--seeds", "0..2", "--out", o], "`paper`"),
+        (vec!["--base", s(&missing), "--uavs", "2", "--seeds", "0..2", "--out", o], "cannot read"),
+        (vec!["--base", b, "--uavs", "2", "--seeds", "0..2", "--out", o], "--force"),
+        (vec!["--base", b, "--uavs", "2", "--seeds", "0..2", "--out", s(&foreign)], "holds no batch"),
+        (vec!["--base", b, "--uavs", "2", "--seeds", "0..2", "--out", s(&under_file)], "cannot create"),
+    ];
+    for (args, expected) in cases {
+        let mut all = vec!["batch"];
+        all.extend(&args);
+        let r = launch(&all, Duration::from_secs(30))?;
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{args:?}: expected `{expected}` in: {stderr}");
+        assert_eq!(snapshot(&out), before, "{args:?} changed the earlier batch");
+    }
+    assert_eq!(std::fs::read_to_string(foreign.join("notes.txt"))?, "mine");
+    assert_eq!(std::fs::read_dir(&foreign)?.count(), 1);
+    let fresh = dir.path().join("never-made");
+    let r =
+        launch(&["batch", "--base", b, "--uavs", "2", "--seeds", "3..3", "--out", s(&fresh)], Duration::from_secs(30))?;
+    assert_eq!(r.status.code(), Some(2));
+    assert!(!fresh.exists(), "bad input creates no folder");
+
+    // --force replaces the earlier batch whole: its other runs go too.
+    let r = launch(
+        &["batch", "--base", b, "--uavs", "2", "--seeds", "1", "--out", o, "--force", "--quiet"],
+        BATCH_TIMEOUT,
+    )?;
+    assert_eq!(r.status.code(), Some(1), "{}", String::from_utf8_lossy(&r.stderr));
+    let runs = csv(&out.join("batch.csv"))?;
+    assert_eq!(runs.iter().map(|r| r["seed"].as_str()).collect::<Vec<_>>(), ["1"]);
+    assert!(!out.join("runs/2u-seed0").exists());
+    Ok(())
+}
+
+#[test]
+fn an_interrupted_batch_writes_the_tables_of_the_runs_it_finished() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("batch");
+    let paper = scenario("paper.toml");
+    let guard = Guard::launch(
+        "launch batch",
+        &["batch", "--base", s(&paper), "--uavs", "5", "--seeds", "0..4", "--jobs", "1", "--out", s(&out), "--quiet"],
+    )?;
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !out.join("runs/5u-seed0/trajectory.csv.partial").exists() {
+        assert!(Instant::now() < deadline, "the first run never started its clock");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // SAFETY: kill(2) on the pid of a child this test owns.
+    unsafe {
+        libc::kill(guard.child.id() as libc::pid_t, libc::SIGINT);
+    }
+    let o = guard.wait(Duration::from_secs(60))?;
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let runs = csv(&out.join("batch.csv"))?;
+    assert_eq!(runs.len(), 1, "no run starts after the interrupt: {runs:?}");
+    assert_eq!(runs[0]["status"], "interrupted");
+    let md = std::fs::read_to_string(out.join("results.md"))?;
+    assert!(md.contains("**Interrupted**: 0 of 4 runs finished"), "{md}");
+    assert!(!out.join("runs/5u-seed1").exists());
+    assert_eq!(processes_mentioning(s(&out)), Vec::<u32>::new(), "no process is left behind");
+    Ok(())
+}

@@ -1,0 +1,267 @@
+//! Faults over real processes on loopback (issue #5): an agent killed, hung or restarted, and
+//! garbage on the bus. Each test is bounded, checks that the fault handling caused no collision,
+//! that the surviving UAVs reach their goals, and that the files afterwards are complete.
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::Result;
+use swarm_common::protocol::{self, AgentToWorld, Command, WorldToAgent};
+use swarm_common::summary::{Status, Summary};
+use swarm_tests::{free_endpoint, run_id, scenario, summary, trajectory, wait_for_clock, Guard};
+use zenoh::Wait;
+
+fn world(run: &str, endpoint: &str, scenario_file: &Path, out: &Path, extra: &[&str]) -> Result<Guard> {
+    let mut args = vec![
+        "world",
+        scenario_file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--run",
+        run,
+        "--endpoint",
+        endpoint,
+    ];
+    args.extend_from_slice(extra);
+    Guard::launch(&format!("world {run}"), &args)
+}
+
+fn agent(run: &str, endpoint: &str, id: u32) -> Result<Guard> {
+    let id = id.to_string();
+    let args = ["agent", "--run", run, "--endpoint", endpoint, "--join-timeout", "20", "--id", &id];
+    Guard::launch(&format!("agent {id} {run}"), &args)
+}
+
+fn agents(run: &str, endpoint: &str, n: u32) -> Result<Vec<Guard>> {
+    (0..n).map(|i| agent(run, endpoint, i)).collect()
+}
+
+fn fault_events<'a>(s: &'a Summary, uav: u32) -> Vec<&'a str> {
+    s.faults.iter().filter(|e| e.uav == uav).map(|e| e.event.as_str()).collect()
+}
+
+/// The files a run leaves are complete and parseable: one trajectory row per UAV per tick,
+/// every number finite, and an events file with its header.
+fn files_are_complete(out: &Path, s: &Summary) -> Result<()> {
+    let rows = trajectory(out)?;
+    assert_eq!(rows.len() as u64, s.ticks * s.uavs.len() as u64, "one row per UAV per tick");
+    let finite = |r: &swarm_tests::Row| {
+        [r.t, r.f]
+            .iter()
+            .chain(&r.x)
+            .chain(&r.v)
+            .chain(&r.r)
+            .chain(&r.w)
+            .chain(&r.m)
+            .chain(&r.xd)
+            .all(|v| v.is_finite())
+    };
+    assert!(rows.iter().all(finite), "finite rows");
+    let events = std::fs::read_to_string(out.join("events.csv"))?;
+    assert_eq!(events.lines().next(), Some("t,id,event,detail"));
+    for line in events.lines().skip(1) {
+        let cols: Vec<&str> = line.splitn(4, ',').collect();
+        assert!(cols.len() == 4 && cols[0].parse::<f64>().is_ok() && cols[1].parse::<u32>().is_ok(), "{line}");
+    }
+    Ok(())
+}
+
+/// The UAVs other than `victim` all reached their goals, with no collision.
+fn others_arrived(s: &Summary, victim: u32) {
+    assert!(s.collisions.is_empty(), "{:?}", s.collisions);
+    for u in s.uavs.iter().filter(|u| u.id != victim) {
+        assert!(u.reached, "UAV {} did not reach its goal: {}", u.id, s.reason);
+    }
+}
+
+#[test]
+fn a_killed_agent_is_taken_over_by_the_failsafe_and_the_others_fly_on() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let (run, endpoint) = (run_id("agent-killed"), free_endpoint());
+    let w = world(&run, &endpoint, &scenario("paper.toml"), dir.path(), &[])?;
+    let mut agents = agents(&run, &endpoint, 5)?;
+    wait_for_clock(dir.path(), Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(300));
+    // UAV 1 is the last to arrive in the paper scenario (88.7 s of sim time).
+    agents[1].child.kill()?;
+    let out = w.wait(Duration::from_secs(90))?;
+    let s = summary(dir.path())?;
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(s.status, Status::Aborted, "{}", s.reason);
+    assert!(s.reason.contains("4 of 5 UAVs reached their goals"), "{}", s.reason);
+    others_arrived(&s, 1);
+    assert!(!s.uavs[1].reached);
+    let events = fault_events(&s, 1);
+    assert_eq!(&events[..2], ["lost", "failsafe"], "{:?}", s.faults);
+    assert_eq!(events.last(), Some(&"landed"), "{:?}", s.faults);
+    assert_eq!(s.uavs[1].failsafe.as_deref(), Some("landed"));
+    let lost = &s.faults[0];
+    let taken_over = &s.faults[1];
+    assert_eq!(lost.time_s, taken_over.time_s, "the failsafe takes over in the tick the loss is seen");
+    files_are_complete(dir.path(), &s)
+}
+
+#[test]
+fn a_hung_agent_is_held_for_the_loss_timeout_then_the_failsafe_takes_over() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let (run, endpoint) = (run_id("agent-hung"), free_endpoint());
+    let w = world(&run, &endpoint, &scenario("paper.toml"), dir.path(), &["--tick-timeout", "0.5"])?;
+    let agents = agents(&run, &endpoint, 5)?;
+    wait_for_clock(dir.path(), Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(300));
+    // SAFETY: kill(2) on a process this test started (the guard kills it at the end).
+    unsafe { libc::kill(agents[1].child.id() as libc::pid_t, libc::SIGSTOP) };
+    let out = w.wait(Duration::from_secs(90))?;
+    let s = summary(dir.path())?;
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    others_arrived(&s, 1);
+    let events = fault_events(&s, 1);
+    assert_eq!(&events[..2], ["silent", "failsafe"], "{:?}", s.faults);
+    let silent = s.faults.iter().find(|e| e.uav == 1 && e.event == "silent").unwrap();
+    let failsafe = s.faults.iter().find(|e| e.uav == 1 && e.event == "failsafe").unwrap();
+    // The last command held for the loss timeout (1 s of sim time by default) first.
+    let held = failsafe.time_s - silent.time_s;
+    assert!((0.98..=1.0 + 1e-9).contains(&held), "held the last command {held} s: {:?}", s.faults);
+    assert!(failsafe.detail.contains("no command for"), "{failsafe:?}");
+    assert!(s.late_commands >= 1);
+    files_are_complete(dir.path(), &s)
+}
+
+#[test]
+fn a_restarted_agent_rejoins_takes_back_from_the_failsafe_and_reaches_its_goal() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let (run, endpoint) = (run_id("agent-restarted"), free_endpoint());
+    let w = world(&run, &endpoint, &scenario("paper.toml"), dir.path(), &[])?;
+    let mut agents = agents(&run, &endpoint, 5)?;
+    wait_for_clock(dir.path(), Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(300));
+    agents[1].child.kill()?;
+    agents[1].child.wait()?;
+    let _again = agent(&run, &endpoint, 1)?;
+    let out = w.wait(Duration::from_secs(90))?;
+    let s = summary(dir.path())?;
+    assert_eq!(out.status.code(), Some(0), "{}: {}", s.reason, String::from_utf8_lossy(&out.stderr));
+    assert_eq!(s.status, Status::Success, "{}", s.reason);
+    others_arrived(&s, 1);
+    assert!(s.uavs[1].reached);
+    assert_eq!(fault_events(&s, 1), ["lost", "failsafe", "rejoined", "released"], "{:?}", s.faults);
+    assert_eq!(s.uavs[1].failsafe, None);
+    files_are_complete(dir.path(), &s)
+}
+
+/// A rogue zenoh client on the run's keys: it sends every kind of bad command the issue
+/// lists, and replays agent 0's real commands (duplicates). None of it changes the run.
+#[test]
+fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Result<()> {
+    let paper = scenario("paper.toml");
+    // The reference: the same scenario with nobody else on the bus.
+    let clean = tempfile::tempdir()?;
+    {
+        let (run, endpoint) = (run_id("garbage-clean"), free_endpoint());
+        let w = world(&run, &endpoint, &paper, clean.path(), &[])?;
+        let _agents = agents(&run, &endpoint, 5)?;
+        assert_eq!(w.wait(Duration::from_secs(60))?.status.code(), Some(0));
+    }
+
+    let dir = tempfile::tempdir()?;
+    let (run, endpoint) = (run_id("garbage"), free_endpoint());
+    let w = world(&run, &endpoint, &paper, dir.path(), &[])?;
+    let key = |id: u32, what: &str| format!("swarm/{run}/uav/{id}/{what}");
+    let (cmd0, obs0) = (key(0, "cmd"), key(0, "obs"));
+    let bus = swarm_common::bus::BusOptions { endpoint: Some(endpoint.clone()), ..Default::default() };
+    let config = swarm_common::bus::agent_config(&bus, Duration::from_secs(10))?;
+    let rogue = zenoh::open(config).wait().map_err(|e| anyhow::anyhow!("rogue session: {e}"))?;
+    // Replays of agent 0's commands, and the latest tick it was sent, from the bus.
+    // Ring buffers: a subscriber that blocks when full would push back through the world's
+    // blocking publishers and stall the run (see the README on the default mode's trust).
+    let ring = || zenoh::handlers::RingChannel::new(256);
+    let replay = rogue.declare_subscriber(cmd0.clone()).with(ring()).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let observed = rogue.declare_subscriber(obs0.clone()).with(ring()).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let _agents = agents(&run, &endpoint, 5)?;
+    wait_for_clock(dir.path(), Duration::from_secs(30));
+
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    let real: Command = loop {
+        anyhow::ensure!(std::time::Instant::now() < deadline, "no command from agent 0 past tick 5 within 20 s");
+        let sample = replay.recv_timeout(Duration::from_secs(10)).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let sample = sample.ok_or_else(|| anyhow::anyhow!("no command from agent 0 within 10 s"))?;
+        if let Ok(AgentToWorld::Command(c)) = protocol::decode(&sample.payload().to_bytes()) {
+            if c.tick > 5 {
+                break c;
+            }
+        }
+    };
+    let current_tick = || -> u64 {
+        let mut tick = 0;
+        while let Ok(Some(s)) = observed.try_recv() {
+            if let Ok(WorldToAgent::Observation(o)) = protocol::decode(&s.payload().to_bytes()) {
+                tick = tick.max(o.tick);
+            }
+        }
+        tick
+    };
+    let cmd = |c: &Command| protocol::encode(&AgentToWorld::Command(c.clone()));
+    let valid = cmd(&real);
+    let with = |f: &dyn Fn(&mut Command)| {
+        let mut c = real.clone();
+        f(&mut c);
+        cmd(&c)
+    };
+    let garbage: Vec<(String, Vec<u8>)> = vec![
+        (cmd0.clone(), vec![0xff, 0xff, 0xff, 0xff]), // no version varint: malformed
+        (cmd0.clone(), valid[..valid.len() / 2].to_vec()), // truncated
+        (cmd0.clone(), vec![protocol::PROTOCOL_VERSION as u8; 300 * 1024]), // oversized
+        (cmd0.clone(), protocol::encode_as(1, &AgentToWorld::Command(real.clone()))), // version
+        (cmd0.clone(), with(&|c| c.id = 3)),          // id in payload ≠ key
+        (cmd0.clone(), with(&|c| c.tick = 1)),        // stale
+        (cmd0.clone(), with(&|c| c.tick = u64::MAX / 2)), // future
+        (cmd0.clone(), with(&|c| c.thrust = f64::NAN)), // non-finite
+        (key(9, "cmd"), with(&|c| c.id = 9)),         // a UAV that does not exist
+    ];
+    let mut sent = 0;
+    for round in 0..5 {
+        for (k, bytes) in &garbage {
+            rogue.put(k, bytes.clone()).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+            sent += 1;
+        }
+        // Beyond the vehicle's limits, for the tick in flight: refused, the world waits on.
+        let tick = current_tick();
+        if tick > 0 {
+            let huge = with(&|c| {
+                c.tick = tick;
+                c.thrust = 1e9;
+            });
+            rogue.put(&cmd0, huge).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        // Duplicates: agent 0's own commands, replayed.
+        // (Bounded: the rogue's own puts come back to its subscriber too.)
+        let mut copies = Vec::new();
+        while let (true, Ok(Some(s))) = (copies.len() < 20, replay.try_recv()) {
+            copies.push(s.payload().to_bytes().into_owned());
+        }
+        for bytes in copies {
+            rogue.put(&cmd0, bytes).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        std::thread::sleep(Duration::from_millis(20 + round * 10));
+    }
+    let out = w.wait(Duration::from_secs(60))?;
+    rogue.close().wait().ok();
+    let s = summary(dir.path())?;
+    assert_eq!(out.status.code(), Some(0), "{}: {}", s.reason, String::from_utf8_lossy(&out.stderr));
+    assert_eq!(s.status, Status::Success);
+    let r = &s.rejected_messages;
+    for reason in
+        ["malformed", "truncated", "oversized", "version", "id_mismatch", "stale_tick", "future_tick", "non_finite"]
+    {
+        assert!(r.get(reason).copied().unwrap_or(0) >= 5, "{reason} not counted 5 times: {r:?} ({sent} sent)");
+    }
+    assert!(r.get("beyond_limits").copied().unwrap_or(0) >= 1, "{r:?}");
+    assert!(r.get("duplicate").copied().unwrap_or(0) >= 1, "{r:?}");
+    assert_eq!(s.late_commands, 0);
+    assert_eq!(
+        std::fs::read(dir.path().join("trajectory.csv"))?,
+        std::fs::read(clean.path().join("trajectory.csv"))?,
+        "garbage on the bus changed the run"
+    );
+    Ok(())
+}
