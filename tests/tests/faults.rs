@@ -175,7 +175,12 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
     // Ring buffers: a subscriber that blocks when full would push back through the world's
     // blocking publishers and stall the run (see the README on the default mode's trust).
     let ring = || zenoh::handlers::RingChannel::new(256);
-    let replay = rogue.declare_subscriber(cmd0.clone()).with(ring()).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let replay = rogue
+        .declare_subscriber(cmd0.clone())
+        .allowed_origin(zenoh::sample::Locality::Remote)
+        .with(ring())
+        .wait()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let observed = rogue.declare_subscriber(obs0.clone()).with(ring()).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
     let _agents = agents(&run, &endpoint, 5)?;
     wait_for_clock(dir.path(), Duration::from_secs(30));
@@ -219,6 +224,7 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
         (key(9, "cmd"), with(&|c| c.id = 9)),         // a UAV that does not exist
     ];
     let mut sent = 0;
+    let mut replays = 0u64;
     for round in 0..5 {
         for (k, bytes) in &garbage {
             rogue.put(k, bytes.clone()).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -239,6 +245,7 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
         while let (true, Ok(Some(s))) = (copies.len() < 20, replay.try_recv()) {
             copies.push(s.payload().to_bytes().into_owned());
         }
+        replays += copies.len() as u64;
         for bytes in copies {
             rogue.put(&cmd0, bytes).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
@@ -256,7 +263,10 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
         assert!(r.get(reason).copied().unwrap_or(0) >= 5, "{reason} not counted 5 times: {r:?} ({sent} sent)");
     }
     assert!(r.get("beyond_limits").copied().unwrap_or(0) >= 1, "{r:?}");
-    assert!(r.get("duplicate").copied().unwrap_or(0) >= 1, "{r:?}");
+    // A replay that arrives before its tick is integrated is a duplicate, after it a stale tick.
+    let count = |k: &str| r.get(k).copied().unwrap_or(0);
+    // (Replays sent after the run ended are not counted, so this asks only for some.)
+    assert!(replays > 0 && count("duplicate") + count("stale_tick") > 5, "{replays} replays: {r:?}");
     assert_eq!(s.late_commands, 0);
     assert_eq!(
         std::fs::read(dir.path().join("trajectory.csv"))?,
