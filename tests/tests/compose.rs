@@ -495,7 +495,6 @@ fn assert_the_others_arrived_and_the_summary_records(stack: &Stack, code: i32, e
 }
 
 #[test]
-#[ignore = "needs the failsafe (#5)"]
 fn an_agent_container_killed_mid_run_is_handled_by_the_failsafe_and_the_others_arrive() -> Result<()> {
     let Some(compose) = docker_or_skip("compose agent killed") else { return Ok(()) };
     ensure_image()?;
@@ -518,7 +517,6 @@ fn an_agent_container_killed_mid_run_is_handled_by_the_failsafe_and_the_others_a
 }
 
 #[test]
-#[ignore = "needs the failsafe (#5)"]
 fn an_agent_container_cut_off_from_the_network_is_handled_by_the_failsafe_and_the_others_arrive() -> Result<()> {
     let Some(compose) = docker_or_skip("compose agent disconnected") else { return Ok(()) };
     ensure_image()?;

@@ -99,7 +99,8 @@ fn the_live_view_advertises_the_channels_and_streams_the_trajectory() -> Result<
         Ok(ws) => ws,
         Err(e) => {
             let ended = run.wait(Duration::from_secs(1));
-            let stderr = ended.map(|o| String::from_utf8_lossy(&o.stderr).into_owned()).unwrap_or_else(|e| e.to_string());
+            let stderr =
+                ended.map(|o| String::from_utf8_lossy(&o.stderr).into_owned()).unwrap_or_else(|e| e.to_string());
             bail!("{e:#}; launch: {stderr}");
         }
     };
@@ -147,7 +148,8 @@ fn the_live_view_advertises_the_channels_and_streams_the_trajectory() -> Result<
             match data.first() {
                 // Message data: subscription id, log time [ns], payload.
                 Some(0x01) => {
-                    let (subscription, log_time, payload) = (little_u32(&data[1..]), little_u64(&data[5..]), &data[13..]);
+                    let (subscription, log_time, payload) =
+                        (little_u32(&data[1..]), little_u64(&data[5..]), &data[13..]);
                     match subscription {
                         1 => poses.push((log_time, PoseInFrame::decode(payload)?)),
                         2 => room = Some(SceneUpdate::decode(payload)?),

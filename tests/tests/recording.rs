@@ -190,12 +190,8 @@ fn run_mcap_holds_the_scene_and_every_pose_of_the_trajectory() -> Result<()> {
             [p.x, p.y, p.z].map(|v| (v - 0.5).round() as i64)
         })
         .collect();
-    let blocked: BTreeSet<[i64; 3]> = scenario
-        .room
-        .cells()
-        .filter(|&c| scenario.obstacles.is_blocked(c))
-        .map(|c| c.0.map(i64::from))
-        .collect();
+    let blocked: BTreeSet<[i64; 3]> =
+        scenario.room.cells().filter(|&c| scenario.obstacles.is_blocked(c)).map(|c| c.0.map(i64::from)).collect();
     assert_eq!(obstacles.cubes.len(), blocked.len());
     assert_eq!(drawn, blocked);
 
@@ -238,13 +234,11 @@ fn the_temporary_goal_and_the_plans_are_drawn() -> Result<()> {
         .filter(|m| m.topic == "/uavs")
         .map(|m| Ok((m.log_time, SceneUpdate::decode(m.data.as_slice())?)))
         .collect::<Result<_>>()?;
-    let (k, u) = s.uavs.iter().enumerate().find(|(_, u)| u.temporary_goals >= 1).expect("goal_swap takes a temporary goal");
+    let (k, u) =
+        s.uavs.iter().enumerate().find(|(_, u)| u.temporary_goals >= 1).expect("goal_swap takes a temporary goal");
     let id = format!("uav{k}/temporary_goal");
-    let shown: Vec<u64> = scenes
-        .iter()
-        .filter(|(_, scene)| scene.entities.iter().any(|e| e.id == id))
-        .map(|(t, _)| *t)
-        .collect();
+    let shown: Vec<u64> =
+        scenes.iter().filter(|(_, scene)| scene.entities.iter().any(|e| e.id == id)).map(|(t, _)| *t).collect();
     assert!(!shown.is_empty(), "UAV {k}'s temporary goal is never drawn");
     let (_, scene) = scenes.iter().find(|(t, _)| *t == shown[0]).unwrap();
     let temporary = scene.entities.iter().find(|e| e.id == id).unwrap();

@@ -246,7 +246,9 @@ impl Recorder {
                     .start()
                     .await
                     .with_context(|| {
-                        format!("cannot serve the live view on {addr} (is another run using it? choose --live HOST:PORT)")
+                        format!(
+                            "cannot serve the live view on {addr} (is another run using it? choose --live HOST:PORT)"
+                        )
                     })?;
                 let bound = LiveAddr { host: addr.host.clone(), port: handle.port() };
                 info!("live view: open Foxglove and connect to ws://{bound}");
@@ -297,11 +299,6 @@ impl Recorder {
         Ok(Self { active: Some(active) })
     }
 
-    /// The port the live view listens on (useful when it was asked for port 0).
-    pub fn live_port(&self) -> Option<u16> {
-        self.active.as_ref()?.server.as_ref().map(WebSocketServerHandle::port)
-    }
-
     /// Records one control tick: `rows` as written to `trajectory.csv` (state at the tick's
     /// start), with the commands `sim` held over it.
     pub fn tick(&mut self, rows: &[TrajectoryRow], sim: &WorldSim) -> Result<()> {
@@ -327,8 +324,8 @@ impl Recorder {
     }
 
     /// Closes the recording and renames it into place, then stops the live server.
-    pub async fn finish(self) -> Result<()> {
-        let Some(mut a) = self.active else { return Ok(()) };
+    pub async fn finish(mut self) -> Result<()> {
+        let Some(mut a) = self.active.take() else { return Ok(()) };
         // A failed send means the worker has stopped; joining it tells why.
         let _ = a.ticks.send(Handoff::Ticks(std::mem::take(&mut a.batch)));
         let _ = a.ticks.send(Handoff::Finish);
@@ -350,6 +347,17 @@ impl Recorder {
             }
         }
         Ok(())
+    }
+}
+
+impl Drop for Recorder {
+    /// A run that failed before [`Recorder::finish`]: the worker closes `run.mcap.partial`
+    /// (valid up to the last tick) before the process exits.
+    fn drop(&mut self) {
+        if let Some(a) = self.active.take() {
+            drop(a.ticks);
+            let _ = a.worker.join();
+        }
     }
 }
 
@@ -411,6 +419,51 @@ impl Worker {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The MCAP magic a complete file starts and ends with.
+    const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
+    fn record_ticks(dir: &Path, ticks: usize) -> Recorder {
+        let scenario =
+            Scenario::from_toml_str("[room]\nsize = [4, 4, 2]\n[[uav]]\nstart = [0, 0, 0]\ngoal = [3, 3, 1]\n")
+                .expect("scenario");
+        let runtime = tokio::runtime::Builder::new_current_thread().build().expect("runtime");
+        let mut recorder =
+            runtime.block_on(Recorder::start(&scenario, dir, &RecordOptions::default())).expect("recorder starts");
+        let mut sim = WorldSim::new(&scenario);
+        for _ in 0..ticks {
+            let rows = sim.advance();
+            recorder.tick(&rows, &sim).expect("tick recorded");
+        }
+        recorder
+    }
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("swarm-record-{name}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).expect("scratch folder");
+        dir
+    }
+
+    #[test]
+    fn finish_renames_a_complete_file_and_a_failed_run_leaves_a_closed_partial_one() {
+        let done = scratch("done");
+        let recorder = record_ticks(&done, 120);
+        let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build().expect("runtime");
+        runtime.block_on(recorder.finish()).expect("finish");
+        let bytes = fs::read(done.join(RECORDING_FILE)).expect("run.mcap");
+        assert!(bytes.starts_with(MAGIC) && bytes.ends_with(MAGIC) && bytes.len() > 10_000, "{} bytes", bytes.len());
+        assert!(!done.join("run.mcap.partial").exists());
+
+        let failed = scratch("failed");
+        drop(record_ticks(&failed, 120));
+        let bytes = fs::read(failed.join("run.mcap.partial")).expect("the partial file stays");
+        assert!(bytes.starts_with(MAGIC) && bytes.ends_with(MAGIC), "closed, so readable");
+        assert!(!failed.join(RECORDING_FILE).exists());
+        for dir in [done, failed] {
+            let _ = fs::remove_dir_all(dir);
+        }
+    }
 
     #[test]
     fn live_addresses_parse_with_a_clear_error() {

@@ -254,9 +254,8 @@ impl Scene {
     /// row's state and the command's set-point: exactly what the agent flew, since it runs the
     /// same controller on the same state (SPEC §3, hover set-points with heading b1d).
     pub fn metrics(&self, row: &TrajectoryRow, command: Option<&Command>) -> Metrics {
-        let attitude_error = command.map(|_| {
-            self.controller.update(&row.state, &Setpoint::hold(row.setpoint, self.heading)).psi
-        });
+        let attitude_error =
+            command.map(|_| self.controller.update(&row.state, &Setpoint::hold(row.setpoint, self.heading)).psi);
         Metrics {
             position_error: (row.state.x - row.setpoint).norm(),
             attitude_error,
@@ -386,7 +385,8 @@ impl Scene {
             }
 
             let mut flown = entity(format!("uav{id}/flown"), WORLD_FRAME.into(), ns);
-            flown.cubes = track.flown.iter().map(|&c| cube(&self.room.centre(c), 0.3 * cell, uav_color(id, 0.45))).collect();
+            flown.cubes =
+                track.flown.iter().map(|&c| cube(&self.room.centre(c), 0.3 * cell, uav_color(id, 0.45))).collect();
             if track.flown.len() >= 2 {
                 flown.lines.push(LinePrimitive {
                     r#type: line_primitive::Type::LineStrip as i32,
@@ -538,7 +538,10 @@ mod tests {
         assert_eq!((with.thrust, with.m1, with.m2, with.m3), (42.5, 0.1, -0.2, 0.3));
         assert_eq!((with.waits, with.temporary_goals, with.mode), (3, 1, "moving"));
         let tilted = RigidBodyState { r: so3_exp(&V3::new(0.2, 0.0, 0.0)), ..state };
-        let psi = scene.metrics(&TrajectoryRow { state: tilted, ..row }, Some(&command(Cell::new(2, 2, 1), Cell::new(4, 2, 1), Vec::new())));
+        let psi = scene.metrics(
+            &TrajectoryRow { state: tilted, ..row },
+            Some(&command(Cell::new(2, 2, 1), Cell::new(4, 2, 1), Vec::new())),
+        );
         assert!((psi.attitude_error.unwrap() - (1.0 - 0.2f64.cos())).abs() < 1e-12);
         let json = serde_json::to_value(&with).unwrap();
         for key in ["position_error", "attitude_error", "thrust", "m1", "m2", "m3", "waits", "temporary_goals"] {
