@@ -275,3 +275,34 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
     );
     Ok(())
 }
+
+/// A UAV whose state explodes (here it starts spinning at 2·10⁴ rad/s) is faulted and frozen;
+/// its agent's wild commands never reach the plant; the other UAV flies on to its goal.
+#[test]
+fn an_exploding_state_faults_that_uav_and_the_rest_of_the_run_goes_on() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let file = dir.path().join("explode.toml");
+    std::fs::write(
+        &file,
+        "name = \"explode\"\n[room]\nsize = [10, 10, 3]\ncell = 1.0\n\
+         [[uav]]\nstart = [0, 4, 1]\ngoal = [3, 4, 1]\nangular_velocity = [20000.0, 0.0, 0.0]\n\
+         [[uav]]\nstart = [9, 5, 1]\ngoal = [6, 5, 1]\n",
+    )?;
+    let out = dir.path().join("out");
+    let (run, endpoint) = (run_id("explode"), free_endpoint());
+    let w = world(&run, &endpoint, &file, &out, &["--tick-timeout", "0.5"])?;
+    let _agents = agents(&run, &endpoint, 2)?;
+    let status = w.wait(Duration::from_secs(60))?.status;
+    let s = summary(&out)?;
+    assert_eq!(status.code(), Some(1), "{}", s.reason);
+    assert_eq!(s.status, Status::Aborted, "{}", s.reason);
+    assert!(s.reason.contains("1 of 2 UAVs reached") && s.reason.contains("UAV 0 faulted"), "{}", s.reason);
+    assert!(s.uavs[0].faulted.as_deref().is_some_and(|f| f.contains("exploded")), "{:?}", s.uavs[0]);
+    assert!(s.uavs[1].reached && s.collisions.is_empty(), "{}", s.reason);
+    assert!(fault_events(&s, 0).contains(&"faulted"), "{:?}", s.faults);
+    assert!(s.rejected_messages.get("beyond_limits").copied().unwrap_or(0) >= 1, "{:?}", s.rejected_messages);
+    // Frozen: every row of UAV 0 after the fault is the same state.
+    let rows: Vec<_> = trajectory(&out)?.into_iter().filter(|r| r.id == 0).skip(1).collect();
+    assert!(rows.windows(2).all(|w| w[0].x == w[1].x && w[0].w == w[1].w), "UAV 0 is not frozen");
+    files_are_complete(&out, &s)
+}
