@@ -91,7 +91,9 @@ fn ensure_image() -> Result<()> {
     let bin = swarm_tests::launch_bin();
     let sha = String::from_utf8(run(Command::new("sha256sum").arg(&bin), Duration::from_secs(60))?.stdout)?;
     let sha = sha.split_whitespace().next().context("sha256sum printed nothing")?.to_owned();
-    let lock_path = repo().join("target").join("docker-offline.lock");
+    // target/ (or $CARGO_TARGET_DIR): the folder that holds `release/launch`.
+    let target = bin.parent().and_then(std::path::Path::parent).context("target/<profile>/launch")?.to_path_buf();
+    let lock_path = target.join("docker-offline.lock");
     let lock = std::fs::File::create(&lock_path).with_context(|| format!("creating {}", lock_path.display()))?;
     // SAFETY: flock(2) on a descriptor this function owns; released when `lock` is dropped.
     ensure!(
@@ -113,7 +115,7 @@ fn ensure_image() -> Result<()> {
         Command::new(repo().join("docker/build-offline.sh"))
             .env("SWARM_IMAGE", IMAGE)
             .env("SWARM_LAUNCH_BIN", &bin)
-            .env("SWARM_STAGE_DIR", repo().join("target/docker-offline-test")),
+            .env("SWARM_STAGE_DIR", target.join("docker-offline-test")),
         BUILD_TIMEOUT,
     )?;
     ensure!(
