@@ -14,25 +14,8 @@ fn main() {
     let mut best = f64::INFINITY;
     for _ in 0..5 {
         let mut sim = WorldSim::new(&scenario);
-        let mut agents: Vec<Onboard> = scenario
-            .uavs
-            .iter()
-            .map(|u| {
-                Onboard::new(AgentConfig {
-                    id: u.id,
-                    rank: u.id,
-                    room_size: scenario.room.size,
-                    cell: scenario.room.cell,
-                    start: u.start,
-                    goal: u.goal,
-                    vehicle: scenario.vehicle.clone(),
-                    controller: scenario.controller.clone(),
-                    policy: scenario.policy.clone(),
-                    arrive_tol: scenario.sim.arrive_tol,
-                    tick_period: scenario.sim.tick_period(),
-                })
-            })
-            .collect();
+        let mut agents: Vec<Onboard> =
+            scenario.uavs.iter().map(|u| Onboard::new(AgentConfig::for_uav(&scenario, u.id, u.start))).collect();
         let started = Instant::now();
         let (mut observe, mut decide, mut integrate) = (0.0, 0.0, 0.0);
         while sim.ending().is_none() {

@@ -10,23 +10,6 @@ use swarm_common::scenario::Scenario;
 use swarm_common::summary::Status;
 use swarm_world::sim::WorldSim;
 
-fn config(s: &Scenario, id: UavId, start: Cell) -> AgentConfig {
-    let u = &s.uavs[id as usize];
-    AgentConfig {
-        id,
-        rank: id,
-        room_size: s.room.size,
-        cell: s.room.cell,
-        start,
-        goal: u.goal,
-        vehicle: s.vehicle.clone(),
-        controller: s.controller.clone(),
-        policy: s.policy.clone(),
-        arrive_tol: s.sim.arrive_tol,
-        tick_period: s.sim.tick_period(),
-    }
-}
-
 fn paper() -> Scenario {
     Scenario::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper.toml"))).unwrap()
 }
@@ -36,7 +19,7 @@ fn paper() -> Scenario {
 fn run(s: &Scenario, victim: UavId, drop_tick: u64, lost: bool, rejoin_tick: Option<u64>) -> WorldSim {
     let mut sim = WorldSim::new(s);
     let mut agents: Vec<Option<Onboard>> =
-        s.uavs.iter().map(|u| Some(Onboard::new(config(s, u.id, u.start)))).collect();
+        s.uavs.iter().map(|u| Some(Onboard::new(AgentConfig::for_uav(s, u.id, u.start)))).collect();
     while sim.ending().is_none() && sim.tick() < 200_000 {
         let tick = sim.tick();
         if tick == drop_tick {
@@ -47,7 +30,7 @@ fn run(s: &Scenario, victim: UavId, drop_tick: u64, lost: bool, rejoin_tick: Opt
         }
         if Some(tick) == rejoin_tick {
             let start = sim.resume_cell(victim);
-            agents[victim as usize] = Some(Onboard::new(config(s, victim, start)));
+            agents[victim as usize] = Some(Onboard::new(AgentConfig::for_uav(s, victim, start)));
             sim.agent_rejoined(victim);
         }
         let observations = sim.observations();
@@ -129,7 +112,7 @@ fn a_rejoined_agent_takes_back_from_the_failsafe_and_reaches_its_goal() {
 fn commands_beyond_the_vehicle_limits_and_for_a_failsafe_uav_never_reach_the_plant() {
     let s = paper();
     let mut sim = WorldSim::new(&s);
-    let mut agent = Onboard::new(config(&s, 0, s.uavs[0].start));
+    let mut agent = Onboard::new(AgentConfig::for_uav(&s, 0, s.uavs[0].start));
     let obs = sim.observations();
     let mut cmd = agent.on_observation(&obs[0]);
     let good = cmd.clone();

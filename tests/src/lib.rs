@@ -199,3 +199,18 @@ pub fn processes_mentioning(needle: &str) -> Vec<u32> {
         })
         .collect()
 }
+
+/// Starts `launch world <scenario> --out <out> --run <run> --endpoint <endpoint> <extra>`.
+pub fn world_process(run: &str, endpoint: &str, scenario: &Path, out: &Path, extra: &[&str]) -> Result<Guard> {
+    let (scenario, out) = (scenario.to_str().expect("UTF-8 path"), out.to_str().expect("UTF-8 path"));
+    let mut args = vec!["world", scenario, "--out", out, "--run", run, "--endpoint", endpoint];
+    args.extend_from_slice(extra);
+    Guard::launch(&format!("world {run}"), &args)
+}
+
+/// Starts `launch agent --run <run> --endpoint <endpoint> --join-timeout 20 <extra>`.
+pub fn agent_process(run: &str, endpoint: &str, extra: &[&str]) -> Result<Guard> {
+    let mut args = vec!["agent", "--run", run, "--endpoint", endpoint, "--join-timeout", "20"];
+    args.extend_from_slice(extra);
+    Guard::launch(&format!("agent {run} {}", extra.join(" ")), &args)
+}

@@ -4,29 +4,19 @@ use std::time::Duration;
 
 use anyhow::Result;
 use swarm_common::summary::Status;
-use swarm_tests::{free_endpoint, launch, processes_mentioning, run_id, scenario, summary, wait_for_clock, Guard};
+use swarm_tests::{
+    agent_process, free_endpoint, launch, processes_mentioning, run_id, scenario, summary, world_process, Guard,
+};
 
 const TIMEOUT: Duration = Duration::from_secs(120);
-
-fn world(run: &str, endpoint: &str, scenario_file: &str, out: &std::path::Path, extra: &[&str]) -> Result<Guard> {
-    let mut args = vec!["world", scenario_file, "--out", out.to_str().unwrap(), "--run", run, "--endpoint", endpoint];
-    args.extend_from_slice(extra);
-    Guard::launch(&format!("world {run}"), &args)
-}
-
-fn agent(run: &str, endpoint: &str, extra: &[&str]) -> Result<Guard> {
-    let mut args = vec!["agent", "--run", run, "--endpoint", endpoint, "--join-timeout", "20"];
-    args.extend_from_slice(extra);
-    Guard::launch(&format!("agent {run}"), &args)
-}
 
 #[test]
 fn agents_without_an_id_are_each_given_a_different_uav() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let (run, endpoint) = (run_id("join"), free_endpoint());
     let crossing = scenario("crossing.toml");
-    let w = world(&run, &endpoint, crossing.to_str().unwrap(), dir.path(), &[])?;
-    let agents: Vec<Guard> = (0..4).map(|_| agent(&run, &endpoint, &[])).collect::<Result<_>>()?;
+    let w = world_process(&run, &endpoint, &crossing, dir.path(), &[])?;
+    let agents: Vec<Guard> = (0..4).map(|_| agent_process(&run, &endpoint, &[])).collect::<Result<_>>()?;
     let out = w.wait(TIMEOUT)?;
     let mut ids = Vec::new();
     for a in agents {
@@ -50,8 +40,8 @@ fn an_agent_of_another_protocol_version_is_refused_with_a_message_that_says_so()
     let dir = tempfile::tempdir()?;
     let (run, endpoint) = (run_id("version"), free_endpoint());
     let goal_swap = scenario("goal_swap.toml");
-    let _w = world(&run, &endpoint, goal_swap.to_str().unwrap(), dir.path(), &["--join-timeout", "30"])?;
-    let out = agent(&run, &endpoint, &["--protocol-version", "99"])?.wait(TIMEOUT)?;
+    let _w = world_process(&run, &endpoint, &goal_swap, dir.path(), &["--join-timeout", "30"])?;
+    let out = agent_process(&run, &endpoint, &["--protocol-version", "99"])?.wait(TIMEOUT)?;
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
     assert!(err.contains("protocol version 99"), "{err}");
@@ -74,14 +64,14 @@ fn two_runs_on_one_zenoh_network_do_not_disturb_each_other() -> Result<()> {
     let (router_ep, ep_a, ep_b) = (free_endpoint(), free_endpoint(), free_endpoint());
     let _router = Guard::launch("router", &["router", "--endpoint", &router_ep])?;
     let (out_a, out_b) = (dir.path().join("a"), dir.path().join("b"));
-    let wa = world(&run_a, &ep_a, crossing.to_str().unwrap(), &out_a, &["--connect", &router_ep])?;
-    let wb = world(&run_b, &ep_b, gap.to_str().unwrap(), &out_b, &["--connect", &router_ep])?;
+    let wa = world_process(&run_a, &ep_a, &crossing, &out_a, &["--connect", &router_ep])?;
+    let wb = world_process(&run_b, &ep_b, &gap, &out_b, &["--connect", &router_ep])?;
     let mut agents = Vec::new();
     for _ in 0..4 {
-        agents.push(agent(&run_a, &router_ep, &[])?);
+        agents.push(agent_process(&run_a, &router_ep, &[])?);
     }
     for _ in 0..2 {
-        agents.push(agent(&run_b, &router_ep, &[])?);
+        agents.push(agent_process(&run_b, &router_ep, &[])?);
     }
     let (oa, ob) = (wa.wait(TIMEOUT)?, wb.wait(TIMEOUT)?);
     assert_eq!(oa.status.code(), Some(0), "{}", String::from_utf8_lossy(&oa.stderr));

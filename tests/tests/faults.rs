@@ -8,28 +8,13 @@ use std::time::Duration;
 use anyhow::Result;
 use swarm_common::protocol::{self, AgentToWorld, Command, WorldToAgent};
 use swarm_common::summary::{Status, Summary};
-use swarm_tests::{free_endpoint, run_id, scenario, summary, trajectory, wait_for_clock, Guard};
+use swarm_tests::{
+    agent_process, free_endpoint, run_id, scenario, summary, trajectory, wait_for_clock, world_process, Guard,
+};
 use zenoh::Wait;
 
-fn world(run: &str, endpoint: &str, scenario_file: &Path, out: &Path, extra: &[&str]) -> Result<Guard> {
-    let mut args = vec![
-        "world",
-        scenario_file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--run",
-        run,
-        "--endpoint",
-        endpoint,
-    ];
-    args.extend_from_slice(extra);
-    Guard::launch(&format!("world {run}"), &args)
-}
-
 fn agent(run: &str, endpoint: &str, id: u32) -> Result<Guard> {
-    let id = id.to_string();
-    let args = ["agent", "--run", run, "--endpoint", endpoint, "--join-timeout", "20", "--id", &id];
-    Guard::launch(&format!("agent {id} {run}"), &args)
+    agent_process(run, endpoint, &["--id", &id.to_string()])
 }
 
 fn agents(run: &str, endpoint: &str, n: u32) -> Result<Vec<Guard>> {
@@ -78,7 +63,7 @@ fn others_arrived(s: &Summary, victim: u32) {
 fn a_killed_agent_is_taken_over_by_the_failsafe_and_the_others_fly_on() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let (run, endpoint) = (run_id("agent-killed"), free_endpoint());
-    let w = world(&run, &endpoint, &scenario("paper.toml"), dir.path(), &[])?;
+    let w = world_process(&run, &endpoint, &scenario("paper.toml"), dir.path(), &[])?;
     let mut agents = agents(&run, &endpoint, 5)?;
     wait_for_clock(dir.path(), Duration::from_secs(30));
     std::thread::sleep(Duration::from_millis(300));
@@ -105,7 +90,7 @@ fn a_killed_agent_is_taken_over_by_the_failsafe_and_the_others_fly_on() -> Resul
 fn a_hung_agent_is_held_for_the_loss_timeout_then_the_failsafe_takes_over() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let (run, endpoint) = (run_id("agent-hung"), free_endpoint());
-    let w = world(&run, &endpoint, &scenario("paper.toml"), dir.path(), &["--tick-timeout", "0.5"])?;
+    let w = world_process(&run, &endpoint, &scenario("paper.toml"), dir.path(), &["--tick-timeout", "0.5"])?;
     let agents = agents(&run, &endpoint, 5)?;
     wait_for_clock(dir.path(), Duration::from_secs(30));
     std::thread::sleep(Duration::from_millis(300));
@@ -131,7 +116,7 @@ fn a_hung_agent_is_held_for_the_loss_timeout_then_the_failsafe_takes_over() -> R
 fn a_restarted_agent_rejoins_takes_back_from_the_failsafe_and_reaches_its_goal() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let (run, endpoint) = (run_id("agent-restarted"), free_endpoint());
-    let w = world(&run, &endpoint, &scenario("paper.toml"), dir.path(), &[])?;
+    let w = world_process(&run, &endpoint, &scenario("paper.toml"), dir.path(), &[])?;
     let mut agents = agents(&run, &endpoint, 5)?;
     wait_for_clock(dir.path(), Duration::from_secs(30));
     std::thread::sleep(Duration::from_millis(300));
@@ -158,14 +143,14 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
     let clean = tempfile::tempdir()?;
     {
         let (run, endpoint) = (run_id("garbage-clean"), free_endpoint());
-        let w = world(&run, &endpoint, &paper, clean.path(), &[])?;
+        let w = world_process(&run, &endpoint, &paper, clean.path(), &[])?;
         let _agents = agents(&run, &endpoint, 5)?;
         assert_eq!(w.wait(Duration::from_secs(60))?.status.code(), Some(0));
     }
 
     let dir = tempfile::tempdir()?;
     let (run, endpoint) = (run_id("garbage"), free_endpoint());
-    let w = world(&run, &endpoint, &paper, dir.path(), &[])?;
+    let w = world_process(&run, &endpoint, &paper, dir.path(), &[])?;
     let key = |id: u32, what: &str| format!("swarm/{run}/uav/{id}/{what}");
     let (cmd0, obs0) = (key(0, "cmd"), key(0, "obs"));
     let bus = swarm_common::bus::BusOptions { endpoint: Some(endpoint.clone()), ..Default::default() };
@@ -290,7 +275,7 @@ fn an_exploding_state_faults_that_uav_and_the_rest_of_the_run_goes_on() -> Resul
     )?;
     let out = dir.path().join("out");
     let (run, endpoint) = (run_id("explode"), free_endpoint());
-    let w = world(&run, &endpoint, &file, &out, &["--tick-timeout", "0.5"])?;
+    let w = world_process(&run, &endpoint, &file, &out, &["--tick-timeout", "0.5"])?;
     let _agents = agents(&run, &endpoint, 2)?;
     let status = w.wait(Duration::from_secs(60))?.status;
     let s = summary(&out)?;

@@ -119,8 +119,9 @@ pub const EVENTS_HEADER: &str = "t,id,event,detail";
 /// The name of the scenario copy in an output folder.
 pub const SCENARIO_FILE: &str = "scenario.toml";
 
-/// Writes `target` through `<target>.partial` and a rename.
-fn write_atomic(target: &Path, bytes: &[u8]) -> Result<()> {
+/// Writes `target` through `<target>.partial` and a rename, so a reader never sees half a file
+/// and an earlier version stays whole until the new one is complete.
+pub fn write_atomic(target: &Path, bytes: &[u8]) -> Result<()> {
     let mut partial = target.as_os_str().to_owned();
     partial.push(".partial");
     let partial = PathBuf::from(partial);

@@ -64,25 +64,6 @@ fn unix_now() -> f64 {
     SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
 }
 
-/// What agent `id` is told when it joins; `start` is the UAV's start cell before the clock
-/// runs, and the cell the failsafe holds it at for a rejoin.
-fn agent_config(scenario: &Scenario, id: UavId, start: Cell) -> AgentConfig {
-    let uav = &scenario.uavs[id as usize];
-    AgentConfig {
-        id,
-        rank: id,
-        room_size: scenario.room.size,
-        cell: scenario.room.cell,
-        start,
-        goal: uav.goal,
-        vehicle: scenario.vehicle.clone(),
-        controller: scenario.controller.clone(),
-        policy: scenario.policy.clone(),
-        arrive_tol: scenario.sim.arrive_tol,
-        tick_period: scenario.sim.tick_period(),
-    }
-}
-
 /// Runs one world to the end of its scenario and returns the summary it wrote.
 pub async fn run(opts: WorldOptions) -> Result<Summary> {
     let process_start = unix_now();
@@ -125,7 +106,7 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
                     Ok(id) => {
                         info!(uav = id, "agent joined");
                         let start = join_resume.lock().expect("resume lock")[id as usize];
-                        JoinReply::Welcome(agent_config(&join_scenario, id, start))
+                        JoinReply::Welcome(AgentConfig::for_uav(&join_scenario, id, start))
                     }
                     Err(reason) => {
                         warn!(%reason, "join refused");

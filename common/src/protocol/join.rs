@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::grid::{Cell, Room};
 use crate::intent::UavId;
 use crate::params::{ControllerGains, PolicyParams, VehicleParams};
+use crate::scenario::Scenario;
 
 /// Agent → world, as the payload of a query on `swarm/<run>/join`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -45,6 +46,25 @@ pub struct AgentConfig {
 }
 
 impl AgentConfig {
+    /// What the agent of UAV `id` of `scenario` is told: `start` is the UAV's start cell before
+    /// the clock runs, and the cell the failsafe holds it at for a rejoin.
+    pub fn for_uav(scenario: &Scenario, id: UavId, start: Cell) -> Self {
+        let uav = &scenario.uavs[id as usize];
+        AgentConfig {
+            id,
+            rank: id,
+            room_size: scenario.room.size,
+            cell: scenario.room.cell,
+            start,
+            goal: uav.goal,
+            vehicle: scenario.vehicle.clone(),
+            controller: scenario.controller.clone(),
+            policy: scenario.policy.clone(),
+            arrive_tol: scenario.sim.arrive_tol,
+            tick_period: scenario.sim.tick_period(),
+        }
+    }
+
     pub fn room(&self) -> Room {
         Room { size: self.room_size, cell: self.cell }
     }

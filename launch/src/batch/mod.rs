@@ -46,9 +46,10 @@ use swarm_common::params::PolicyKind;
 
 use args::SeedRange;
 use generate::{scenario_text, Source};
-use output::{write_atomic, Keep};
+use output::Keep;
 use record::{Outcome, RunRecord};
 use runner::{Job, Runner};
+use swarm_world::output::write_atomic;
 use table::Group;
 
 #[derive(Debug, Args)]

@@ -2,7 +2,7 @@
 //! (unless `--force`), atomic writes, and what a successful run's folder keeps.
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 
@@ -67,17 +67,6 @@ pub fn prepare(out: &Path, replace: bool) -> Result<()> {
     }
     let runs = out.join(RUNS_DIR);
     fs::create_dir_all(&runs).with_context(|| format!("creating {}", runs.display()))?;
-    Ok(())
-}
-
-/// Writes `target` through `<target>.partial` and a rename, so a reader never sees half a file
-/// and an earlier version stays whole until the new one is complete.
-pub fn write_atomic(target: &Path, bytes: &[u8]) -> Result<()> {
-    let mut partial = target.as_os_str().to_owned();
-    partial.push(".partial");
-    let partial = PathBuf::from(partial);
-    fs::write(&partial, bytes).with_context(|| format!("writing {}", partial.display()))?;
-    fs::rename(&partial, target).with_context(|| format!("renaming into {}", target.display()))?;
     Ok(())
 }
 

@@ -14,9 +14,10 @@ use swarm_common::scenario::Scenario;
 use swarm_common::summary::Summary;
 
 use super::generate::{scenario_text, Source};
-use super::output::{slim, write_atomic, Keep, RUNS_DIR};
+use super::output::{slim, Keep, RUNS_DIR};
 use super::progress::Progress;
 use super::record::{flown_path_length, Outcome, RunRecord};
+use swarm_world::output::write_atomic;
 
 /// One run of the batch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
