@@ -457,6 +457,10 @@ impl WorldSim {
     /// or a hover before the first command.
     fn wrenches(&mut self, time: f64) -> Vec<Wrench> {
         let hover = Wrench { thrust: self.hover_thrust, moment: Vector3::zeros() };
+        if self.books.iter().all(|b| b.failsafe.is_none()) {
+            // The usual tick: every UAV flies its held command (or hovers before the first).
+            return self.books.iter().map(|b| b.command.as_ref().map_or(hover, Command::wrench)).collect();
+        }
         let states = self.fleet.states().to_vec();
         // What every UAV holds or claims, for the failsafes to keep out of.
         let claims: Vec<(usize, Vec<Cell>)> = self
