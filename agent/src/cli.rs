@@ -32,6 +32,11 @@ pub struct AgentArgs {
     /// Seconds to keep trying to reach the world and join.
     #[arg(long, default_value_t = 30.0)]
     pub join_timeout: f64,
+    /// Zenoh lease in seconds: how long without traffic before the world and this agent
+    /// drop each other (zenoh's default is 10 s). Shorter notices a cut-off peer sooner;
+    /// too short drops a peer that is only busy.
+    #[arg(long, value_name = "SECONDS", value_parser = swarm_common::bus::parse_lease)]
+    pub lease: Option<Duration>,
     /// Protocol version to announce (for testing version checks).
     #[arg(long, hide = true, default_value_t = PROTOCOL_VERSION)]
     pub protocol_version: u16,
@@ -46,6 +51,7 @@ impl AgentArgs {
                 config_file: self.zenoh_config.clone(),
                 connect: Vec::new(),
                 secure: self.secure.clone().zip(self.id).map(|(dir, id)| Secure::Agent { dir, id }),
+                lease: self.lease,
             },
             id: self.id,
             join_timeout: Duration::from_secs_f64(self.join_timeout.max(0.1)),

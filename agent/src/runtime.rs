@@ -117,10 +117,14 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
     info!(uav = id, start = %config.start, goal = %config.goal, "joined run {run}");
     let onboard = Mutex::new(Onboard::new(config));
 
+    // Dropped rather than blocked when a link is congested: a subscriber elsewhere that
+    // stops reading (a stuck monitor, a debugger) loses its own samples and cannot stall
+    // this agent. A command lost on the way to the world is covered by the world's resend
+    // of the observation, which this agent answers with the same command.
     let commands = Arc::new(
         session
             .declare_publisher(run.cmd(id))
-            .congestion_control(CongestionControl::Block)
+            .congestion_control(CongestionControl::Drop)
             .priority(Priority::RealTime)
             .express(true)
             .await

@@ -31,7 +31,14 @@ pub struct BusOptions {
     pub connect: Vec<String>,
     /// Secure mode: which credentials of a secure run's folder this process uses.
     pub secure: Option<Secure>,
+    /// The zenoh lease: a peer that sends nothing (not even a keep-alive) for this long is
+    /// dropped, and with it its liveliness tokens. Zenoh's default is 10 s.
+    pub lease: Option<Duration>,
 }
+
+/// The shortest lease accepted: zenoh sends four keep-alives per lease, so a shorter one
+/// would drop peers that are merely busy for a few milliseconds.
+pub const MIN_LEASE: Duration = Duration::from_millis(200);
 
 /// A process's part in a secure run (see [`crate::secure`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -66,6 +73,32 @@ fn base(opts: &BusOptions) -> Result<(Config, bool)> {
     }
 }
 
+/// Parses a `--lease SECONDS` argument (at least [`MIN_LEASE`]).
+pub fn parse_lease(s: &str) -> std::result::Result<Duration, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number of seconds"))?;
+    let min = MIN_LEASE.as_secs_f64();
+    if v.is_finite() && v >= min {
+        Ok(Duration::from_secs_f64(v))
+    } else {
+        Err(format!("{s} s is not a usable lease: give at least {min} s"))
+    }
+}
+
+/// The lease and its keep-alive rate, on top of either base.
+fn set_lease(config: &mut Config, lease: Option<Duration>) -> Result<()> {
+    if let Some(lease) = lease {
+        anyhow::ensure!(
+            lease >= MIN_LEASE,
+            "--lease {:.3} s is too short: use at least {:.1} s (a peer is dropped after a lease without traffic)",
+            lease.as_secs_f64(),
+            MIN_LEASE.as_secs_f64()
+        );
+        set(config, "transport/link/tx/lease", &lease.as_millis().to_string())?;
+        set(config, "transport/link/tx/keep_alive", "4")?;
+    }
+    Ok(())
+}
+
 fn set(config: &mut Config, key: &str, json5: &str) -> Result<()> {
     config.insert_json5(key, json5).map_err(|e| anyhow::anyhow!("zenoh config `{key}` = {json5}: {e}"))
 }
@@ -81,6 +114,7 @@ fn endpoint_list(endpoint: &str) -> Result<String> {
 /// The world's session: a router listening on the endpoint.
 pub fn world_config(opts: &BusOptions) -> Result<Config> {
     let (mut config, from_file) = base(opts)?;
+    set_lease(&mut config, opts.lease)?;
     if !from_file {
         set(&mut config, "mode", "\"router\"")?;
     }
@@ -126,6 +160,7 @@ pub fn world_config(opts: &BusOptions) -> Result<Config> {
 /// so that agents may start before the world.
 pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Config> {
     let (mut config, from_file) = base(opts)?;
+    set_lease(&mut config, opts.lease)?;
     // An agent is a client even when it shares a configuration file with its world: it must
     // not run as a router or listen on the world's port.
     set(&mut config, "mode", "\"client\"")?;
@@ -219,6 +254,20 @@ mod tests {
         let plain = world_config(&BusOptions::default()).unwrap();
         assert_eq!(plain.get_json("access_control/enabled").unwrap(), "false", "the default has no access control");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_lease_sets_zenohs_lease_and_keep_alive_and_a_too_short_one_is_refused() {
+        let opts = BusOptions { lease: Some(Duration::from_millis(1500)), ..BusOptions::default() };
+        for config in [world_config(&opts).unwrap(), agent_config(&opts, Duration::from_secs(1)).unwrap()] {
+            assert_eq!(config.get_json("transport/link/tx/lease").unwrap(), "1500");
+            assert_eq!(config.get_json("transport/link/tx/keep_alive").unwrap(), "4");
+        }
+        let default = world_config(&BusOptions::default()).unwrap();
+        assert_eq!(default.get_json("transport/link/tx/lease").unwrap(), "10000", "zenoh's default without --lease");
+        let opts = BusOptions { lease: Some(Duration::from_millis(50)), ..BusOptions::default() };
+        let err = agent_config(&opts, Duration::from_secs(1)).unwrap_err().to_string();
+        assert!(err.contains("--lease 0.050 s is too short"), "{err}");
     }
 
     #[test]

@@ -12,6 +12,8 @@
 //!   Every default lives here, once.
 //! - [`intent`]: what a UAV broadcasts to its neighbours (claims, priority, mode).
 //! - [`protocol`]: the versioned wire messages and key expressions.
+//! - [`report`]: the JSON lines a world prints on stdout for its launcher (where it
+//!   listens, clock started, progress).
 //! - [`state`]: the rigid-body state and the thrust/moment command.
 //! - [`summary`]: `summary.json`, as the world writes it and `launch` and tests read it.
 //! - [`secure`] (feature `bus`): secure mode's per-run credentials and access control.
@@ -29,6 +31,7 @@ pub mod grid;
 pub mod intent;
 pub mod params;
 pub mod protocol;
+pub mod report;
 pub mod scenario;
 #[cfg(feature = "bus")]
 pub mod secure;

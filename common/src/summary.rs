@@ -58,9 +58,20 @@ pub struct Summary {
     pub run_id: String,
     /// "lockstep" or "realtime".
     pub clock: String,
-    /// Commands that arrived after their tick was integrated (real-time mode) or not at all
-    /// before the lockstep deadline.
+    /// Commands missing when their tick was integrated: in real time, answers that had not
+    /// come by their tick (the previous command, one tick old, was flown); in both clocks,
+    /// agents that missed the tick deadline and were marked silent.
     pub late_commands: u64,
+    /// The real-time speed factor asked for (`--speed`); null in lockstep.
+    #[serde(default)]
+    pub requested_speed: Option<f64>,
+    /// Sim time over wall time from the first tick to the end: the speed the run achieved.
+    #[serde(default)]
+    pub achieved_speed: f64,
+    /// Real time: wall time the clock spent waiting for agents more than one tick behind,
+    /// in all [s] (the reason `achieved_speed` is below `requested_speed`). 0 in lockstep.
+    #[serde(default)]
+    pub clock_wait_s: f64,
     /// Messages dropped, by reason.
     pub rejected_messages: BTreeMap<String, u64>,
     /// What went wrong with agents and vehicles, in order: `lost` (liveliness token gone),
@@ -95,8 +106,12 @@ pub struct UavSummary {
     pub path: Vec<Cell>,
     /// Why it reports it can make no progress, if it does at the end of the run.
     pub stuck: Option<String>,
-    /// Control ticks in which at least one rotor saturated.
+    /// Control ticks in which at least one rotor saturated (clamped at 0 or at its limit).
     pub saturated_ticks: u64,
+    /// Control ticks in which at least one rotor pushed backwards (negative thrust): only
+    /// with `[vehicle] reversible_rotors`.
+    #[serde(default)]
+    pub reversed_ticks: u64,
     /// Where the world's failsafe is for this UAV at the end (`hold`, `descend`, `landed`),
     /// if it took over and no rejoined agent took back.
     #[serde(default)]

@@ -52,6 +52,12 @@ impl Proc {
         }
     }
 
+    /// Sends SIGKILL (it also ends a stopped process) and reaps it.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
     /// Waits up to `timeout` for the process to exit.
     pub fn wait_timeout(&mut self, timeout: Duration) -> Result<Option<std::process::ExitStatus>> {
         let deadline = Instant::now() + timeout;
@@ -74,8 +80,7 @@ impl Drop for Proc {
         }
         self.terminate();
         if !matches!(self.wait_timeout(Duration::from_secs(3)), Ok(Some(_))) {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
+            self.kill();
         }
     }
 }

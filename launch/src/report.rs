@@ -8,11 +8,18 @@ pub fn render(s: &Summary, launch_wall_s: f64) -> String {
     let mut out = String::new();
     let rtf = if s.wall_time_s > 0.0 { s.sim_time_s / s.wall_time_s } else { 0.0 };
     let _ = writeln!(out, "\n{} — {}: {}", s.scenario, s.status, s.reason);
+    let asked = s.requested_speed.map_or(String::new(), |k| format!(" of {k}× asked"));
     let _ = writeln!(
         out,
-        "sim {:.2} s in {:.2} s wall ({rtf:.1}× real time, {}), startup {:.2} s, launch total {launch_wall_s:.2} s",
+        "sim {:.2} s in {:.2} s wall ({rtf:.1}× real time{asked}, {}), startup {:.2} s, launch total {launch_wall_s:.2} s",
         s.sim_time_s, s.wall_time_s, s.clock, s.startup_s
     );
+    if s.clock_wait_s > 0.0 {
+        let _ = writeln!(out, "the clock waited {:.2} s in all for agents more than one tick behind", s.clock_wait_s);
+    }
+    for f in &s.faults {
+        let _ = writeln!(out, "  fault: UAV {} {} at t = {:.2} s: {}", f.uav, f.event, f.time_s, f.detail);
+    }
     let _ = writeln!(
         out,
         "{} ticks, tick round trip p50 {:.0} µs / p99 {:.0} µs, late commands {}, min separation {}, collisions {}",

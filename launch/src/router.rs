@@ -26,6 +26,7 @@ pub fn run(args: RouterArgs) -> Result<i32> {
         config_file: args.zenoh_config,
         connect: args.connect,
         secure: None,
+        lease: None,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build()?;
     runtime.block_on(async {

@@ -4,19 +4,20 @@
 use std::io::{BufRead, BufReader, IsTerminal};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use swarm_common::protocol::keys::RunId;
+use swarm_common::report::WorldReport;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Status, Summary};
 
 use swarm_world::record::LiveAddr;
 
-use crate::children::{free_loopback_endpoint, log_tail, Proc};
+use crate::children::{log_tail, Proc};
 use crate::report;
 
 #[derive(Debug, Args)]
@@ -32,7 +33,8 @@ pub struct RunArgs {
     /// Real-time speed factor.
     #[arg(long, default_value_t = 1.0, requires = "realtime")]
     pub speed: f64,
-    /// Zenoh endpoint for the world to listen on [default: a free port on 127.0.0.1].
+    /// Zenoh endpoint for the world to listen on [default: tcp/127.0.0.1:0, a port the
+    /// world's listener gets from the OS and reports].
     #[arg(long)]
     pub endpoint: Option<String>,
     /// Zenoh JSON5 configuration file passed to the world and the agents.
@@ -45,9 +47,16 @@ pub struct RunArgs {
     /// Run id [default: unique per run].
     #[arg(long, value_parser = RunId::new)]
     pub run_id: Option<RunId>,
-    /// Lockstep: seconds one tick waits for every command before the run is aborted.
+    /// Seconds a tick waits for an agent's command before that agent is marked silent: no
+    /// longer waited for, its last command held, and its UAV taken over by the world's
+    /// failsafe after [failsafe] loss_timeout of sim time.
     #[arg(long, default_value_t = 2.0)]
     pub tick_timeout: f64,
+    /// Zenoh lease in seconds for the world and the agents: how long a peer may send nothing
+    /// before it is dropped (and its UAV taken over by the failsafe). Zenoh's default is 10 s;
+    /// about 1 s notices a cut-off or hung agent quickly, but drops one that is only busy.
+    #[arg(long, value_name = "SECONDS", value_parser = swarm_common::bus::parse_lease)]
+    pub lease: Option<Duration>,
     /// Print only the final status line.
     #[arg(long, conflicts_with = "json")]
     pub quiet: bool,
@@ -64,6 +73,34 @@ pub struct RunArgs {
     pub no_record: bool,
 }
 
+/// Where the world listens unless told otherwise: a port the OS picks, which it reports.
+const WORLD_ENDPOINT: &str = "tcp/127.0.0.1:0";
+/// How long the world may take to open its session and report where it listens.
+const LISTEN_TIMEOUT: Duration = Duration::from_secs(30);
+/// How long the agents get to leave once the world has finished.
+const AGENT_GRACE: Duration = Duration::from_millis(500);
+
+/// The endpoint agents connect to: the one asked for, or, when its port was 0, the world's
+/// reported locator on that protocol and host.
+fn agent_endpoint(asked: &str, listening: &[String]) -> Result<String> {
+    let Some(prefix) = asked.strip_suffix(":0") else { return Ok(asked.to_owned()) };
+    listening.iter().find(|l| l.starts_with(prefix) && l[prefix.len()..].starts_with(':')).cloned().with_context(|| {
+        format!("the world was asked to listen on {asked} but reports {listening:?}: give --endpoint with a port")
+    })
+}
+
+/// Stops every child: those that exit within `grace` are reaped, the rest are killed
+/// (SIGKILL, which also ends a stopped process).
+fn stop_all(children: &mut [Proc], grace: Duration) {
+    let deadline = Instant::now() + grace;
+    for child in children.iter_mut() {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if !matches!(child.wait_timeout(left), Ok(Some(_))) {
+            child.kill();
+        }
+    }
+}
+
 /// Runs the scenario; the exit code is 0 only when the run's status is success.
 pub fn run(args: RunArgs) -> Result<i32> {
     let launched_at = SystemTime::now().duration_since(UNIX_EPOCH)?.as_secs_f64();
@@ -74,10 +111,12 @@ pub fn run(args: RunArgs) -> Result<i32> {
     swarm_world::output::prepare_dir(&args.out)?;
     let logs = args.out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+    // The world listens on the port it is given; with port 0 it binds a free one itself and
+    // reports it, and the agents are started once it has (no port to race for).
     let endpoint = match &args.endpoint {
-        Some(e) => e.clone(),
-        None if args.zenoh_config.is_some() => String::new(),
-        None => free_loopback_endpoint()?,
+        Some(e) => Some(e.clone()),
+        None if args.zenoh_config.is_some() => None,
+        None => Some(WORLD_ENDPOINT.to_owned()),
     };
     let run_id = match &args.run_id {
         Some(r) => r.clone(),
@@ -91,11 +130,11 @@ pub fn run(args: RunArgs) -> Result<i32> {
     }
     let exe = std::env::current_exe().context("locating the launch executable")?;
     let mut common: Vec<String> = vec!["--run".into(), run_id.to_string()];
-    if !endpoint.is_empty() {
-        common.extend(["--endpoint".into(), endpoint.clone()]);
-    }
     if let Some(cfg) = &args.zenoh_config {
         common.extend(["--zenoh-config".into(), cfg.display().to_string()]);
+    }
+    if let Some(lease) = args.lease {
+        common.extend(["--lease".into(), lease.as_secs_f64().to_string()]);
     }
 
     let interrupted = Arc::new(AtomicBool::new(false));
@@ -116,6 +155,9 @@ pub fn run(args: RunArgs) -> Result<i32> {
         args.tick_timeout.to_string(),
     ];
     world_args.extend(common.iter().cloned());
+    if let Some(e) = &endpoint {
+        world_args.extend(["--endpoint".into(), e.clone()]);
+    }
     if let Some(dir) = &secure_dir {
         world_args.extend(["--secure".into(), dir.display().to_string()]);
     }
@@ -135,41 +177,76 @@ pub fn run(args: RunArgs) -> Result<i32> {
     if args.no_record {
         world_args.push("--no-record".into());
     }
+    let chatty = !args.quiet && !args.json;
     let mut world = Proc::spawn("world", &exe, &world_args, &logs.join("world.log"), true)?;
-    let mut agents = Vec::with_capacity(n);
-    for i in 0..n {
-        let mut a: Vec<String> = vec!["agent".into()];
-        a.extend(common.iter().cloned());
-        if let Some(dir) = &secure_dir {
-            // A secure agent logs in as its UAV, so it asks for that UAV.
-            a.extend(["--secure".into(), dir.display().to_string(), "--id".into(), i.to_string()]);
-        }
-        agents.push(Proc::spawn(&format!("agent {i}"), &exe, &a, &logs.join(format!("agent-{i}.log")), false)?);
-    }
-    if !args.quiet && !args.json {
-        eprintln!(
-            "running {} ({} UAVs, {}) on {} as run {run_id}; logs in {}",
-            args.scenario.display(),
-            n,
-            if args.realtime { "real time" } else { "lockstep" },
-            if endpoint.is_empty() { "the configured endpoints" } else { &endpoint },
-            logs.display()
-        );
-    }
-
-    let progress = Progress::new(!args.quiet && !args.json, scenario.sim.max_time);
     let stdout = world.child.stdout.take().expect("world stdout is piped");
+    let (reports_tx, reports) = mpsc::channel::<WorldReport>();
+    let progress = Progress::new(chatty, scenario.sim.max_time);
     let reader = std::thread::spawn(move || {
         for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&line) {
-                if let Some(p) = v.get("progress") {
-                    progress.update(p);
+            match WorldReport::parse(&line) {
+                Some(WorldReport::Progress { sim_time_s, arrived, uavs, .. }) => {
+                    progress.update(sim_time_s, arrived, uavs)
                 }
+                Some(report) => {
+                    let _ = reports_tx.send(report);
+                }
+                None => {}
             }
         }
         progress.finish();
     });
 
+    // The agents connect where the world reports it listens.
+    let world_log = logs.join("world.log");
+    let listening = loop {
+        if let Ok(WorldReport::Listening { endpoints }) = reports.recv_timeout(Duration::from_millis(20)) {
+            break endpoints;
+        }
+        if let Some(status) = world.child.try_wait()? {
+            bail!("the world process failed to start ({status}); its log ends:\n{}", log_tail(&world_log));
+        }
+        if interrupted.load(Ordering::SeqCst) {
+            bail!("interrupted before the run started");
+        }
+        if started.elapsed() > LISTEN_TIMEOUT {
+            bail!(
+                "the world did not open its zenoh session within {} s; its log ends:\n{}",
+                LISTEN_TIMEOUT.as_secs(),
+                log_tail(&world_log)
+            );
+        }
+    };
+    let agent_endpoint = match &endpoint {
+        Some(asked) => Some(agent_endpoint(asked, &listening)?),
+        None => None,
+    };
+    let mut agents = Vec::with_capacity(n);
+    for i in 0..n {
+        // Agent process i flies UAV i: what launch reports of a process is about that UAV.
+        let mut a: Vec<String> = vec!["agent".into(), "--id".into(), i.to_string()];
+        a.extend(common.iter().cloned());
+        if let Some(e) = &agent_endpoint {
+            a.extend(["--endpoint".into(), e.clone()]);
+        }
+        if let Some(dir) = &secure_dir {
+            a.extend(["--secure".into(), dir.display().to_string()]);
+        }
+        let agent = Proc::spawn(&format!("agent {i}"), &exe, &a, &logs.join(format!("agent-{i}.log")), false)?;
+        agents.push(Some(agent));
+    }
+    if chatty {
+        eprintln!(
+            "running {} ({} UAVs, {}) as run {run_id}; world listening on {}; logs in {}",
+            args.scenario.display(),
+            n,
+            if args.realtime { "real time" } else { "lockstep" },
+            listening.join(", "),
+            logs.display()
+        );
+    }
+
+    let mut clock_started = false;
     let world_status = loop {
         if interrupted.load(Ordering::SeqCst) {
             world.terminate();
@@ -177,29 +254,40 @@ pub fn run(args: RunArgs) -> Result<i32> {
         if let Some(status) = world.child.try_wait()? {
             break status;
         }
-        // An agent that fails before the run ends (bad endpoint, refused join) would leave
-        // the world waiting for it: stop and say which one and why.
-        for (i, agent) in agents.iter_mut().enumerate() {
-            if let Some(status) = agent.child.try_wait()? {
-                if !status.success() && !interrupted.load(Ordering::SeqCst) {
-                    world.terminate();
-                    let _ = world.wait_timeout(Duration::from_secs(5));
-                    bail!(
-                        "agent {i} exited early ({status}); its log ends:\n{}",
-                        log_tail(&logs.join(format!("agent-{i}.log")))
-                    );
-                }
+        while let Ok(report) = reports.try_recv() {
+            clock_started |= matches!(report, WorldReport::ClockStarted { .. });
+        }
+        for (i, slot) in agents.iter_mut().enumerate() {
+            let Some(agent) = slot else { continue };
+            let Some(status) = agent.child.try_wait()? else { continue };
+            *slot = None;
+            let log = logs.join(format!("agent-{i}.log"));
+            if interrupted.load(Ordering::SeqCst) {
+                continue;
+            }
+            if !clock_started && !status.success() {
+                // Before the clock runs (bad endpoint, refused join, a process that cannot
+                // start) the world would only wait for it: stop and say which one and why.
+                world.terminate();
+                let _ = world.wait_timeout(Duration::from_secs(5));
+                bail!("agent {i} exited before the run started ({status}); its log ends:\n{}", log_tail(&log));
+            }
+            // Exit 0: the world told it the run ended. Otherwise, after the clock started, a
+            // lost agent is the world's to handle.
+            if chatty && !status.success() {
+                eprintln!(
+                    "agent {i} exited mid-run ({status}): the world's failsafe takes over UAV {i}; its log ends with: {}",
+                    log_tail(&log).lines().last().unwrap_or("")
+                );
             }
         }
         std::thread::sleep(Duration::from_millis(20));
     };
     let _ = reader.join();
-    for agent in agents.iter_mut() {
-        if agent.wait_timeout(Duration::from_secs(3))?.is_none() {
-            agent.terminate();
-        }
-    }
-    drop(agents);
+    // The world has finished and told the agents: one still running after a moment is hung
+    // or stopped, and is not waited for.
+    let mut agents: Vec<Proc> = agents.into_iter().flatten().collect();
+    stop_all(&mut agents, AGENT_GRACE);
 
     let summary_path = args.out.join("summary.json");
     let summary: Option<Summary> =
@@ -252,10 +340,7 @@ impl Progress {
         Self { bar, plain: enabled && !interactive, last_line: std::sync::Mutex::new(Instant::now()) }
     }
 
-    fn update(&self, p: &serde_json::Value) {
-        let t = p.get("sim_time_s").and_then(|v| v.as_f64()).unwrap_or(0.0);
-        let arrived = p.get("arrived").and_then(|v| v.as_u64()).unwrap_or(0);
-        let uavs = p.get("uavs").and_then(|v| v.as_u64()).unwrap_or(0);
+    fn update(&self, t: f64, arrived: u32, uavs: u32) {
         let msg = format!("{t:.1} s, {arrived}/{uavs} UAVs arrived");
         if let Some(bar) = &self.bar {
             bar.set_position((t * 10.0) as u64);

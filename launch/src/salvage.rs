@@ -52,6 +52,7 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: &str, rea
             path: vec![u.start],
             stuck: None,
             saturated_ticks: 0,
+            reversed_ticks: 0,
             failsafe: None,
             faulted: None,
         })
@@ -91,6 +92,9 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: &str, rea
         run_id: run_id.to_string(),
         clock: clock.into(),
         late_commands: 0,
+        requested_speed: None,
+        achieved_speed: 0.0,
+        clock_wait_s: 0.0,
         rejected_messages: BTreeMap::new(),
         faults: Vec::new(),
     };

@@ -39,16 +39,25 @@ pub struct WorldArgs {
     /// Real-time speed factor (2 = twice as fast as real time).
     #[arg(long, default_value_t = 1.0, requires = "realtime", value_parser = positive_f64)]
     pub speed: f64,
-    /// Lockstep: seconds one tick waits for every agent's command before the run is aborted.
+    /// Seconds a tick waits for an agent's command before that agent is marked silent: no
+    /// longer waited for, its last command held, and its UAV taken over by the failsafe after
+    /// [failsafe] loss_timeout of sim time (real time waits only for agents more than one
+    /// tick behind).
     #[arg(long, default_value_t = 2.0, value_parser = positive_f64)]
     pub tick_timeout: f64,
+    /// Zenoh lease in seconds: how long without traffic before the world drops an agent (and
+    /// its liveliness token); zenoh's default is 10 s. Shorter notices a cut-off agent sooner;
+    /// too short drops an agent that is only busy.
+    #[arg(long, value_name = "SECONDS", value_parser = swarm_common::bus::parse_lease)]
+    pub lease: Option<Duration>,
     /// Seconds to wait for every UAV to have an agent.
     #[arg(long, default_value_t = 30.0, value_parser = positive_f64)]
     pub join_timeout: f64,
     /// Unix time at which a launcher started the run (for startup_s).
     #[arg(long, hide = true)]
     pub launched_at: Option<f64>,
-    /// Print progress as JSON lines on stdout.
+    /// Print JSON lines on stdout for a launcher: where the world listens (the real port
+    /// when the endpoint's port is 0), when the clock starts, and progress.
     #[arg(long)]
     pub progress: bool,
     /// Also serve the run live over the Foxglove WebSocket protocol on HOST:PORT (e.g.
@@ -80,6 +89,7 @@ impl WorldArgs {
                 config_file: self.zenoh_config.clone(),
                 connect: self.connect.clone(),
                 secure: self.secure.clone().map(Secure::World),
+                lease: self.lease,
             },
             clock: if self.realtime { ClockMode::Realtime { speed: self.speed } } else { ClockMode::Lockstep },
             tick_timeout: Duration::from_secs_f64(self.tick_timeout),

@@ -9,17 +9,20 @@
 //! - [`fleet`]: many UAVs stepped together under zero-order-hold commands.
 //! - [`collision`]: UAV spheres against each other, obstacle cells and the room's walls.
 //! - [`sensing`]: what each UAV observes within its range, through a spatial index.
+//! - [`clock`]: the lockstep and real-time clocks' rules: which commands apply, whom a
+//!   tick waits for, what a missed deadline does.
 //! - [`sim`]: the world tick by tick: observations out, commands in, physics, bookkeeping,
 //!   end conditions.
 //!
 //! Process shell:
 //! - [`registry`]: which agent flies which UAV (join handshake, liveliness).
-//! - [`runtime`]: the zenoh session, the lockstep and real-time clocks.
+//! - [`runtime`]: the zenoh session and the tick loop that runs the clock on the wall clock.
 //! - [`output`]: `trajectory.csv` and `summary.json`.
 //! - [`record`]: `run.mcap` for Foxglove, and the live view over Foxglove's WebSocket protocol.
 //! - [`cli`]: the process's arguments; `src/main.rs` is only `main`.
 
 pub mod cli;
+pub mod clock;
 pub mod collision;
 pub mod dynamics;
 pub mod failsafe;

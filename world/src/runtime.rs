@@ -1,8 +1,13 @@
 //! The world process: loads a scenario, opens the bus, admits agents, runs the clock and
-//! writes the run's files. The simulation itself is [`crate::sim::WorldSim`]; this file
-//! only moves its inputs and outputs over zenoh.
+//! writes the run's files. The simulation is [`crate::sim::WorldSim`] and the clock's rules
+//! are [`crate::clock::Clock`]; this file only moves their inputs and outputs over zenoh and
+//! keeps the wall-clock deadlines.
+//!
+//! [`run_until`] reads as its phases: open the bus ([`Bus::open`]), admit one agent per UAV
+//! ([`admit`]), tick until an ending ([`tick_loop`]), tell the agents and write the files.
 
 use std::collections::BTreeMap;
+use std::future::Future;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -13,26 +18,22 @@ use swarm_common::grid::Cell;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentConfig, AgentToWorld, Command, Hello, JoinReply, RunEnd, WorldToAgent};
+use swarm_common::report::WorldReport;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Percentiles, Status, Summary};
-use tokio::sync::mpsc;
+use tokio::sync::{mpsc, watch};
 use tracing::{info, warn};
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 
+pub use crate::clock::ClockMode;
+use crate::clock::{Clock, Offer};
 use crate::output::{self, TrajectoryWriter};
 use crate::record::{RecordOptions, Recorder};
 use crate::registry::Registry;
 use crate::sim::{self, WorldSim};
-
-/// How the world's clock runs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ClockMode {
-    /// Each tick waits for every live agent's command (with a deadline): reproducible.
-    Lockstep,
-    /// Ticks follow the wall clock, `speed` times real time; the latest command is applied.
-    Realtime { speed: f64 },
-}
 
 #[derive(Debug, Clone)]
 pub struct WorldOptions {
@@ -41,13 +42,13 @@ pub struct WorldOptions {
     pub run_id: RunId,
     pub bus: BusOptions,
     pub clock: ClockMode,
-    /// Lockstep: how long one tick waits for every command before the run is aborted.
+    /// How long a tick waits for an agent's command before that agent is marked silent.
     pub tick_timeout: Duration,
     /// How long the world waits for all agents to join before it gives up.
     pub join_timeout: Duration,
     /// Unix time [s] at which the launcher started, for `startup_s`.
     pub launched_at: Option<f64>,
-    /// Print progress as JSON lines on stdout (for `launch`).
+    /// Print [`WorldReport`] lines on stdout (for `launch`).
     pub progress: bool,
     /// `run.mcap` and the live view.
     pub record: RecordOptions,
@@ -60,12 +61,25 @@ enum BusEvent {
     Liveliness { id: UavId, alive: bool },
 }
 
+/// How often a tick that still waits publishes its observation again: one published before
+/// the agent's subscription had propagated, or dropped on a congested link, is lost.
+const RESEND: Duration = Duration::from_millis(100);
+
+/// How long the world waits, after telling the agents the run ended, for them to leave.
+const LEAVE_GRACE: Duration = Duration::from_secs(1);
+
 fn unix_now() -> f64 {
     SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
 }
 
-/// Runs one world to the end of its scenario and returns the summary it wrote.
+/// Runs one world to the end of its scenario, stopping early on SIGINT/SIGTERM.
 pub async fn run(opts: WorldOptions) -> Result<Summary> {
+    run_until(opts, shutdown_signal()).await
+}
+
+/// Runs one world to the end of its scenario, or until `shutdown` completes (the run then
+/// ends as aborted, with its files written), and returns the summary it wrote.
+pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + Send + 'static) -> Result<Summary> {
     let process_start = unix_now();
     let scenario = Scenario::load(&opts.scenario)?;
     // Credentials for another run are refused before anything is written.
@@ -76,136 +90,273 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
     let text = std::fs::read_to_string(&opts.scenario)
         .with_context(|| format!("reading scenario {}", opts.scenario.display()))?;
     output::write_scenario(&opts.out, &text)?;
+
+    let mut bus = Bus::open(&opts, &scenario).await?;
+    let endpoints = bus.listening().await;
+    info!(endpoints = ?endpoints, "listening");
+    report(&opts, WorldReport::Listening { endpoints });
+    let mut rejects = Rejects::default();
+    admit(&mut bus, &opts, &mut rejects).await?;
     let n = scenario.uav_count();
-    let run = opts.run_id.clone();
+    report(&opts, WorldReport::ClockStarted { uavs: n as u32 });
 
-    let session = bus::open(bus::world_config(&opts.bus)?, "world").await?;
-    let _alive = session.liveliness().declare_token(run.world_alive()).await.map_err(anyhow::Error::from_boxed)?;
-
-    let registry = Arc::new(Mutex::new(Registry::new(n)));
-    let (events_tx, mut events) = mpsc::unbounded_channel::<BusEvent>();
-
-    // Joins, on the plain key or a UAV's own: answered from the registry, with the agent's
-    // configuration.
-    let queryable = session.declare_queryable(run.join_any()).await.map_err(anyhow::Error::from_boxed)?;
-    let join_run = run.clone();
-    let join_registry = registry.clone();
-    let join_scenario = scenario.clone();
-    let join_events = events_tx.clone();
-    // Where each UAV is to be taken over from (its start cell until the clock runs, then the
-    // cell its failsafe holds it at), updated by the clock loop.
-    let resume_cells = Arc::new(Mutex::new(scenario.uavs.iter().map(|u| u.start).collect::<Vec<Cell>>()));
-    let join_resume = resume_cells.clone();
+    let (stop_tx, stop) = watch::channel(false);
     tokio::spawn(async move {
-        while let Ok(query) = queryable.recv_async().await {
-            let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
-            let reply = match protocol::decode::<Hello>(&bytes) {
-                Ok(hello) => match crate::registry::check_join_key(&join_run, query.key_expr().as_str(), &hello)
-                    .and_then(|()| join_registry.lock().expect("registry lock").join(&hello, Instant::now()))
-                {
-                    Ok(id) => {
-                        info!(uav = id, "agent joined");
-                        let start = join_resume.lock().expect("resume lock")[id as usize];
-                        JoinReply::Welcome(AgentConfig::for_uav(&join_scenario, id, start))
-                    }
-                    Err(reason) => {
-                        warn!(%reason, "join refused");
-                        JoinReply::Refused { reason }
-                    }
-                },
-                Err(e) => {
-                    let _ = join_events.send(BusEvent::Rejected(e.reason()));
-                    JoinReply::Refused { reason: format!("join request refused: {e}") }
-                }
-            };
-            if let Err(e) = query.reply(query.key_expr().clone(), protocol::encode(&reply)).await {
-                warn!("could not answer a join: {e}");
-            }
-        }
+        shutdown.await;
+        let _ = stop_tx.send(true);
     });
+    let mut sim = WorldSim::new(&scenario);
+    let mut files = RunFiles {
+        trajectory: TrajectoryWriter::create(&opts.out)?,
+        recorder: Recorder::start(&scenario, &opts.out, &opts.record).await?,
+    };
+    let startup_s = unix_now() - opts.launched_at.unwrap_or(process_start);
+    let first_tick = Instant::now();
+    let mut clock = Clock::new(opts.clock, n);
+    let stats = tick_loop(&mut bus, &mut sim, &mut clock, &mut files, &mut rejects, stop, &opts, &scenario).await?;
+    let wall_time_s = first_tick.elapsed().as_secs_f64();
 
-    // Liveliness of the agents.
-    let liveliness = session
-        .liveliness()
-        .declare_subscriber(run.uav_alive_all())
-        .history(true)
-        .await
-        .map_err(anyhow::Error::from_boxed)?;
-    let live_run = run.clone();
-    let live_events = events_tx.clone();
-    tokio::spawn(async move {
-        while let Ok(sample) = liveliness.recv_async().await {
-            if let Some(id) = live_run.uav_of_key(sample.key_expr().as_str()) {
-                let alive = sample.kind() == SampleKind::Put;
-                let _ = live_events.send(BusEvent::Liveliness { id, alive });
-            }
-        }
-    });
+    let ending = sim.ending().cloned().expect("the loop ends with an ending");
+    bus.tell_run_ended(&sim, ending.status, &clock).await;
+    files.trajectory.finish()?;
+    files.recorder.finish().await?;
+    output::write_events(&opts.out, sim.events())?;
+    let summary = Summary {
+        status: ending.status,
+        scenario: scenario.name.clone(),
+        seed: scenario.seed,
+        sim_time_s: sim.time(),
+        wall_time_s,
+        startup_s,
+        ticks: sim.tick(),
+        collisions: sim.collisions().to_vec(),
+        min_separation_m: sim.min_separation(),
+        tick_rtt_us: Percentiles::of(&mut stats.rtts_us.clone()),
+        uavs: sim.uav_summaries(),
+        reason: ending.reason.clone(),
+        run_id: opts.run_id.to_string(),
+        clock: opts.clock.name().into(),
+        late_commands: stats.late_commands,
+        requested_speed: match opts.clock {
+            ClockMode::Lockstep => None,
+            ClockMode::Realtime { speed } => Some(speed),
+        },
+        achieved_speed: if wall_time_s > 0.0 { sim.time() / wall_time_s } else { 0.0 },
+        clock_wait_s: stats.clock_wait.as_secs_f64(),
+        rejected_messages: rejects.counts,
+        faults: sim.faults(),
+    };
+    output::write_summary(&opts.out, &summary)?;
+    info!(status = %summary.status, reason = %summary.reason, "run ended");
+    // The run is over and its files are written: a session that cannot close cleanly (an
+    // agent cut off from the network still holds a transport) is worth a warning, not a failure.
+    if let Err(e) = bus.session.close().await {
+        warn!("closing the zenoh session: {e}");
+    }
+    Ok(summary)
+}
 
-    // Commands from every agent, checked in zenoh's delivery callback before they reach the
-    // clock loop (one hop, no extra task).
-    let cmd_run = run.clone();
-    let limits = sim::command_limits(&scenario.vehicle);
-    let cmd_events = events_tx.clone();
-    let _commands = session
-        .declare_subscriber(run.cmd_all())
-        .callback(move |sample| {
-            let key_id = cmd_run.uav_of_key(sample.key_expr().as_str());
-            let event = match (protocol::decode::<AgentToWorld>(&sample.payload().to_bytes()), key_id) {
-                (Ok(AgentToWorld::Command(c)), Some(id)) if c.id == id && (id as usize) < n => {
-                    match crate::sim::check_command_within(&c, limits) {
-                        Ok(()) => BusEvent::Command(c),
-                        Err(reason) => BusEvent::Rejected(reason),
+fn report(opts: &WorldOptions, line: WorldReport) {
+    if opts.progress {
+        println!("{}", line.line());
+    }
+}
+
+/// Everything the world holds open on the bus. The join, liveliness and command tasks feed
+/// [`Bus::events`]; observations go out through one publisher per UAV.
+struct Bus {
+    session: zenoh::Session,
+    run: RunId,
+    registry: Arc<Mutex<Registry>>,
+    events: mpsc::UnboundedReceiver<BusEvent>,
+    publishers: Vec<Publisher<'static>>,
+    /// Where each UAV is taken over from by a (re)joining agent: its start cell until the
+    /// clock runs, then where its failsafe holds it. Read by the join task.
+    resume_cells: Arc<Mutex<Vec<Cell>>>,
+    _alive: LivelinessToken,
+    _commands: Subscriber<()>,
+}
+
+impl Bus {
+    async fn open(opts: &WorldOptions, scenario: &Scenario) -> Result<Self> {
+        let n = scenario.uav_count();
+        let run = opts.run_id.clone();
+        let session = bus::open(bus::world_config(&opts.bus)?, "world").await?;
+        let alive = session.liveliness().declare_token(run.world_alive()).await.map_err(anyhow::Error::from_boxed)?;
+        let registry = Arc::new(Mutex::new(Registry::new(n)));
+        let (events_tx, events) = mpsc::unbounded_channel::<BusEvent>();
+        let resume_cells = Arc::new(Mutex::new(scenario.uavs.iter().map(|u| u.start).collect::<Vec<Cell>>()));
+
+        // Joins, on the plain key or a UAV's own: answered from the registry, with the
+        // agent's configuration.
+        let queryable = session.declare_queryable(run.join_any()).await.map_err(anyhow::Error::from_boxed)?;
+        let (join_run, join_registry, join_scenario) = (run.clone(), registry.clone(), scenario.clone());
+        let (join_events, join_resume) = (events_tx.clone(), resume_cells.clone());
+        tokio::spawn(async move {
+            while let Ok(query) = queryable.recv_async().await {
+                let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
+                let reply = match protocol::decode::<Hello>(&bytes) {
+                    Ok(hello) => match crate::registry::check_join_key(&join_run, query.key_expr().as_str(), &hello)
+                        .and_then(|()| join_registry.lock().expect("registry lock").join(&hello, Instant::now()))
+                    {
+                        Ok(id) => {
+                            info!(uav = id, "agent joined");
+                            let start = join_resume.lock().expect("resume lock")[id as usize];
+                            JoinReply::Welcome(AgentConfig::for_uav(&join_scenario, id, start))
+                        }
+                        Err(reason) => {
+                            warn!(%reason, "join refused");
+                            JoinReply::Refused { reason }
+                        }
+                    },
+                    Err(e) => {
+                        let _ = join_events.send(BusEvent::Rejected(e.reason()));
+                        JoinReply::Refused { reason: format!("join request refused: {e}") }
                     }
+                };
+                if let Err(e) = query.reply(query.key_expr().clone(), protocol::encode(&reply)).await {
+                    warn!("could not answer a join: {e}");
                 }
-                (Ok(AgentToWorld::Command(_)), _) => BusEvent::Rejected("id_mismatch"),
-                (Ok(AgentToWorld::Leave { id, reason }), _) => {
-                    info!(uav = id, %reason, "agent left");
-                    return;
-                }
-                (Err(e), _) => BusEvent::Rejected(e.reason()),
-            };
-            let _ = cmd_events.send(event);
-        })
-        .await
-        .map_err(anyhow::Error::from_boxed)?;
+            }
+        });
 
-    let mut publishers = Vec::with_capacity(n);
-    for id in 0..n as UavId {
-        publishers.push(
-            session
-                .declare_publisher(run.obs(id))
-                .congestion_control(CongestionControl::Block)
-                .priority(Priority::RealTime)
-                .express(true)
-                .await
-                .map_err(anyhow::Error::from_boxed)?,
-        );
+        let liveliness = session
+            .liveliness()
+            .declare_subscriber(run.uav_alive_all())
+            .history(true)
+            .await
+            .map_err(anyhow::Error::from_boxed)?;
+        let (live_run, live_events) = (run.clone(), events_tx.clone());
+        tokio::spawn(async move {
+            while let Ok(sample) = liveliness.recv_async().await {
+                if let Some(id) = live_run.uav_of_key(sample.key_expr().as_str()) {
+                    let alive = sample.kind() == SampleKind::Put;
+                    let _ = live_events.send(BusEvent::Liveliness { id, alive });
+                }
+            }
+        });
+
+        // Commands from every agent, checked in zenoh's delivery callback before they reach
+        // the clock loop (one hop, no extra task).
+        let (cmd_run, cmd_events) = (run.clone(), events_tx);
+        let limits = sim::command_limits(&scenario.vehicle);
+        let commands = session
+            .declare_subscriber(run.cmd_all())
+            .callback(move |sample| {
+                let key_id = cmd_run.uav_of_key(sample.key_expr().as_str());
+                let event = match (protocol::decode::<AgentToWorld>(&sample.payload().to_bytes()), key_id) {
+                    (Ok(AgentToWorld::Command(c)), Some(id)) if c.id == id && (id as usize) < n => {
+                        match crate::sim::check_command_within(&c, limits) {
+                            Ok(()) => BusEvent::Command(c),
+                            Err(reason) => BusEvent::Rejected(reason),
+                        }
+                    }
+                    (Ok(AgentToWorld::Command(_)), _) => BusEvent::Rejected("id_mismatch"),
+                    (Ok(AgentToWorld::Leave { id, reason }), _) => {
+                        info!(uav = id, %reason, "agent left");
+                        return;
+                    }
+                    (Err(e), _) => BusEvent::Rejected(e.reason()),
+                };
+                let _ = cmd_events.send(event);
+            })
+            .await
+            .map_err(anyhow::Error::from_boxed)?;
+
+        // Dropped rather than blocked when a link is congested: a subscriber that stops
+        // reading (a stuck monitor, a debugger on `swarm/<run>/**`) loses its own samples and
+        // cannot stall the clock. An observation dropped on an agent's link is published
+        // again while its tick waits ([`RESEND`]), and the agent answers a repeated tick with
+        // the same command, so lockstep stays reproducible.
+        let mut publishers = Vec::with_capacity(n);
+        for id in 0..n as UavId {
+            publishers.push(
+                session
+                    .declare_publisher(run.obs(id))
+                    .congestion_control(CongestionControl::Drop)
+                    .priority(Priority::RealTime)
+                    .express(true)
+                    .await
+                    .map_err(anyhow::Error::from_boxed)?,
+            );
+        }
+        Ok(Self { session, run, registry, events, publishers, resume_cells, _alive: alive, _commands: commands })
     }
 
-    let mut rejected: BTreeMap<String, u64> = BTreeMap::new();
-    // Counted always, logged at a limited rate: the 1st, 2nd, 4th, 8th … of each reason.
-    let mut reject = |reason: &str| {
-        let count = rejected.entry(reason.to_owned()).or_insert(0);
+    /// The locators the session listens on, with the real port where port 0 was asked for.
+    async fn listening(&self) -> Vec<String> {
+        self.session.info().locators().await.iter().map(|l| l.to_string()).collect()
+    }
+
+    fn is_alive(&self, id: UavId) -> bool {
+        self.registry.lock().expect("registry lock").is_alive(id)
+    }
+
+    async fn publish(&self, id: usize, message: &WorldToAgent) -> Result<()> {
+        self.publishers[id].put(protocol::encode(message)).await.map_err(anyhow::Error::from_boxed)
+    }
+
+    /// Tells every agent the run ended, then gives the agents still answering a moment to
+    /// leave, so that their goodbyes find a subscriber. Silent agents are not waited for.
+    async fn tell_run_ended(&mut self, sim: &WorldSim, status: Status, clock: &Clock) {
+        let end = WorldToAgent::End(RunEnd { tick: sim.tick(), status: status.as_str().into() });
+        for id in 0..self.publishers.len() {
+            if let Err(e) = self.publish(id, &end).await {
+                warn!(uav = id, "could not tell the agent the run ended: {e}");
+            }
+        }
+        let deadline = tokio::time::Instant::now() + LEAVE_GRACE;
+        loop {
+            let answering =
+                (0..self.publishers.len()).filter(|&i| self.is_alive(i as UavId) && !clock.is_silent(i)).count();
+            if answering == 0 {
+                break;
+            }
+            match tokio::time::timeout_at(deadline, self.events.recv()).await {
+                Ok(Some(BusEvent::Liveliness { id, alive })) => {
+                    self.registry.lock().expect("registry lock").liveliness(id, alive)
+                }
+                Ok(Some(_)) => {}
+                Ok(None) | Err(_) => break,
+            }
+        }
+    }
+}
+
+/// Messages dropped, by reason: counted always, logged at a limited rate (the 1st, 2nd,
+/// 4th, 8th … of each reason).
+#[derive(Default)]
+struct Rejects {
+    counts: BTreeMap<String, u64>,
+}
+
+impl Rejects {
+    fn count(&mut self, reason: &str) {
+        let count = self.counts.entry(reason.to_owned()).or_insert(0);
         *count += 1;
         if count.is_power_of_two() {
             warn!(reason, count = *count, "message dropped");
         }
-    };
+    }
+}
 
-    // Readiness: every UAV has a live agent (its subscriber is declared before its token).
+/// Waits until every UAV has a live agent (its subscriber is declared before its token),
+/// then admits no new agents, only rejoins.
+async fn admit(bus: &mut Bus, opts: &WorldOptions, rejects: &mut Rejects) -> Result<()> {
+    let n = bus.publishers.len();
+    let run = &bus.run;
     let deadline = tokio::time::Instant::now() + opts.join_timeout;
     info!(run = %run, uavs = n, "waiting for agents");
-    while registry.lock().expect("registry lock").alive_count() < n {
-        match tokio::time::timeout_at(deadline, events.recv()).await {
+    while bus.registry.lock().expect("registry lock").alive_count() < n {
+        match tokio::time::timeout_at(deadline, bus.events.recv()).await {
             Ok(Some(BusEvent::Liveliness { id, alive })) => {
-                registry.lock().expect("registry lock").liveliness(id, alive)
+                bus.registry.lock().expect("registry lock").liveliness(id, alive)
             }
-            Ok(Some(BusEvent::Rejected(reason))) => reject(reason),
+            Ok(Some(BusEvent::Rejected(reason))) => rejects.count(reason),
             Ok(Some(BusEvent::Command(_))) => {}
             Ok(None) => bail!("the bus tasks stopped before the agents joined"),
             Err(_) => {
-                let alive = registry.lock().expect("registry lock").alive_count();
+                let alive = bus.registry.lock().expect("registry lock").alive_count();
                 bail!(
                     "only {alive} of {n} agents joined run {run} within {:.1} s: start one agent per UAV \
                      (`agent --run {run} --endpoint <endpoint>`), or check that they reach the world's endpoint",
@@ -215,255 +366,199 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
         }
     }
     info!("all {n} agents alive; starting the clock");
-    registry.lock().expect("registry lock").close();
+    bus.registry.lock().expect("registry lock").close();
+    Ok(())
+}
 
-    let mut sim = WorldSim::new(&scenario);
-    let mut trajectory = TrajectoryWriter::create(&opts.out)?;
-    let mut recorder = Recorder::start(&scenario, &opts.out, &opts.record).await?;
-    let first_tick = Instant::now();
-    let startup_s = unix_now() - opts.launched_at.unwrap_or(process_start);
-    let mut rtts: Vec<f64> = Vec::new();
-    let mut late_commands = 0u64;
+/// The files written tick by tick.
+struct RunFiles {
+    trajectory: TrajectoryWriter,
+    recorder: Recorder,
+}
+
+/// What the tick loop measured, for the summary.
+#[derive(Default)]
+struct TickStats {
+    rtts_us: Vec<f64>,
+    late_commands: u64,
+    clock_wait: Duration,
+}
+
+/// Ticks until the simulation reaches an ending (or `stop` is raised: aborted).
+#[allow(clippy::too_many_arguments)]
+async fn tick_loop(
+    bus: &mut Bus,
+    sim: &mut WorldSim,
+    clock: &mut Clock,
+    files: &mut RunFiles,
+    rejects: &mut Rejects,
+    mut stop: watch::Receiver<bool>,
+    opts: &WorldOptions,
+    scenario: &Scenario,
+) -> Result<TickStats> {
+    const INTERRUPTED: &str = "the world was interrupted (SIGINT/SIGTERM)";
+    let n = sim.uav_count();
+    let mut stats = TickStats::default();
     let mut last_progress = Instant::now();
-    let tick_period = scenario.sim.tick_period();
-    let mut realtime_ticker = match opts.clock {
+    let mut ticker = match opts.clock {
         ClockMode::Realtime { speed } => {
             // The first tick is one period away: tick 0 integrates the commands that answer
             // its observations, not the default hover.
-            let period = Duration::from_secs_f64(tick_period / speed);
+            let period = Duration::from_secs_f64(scenario.sim.tick_period() / speed);
             let mut t = tokio::time::interval_at(tokio::time::Instant::now() + period, period);
             t.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
             Some(t)
         }
         ClockMode::Lockstep => None,
     };
-    let (stop_tx, mut stop) = tokio::sync::watch::channel(false);
-    tokio::spawn(async move {
-        shutdown_signal().await;
-        let _ = stop_tx.send(true);
-    });
-    let interrupted = "the world was interrupted (SIGINT/SIGTERM)";
-    // Lockstep: agents that missed a deadline, not waited for until they answer in time again.
-    let mut silent = vec![false; n];
+    let expected = |bus: &Bus, sim: &WorldSim| -> Vec<bool> {
+        (0..n as UavId).map(|id| bus.is_alive(id) && !sim.in_failsafe(id) || sim.awaits_agent(id)).collect()
+    };
 
     while sim.ending().is_none() {
         if *stop.borrow() {
-            sim.abort(interrupted.into());
+            sim.abort(INTERRUPTED.into());
             break;
         }
         let tick = sim.tick();
         let observations = sim.observations();
         let published = Instant::now();
-        for (id, obs) in observations.iter().enumerate() {
-            if registry.lock().expect("registry lock").is_alive(id as UavId) && !sim.in_failsafe(id as UavId)
-                || sim.awaits_agent(id as UavId)
-            {
-                publishers[id]
-                    .put(protocol::encode(&WorldToAgent::Observation(obs.clone())))
-                    .await
-                    .map_err(anyhow::Error::from_boxed)?;
+        for (id, expected) in expected(bus, sim).into_iter().enumerate() {
+            if expected {
+                bus.publish(id, &WorldToAgent::Observation(observations[id].clone())).await?;
             }
         }
-        match realtime_ticker.as_mut() {
-            None => {
-                // Lockstep: wait for this tick's command from every live agent.
-                let mut answered = vec![false; n];
-                let tick_deadline = tokio::time::Instant::now() + opts.tick_timeout;
-                let mut resend = tokio::time::interval_at(
-                    tokio::time::Instant::now() + Duration::from_millis(100),
-                    Duration::from_millis(100),
-                );
-                loop {
-                    let pending: Vec<usize> = {
-                        let reg = registry.lock().expect("registry lock");
-                        (0..n)
-                            .filter(|&i| {
-                                let id = i as UavId;
-                                !answered[i]
-                                    && !silent[i]
-                                    && reg.is_alive(id)
-                                    && (!sim.in_failsafe(id) || sim.awaits_agent(id))
-                            })
-                            .collect()
-                    };
-                    if pending.is_empty() {
-                        break;
-                    }
-                    tokio::select! {
-                        event = events.recv() => match event {
-                            Some(BusEvent::Command(c)) if c.tick == tick => {
-                                let i = c.id as usize;
-                                if answered[i] {
-                                    reject(sim::reject::DUPLICATE);
-                                } else {
-                                    match sim.set_command(c) {
-                                        Ok(()) => {
-                                            answered[i] = true;
-                                            silent[i] = false;
-                                        }
-                                        Err(reason) => {
-                                            // A UAV the failsafe flies (or a faulted one) is not
-                                            // waited for; after a command beyond the limits the
-                                            // world keeps waiting for a valid one.
-                                            answered[i] = reason != sim::reject::BEYOND_LIMITS;
-                                            reject(reason);
-                                        }
-                                    }
-                                }
-                            }
-                            Some(BusEvent::Command(c)) if c.tick < tick => reject("stale_tick"),
-                            Some(BusEvent::Command(_)) => reject("future_tick"),
-                            Some(BusEvent::Rejected(reason)) => reject(reason),
-                            Some(BusEvent::Liveliness { id, alive }) => liveliness_changed(&registry, &mut sim, id, alive),
-                            None => bail!("the bus tasks stopped"),
-                        },
-                        _ = resend.tick() => {
-                            // An observation published before the agent's subscription had
-                            // propagated is lost; publishing it again is harmless because an
-                            // agent answers a repeated tick with the same command.
-                            for &i in &pending {
-                                publishers[i].put(protocol::encode(&WorldToAgent::Observation(observations[i].clone())))
-                                    .await.map_err(anyhow::Error::from_boxed)?;
-                            }
-                        }
-                        _ = tokio::time::sleep_until(tick_deadline) => {
-                            // An agent that is alive but silent (hung, stopped): the world stops
-                            // waiting for it, holds its last command, and its failsafe takes
-                            // over after [failsafe] loss_timeout of sim time. It is waited for
-                            // again once it answers a tick in time.
-                            late_commands += pending.len() as u64;
-                            for &i in &pending {
-                                warn!(uav = i, tick, "no command within the lockstep deadline; not waiting for it");
-                                silent[i] = true;
-                                sim.agent_silent(i as UavId, opts.tick_timeout.as_secs_f64());
-                            }
-                            break;
-                        }
-                        _ = stop.changed() => {
-                            sim.abort(interrupted.into());
-                            break;
+        let mut answered_at = None;
+        // Real time: take what arrives until the wall clock reaches the tick's end.
+        if let Some(ticker) = ticker.as_mut() {
+            loop {
+                tokio::select! {
+                    event = bus.events.recv() => {
+                        on_event(event, tick, bus, sim, clock, rejects)?;
+                        if answered_at.is_none() && clock.all_answered(tick, &expected(bus, sim)) {
+                            answered_at = Some(published.elapsed());
                         }
                     }
+                    _ = ticker.tick() => break,
+                    _ = stop.changed() => break,
                 }
-                rtts.push(published.elapsed().as_secs_f64() * 1e6);
             }
-            Some(ticker) => {
-                // Real time: apply whatever arrives until the next wall-clock tick.
-                let mut answered_at = None;
-                loop {
-                    tokio::select! {
-                        event = events.recv() => match event {
-                            Some(BusEvent::Command(c)) => {
-                                let held = sim.command(c.id).map(|held| held.tick);
-                                if c.tick > tick {
-                                    reject("future_tick")
-                                } else if held == Some(c.tick) && !sim.awaits_agent(c.id) {
-                                    reject(sim::reject::DUPLICATE)
-                                } else if held.is_none_or(|h| c.tick > h) || sim.awaits_agent(c.id) {
-                                    if let Err(reason) = sim.set_command(c) {
-                                        reject(reason)
-                                    }
-                                } else {
-                                    reject("stale_tick")
-                                }
-                                if answered_at.is_none() && all_answered(&sim, &registry, tick) {
-                                    answered_at = Some(published.elapsed());
-                                }
-                            }
-                            Some(BusEvent::Rejected(reason)) => reject(reason),
-                            Some(BusEvent::Liveliness { id, alive }) => liveliness_changed(&registry, &mut sim, id, alive),
-                            None => bail!("the bus tasks stopped"),
-                        },
-                        _ = ticker.tick() => break,
-                        _ = stop.changed() => {
-                            sim.abort(interrupted.into());
-                            break;
-                        }
+        }
+        // Both clocks: wait for the agents the clock still waits for, up to the deadline.
+        let waiting_since = Instant::now();
+        let deadline = tokio::time::Instant::now() + opts.tick_timeout;
+        let mut resend = tokio::time::interval_at(tokio::time::Instant::now() + RESEND, RESEND);
+        let mut waited = false;
+        loop {
+            if *stop.borrow() {
+                sim.abort(INTERRUPTED.into());
+                break;
+            }
+            let pending = clock.pending(tick, &expected(bus, sim));
+            if pending.is_empty() {
+                break;
+            }
+            waited = true;
+            tokio::select! {
+                event = bus.events.recv() => on_event(event, tick, bus, sim, clock, rejects)?,
+                _ = resend.tick() => {
+                    for &i in &pending {
+                        bus.publish(i, &WorldToAgent::Observation(observations[i].clone())).await?;
                     }
                 }
-                let reg = registry.lock().expect("registry lock");
-                late_commands += (0..n as UavId)
-                    .filter(|&i| reg.is_alive(i) && !sim.in_failsafe(i) && sim.command(i).is_none_or(|c| c.tick < tick))
-                    .count() as u64;
-                if let Some(rtt) = answered_at {
-                    rtts.push(rtt.as_secs_f64() * 1e6);
+                _ = tokio::time::sleep_until(deadline) => {
+                    // Alive but silent (hung, stopped, or far too slow): not waited for until
+                    // it answers in time again; its last command is held and its failsafe
+                    // takes over after [failsafe] loss_timeout of sim time.
+                    stats.late_commands += pending.len() as u64;
+                    for &i in &pending {
+                        warn!(uav = i, tick, "no command within the tick deadline; not waiting for it");
+                        sim.agent_silent(i as UavId, opts.tick_timeout.as_secs_f64());
+                    }
+                    clock.deadline_missed(&pending);
+                    break;
                 }
+                _ = stop.changed() => {}
             }
         }
         if sim.ending().is_some() {
             break;
         }
+        match ticker.as_mut() {
+            None => stats.rtts_us.push(published.elapsed().as_secs_f64() * 1e6),
+            Some(ticker) => {
+                if waited {
+                    // The run fell behind the wall clock: the next tick is a period from now,
+                    // so the achieved speed drops instead of ticks bunching up.
+                    stats.clock_wait += waiting_since.elapsed();
+                    ticker.reset();
+                }
+                if answered_at.is_none() && clock.all_answered(tick, &expected(bus, sim)) {
+                    answered_at = Some(published.elapsed());
+                }
+                if let Some(rtt) = answered_at {
+                    stats.rtts_us.push(rtt.as_secs_f64() * 1e6);
+                }
+            }
+        }
+        stats.late_commands += clock.late_at(tick, &expected(bus, sim));
         let rows = sim.advance();
-        trajectory.write(&rows)?;
-        recorder.tick(&rows, &sim)?;
+        files.trajectory.write(&rows)?;
+        files.recorder.tick(&rows, sim)?;
         {
-            let mut resume = resume_cells.lock().expect("resume lock");
+            let mut resume = bus.resume_cells.lock().expect("resume lock");
             for (id, cell) in resume.iter_mut().enumerate() {
                 *cell = sim.resume_cell(id as UavId);
             }
         }
         if opts.progress && last_progress.elapsed() > Duration::from_millis(200) {
             last_progress = Instant::now();
-            let arrived = sim.uav_summaries().iter().filter(|u| u.reached).count();
-            println!(
-                "{{\"progress\":{{\"sim_time_s\":{},\"max_time_s\":{},\"arrived\":{arrived},\"uavs\":{n}}}}}",
-                sim.time(),
-                scenario.sim.max_time
-            );
+            let arrived = sim.uav_summaries().iter().filter(|u| u.reached).count() as u32;
+            let progress = WorldReport::Progress {
+                sim_time_s: sim.time(),
+                max_time_s: scenario.sim.max_time,
+                arrived,
+                uavs: n as u32,
+            };
+            report(opts, progress);
         }
     }
+    Ok(stats)
+}
 
-    let ending = sim.ending().cloned().expect("the loop ends with an ending");
-    for (id, publisher) in publishers.iter().enumerate() {
-        let end = WorldToAgent::End(RunEnd { tick: sim.tick(), status: ending.status.as_str().into() });
-        if let Err(e) = publisher.put(protocol::encode(&end)).await {
-            warn!(uav = id, "could not tell the agent the run ended: {e}");
-        }
-    }
-    // Let the agents leave before the session closes, so their goodbyes find a subscriber.
-    let leave_deadline = tokio::time::Instant::now() + Duration::from_secs(2);
-    while registry.lock().expect("registry lock").alive_count() > 0 {
-        match tokio::time::timeout_at(leave_deadline, events.recv()).await {
-            Ok(Some(BusEvent::Liveliness { id, alive })) => {
-                registry.lock().expect("registry lock").liveliness(id, alive)
+/// One event from the bus during a tick: a command offered to the clock (and, if it
+/// applies, to the simulation), a rejection counted, or a liveliness change.
+fn on_event(
+    event: Option<BusEvent>,
+    tick: u64,
+    bus: &Bus,
+    sim: &mut WorldSim,
+    clock: &mut Clock,
+    rejects: &mut Rejects,
+) -> Result<()> {
+    match event {
+        Some(BusEvent::Command(c)) => {
+            let (i, command_tick) = (c.id as usize, c.tick);
+            match clock.offer(tick, i, command_tick, sim.awaits_agent(c.id)) {
+                Offer::Apply => match sim.set_command(c) {
+                    Ok(()) => clock.answered(tick, i, command_tick),
+                    Err(reason) => {
+                        // A UAV the failsafe flies (or a faulted one) is not waited for; after
+                        // a command beyond the limits the clock waits for a valid one.
+                        if reason != sim::reject::BEYOND_LIMITS {
+                            clock.answered(tick, i, command_tick);
+                        }
+                        rejects.count(reason);
+                    }
+                },
+                refused => rejects.count(refused.reason().expect("a refused offer has a reason")),
             }
-            Ok(Some(_)) => {}
-            Ok(None) | Err(_) => break,
         }
+        Some(BusEvent::Rejected(reason)) => rejects.count(reason),
+        Some(BusEvent::Liveliness { id, alive }) => liveliness_changed(&bus.registry, sim, id, alive),
+        None => bail!("the bus tasks stopped"),
     }
-    trajectory.finish()?;
-    recorder.finish().await?;
-    output::write_events(&opts.out, sim.events())?;
-    let summary = Summary {
-        status: ending.status,
-        scenario: scenario.name.clone(),
-        seed: scenario.seed,
-        sim_time_s: sim.time(),
-        wall_time_s: first_tick.elapsed().as_secs_f64(),
-        startup_s,
-        ticks: sim.tick(),
-        collisions: sim.collisions().to_vec(),
-        min_separation_m: sim.min_separation(),
-        tick_rtt_us: Percentiles::of(&mut rtts),
-        uavs: sim.uav_summaries(),
-        reason: ending.reason.clone(),
-        run_id: run.to_string(),
-        clock: match opts.clock {
-            ClockMode::Lockstep => "lockstep".into(),
-            ClockMode::Realtime { .. } => "realtime".into(),
-        },
-        late_commands,
-        rejected_messages: rejected,
-        faults: sim.faults(),
-    };
-    output::write_summary(&opts.out, &summary)?;
-    info!(status = %summary.status, reason = %summary.reason, "run ended");
-    // The run is over and its files are written: a session that cannot close cleanly (an
-    // agent cut off from the network still holds a transport) is worth a warning, not a failure.
-    if let Err(e) = session.close().await {
-        warn!("closing the zenoh session: {e}");
-    }
-    Ok(summary)
+    Ok(())
 }
 
 /// Records a liveliness change during the run: a lost agent's UAV is taken over by the
@@ -485,12 +580,6 @@ fn liveliness_changed(registry: &Mutex<Registry>, sim: &mut WorldSim, id: UavId,
         }
         _ => {}
     }
-}
-
-/// True when every live agent's command for `tick` has arrived.
-fn all_answered(sim: &WorldSim, registry: &Mutex<Registry>, tick: u64) -> bool {
-    let reg = registry.lock().expect("registry lock");
-    (0..sim.uav_count() as UavId).all(|i| !reg.is_alive(i) || sim.command(i).is_some_and(|c| c.tick == tick))
 }
 
 async fn shutdown_signal() {

@@ -1,0 +1,256 @@
+//! Faults on the command users type, `launch run`: an agent killed or stopped mid-run, a
+//! subscriber elsewhere on the bus that never returns from its callback, and a real-time run
+//! on a machine whose cores are busy. Each test is bounded and checks the run's own files.
+
+use std::path::Path;
+use std::sync::mpsc;
+use std::sync::Mutex;
+use std::time::{Duration, Instant, SystemTime};
+
+use anyhow::{Context, Result};
+use swarm_common::summary::{Status, Summary};
+use swarm_tests::{processes_mentioning, run_id, scenario, summary, wait_for_clock, Guard};
+use zenoh::Wait;
+
+/// Starts `launch run <scenario> --out <out> --run-id <run> <extra>`.
+fn launch_run(scenario: &Path, out: &Path, run: &str, extra: &[&str]) -> Result<Guard> {
+    let (scenario, out) = (scenario.to_str().context("UTF-8 path")?, out.to_str().context("UTF-8 path")?);
+    let mut args = vec!["run", scenario, "--out", out, "--run-id", run];
+    args.extend_from_slice(extra);
+    Guard::launch(&format!("launch run {run}"), &args)
+}
+
+/// Waits until `out/trajectory.csv.partial` holds at least `ticks` complete ticks of `uavs`.
+fn wait_for_ticks(out: &Path, uavs: usize, ticks: usize, timeout: Duration) -> Result<()> {
+    wait_for_clock(out, timeout);
+    let deadline = Instant::now() + timeout;
+    loop {
+        let rows = std::fs::read_to_string(out.join("trajectory.csv.partial"))
+            .map(|t| t.lines().count().saturating_sub(1))
+            .unwrap_or(0);
+        if rows >= uavs * ticks {
+            return Ok(());
+        }
+        anyhow::ensure!(Instant::now() < deadline, "the run at {} did not reach tick {ticks}", out.display());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The pid of the agent process flying UAV `id` of run `run` (launch starts agent i as `--id i`).
+fn agent_pid(run: &str, id: u32) -> Result<i32> {
+    let needle = format!("--id {id} --run {run}");
+    processes_mentioning(&needle).first().map(|&p| p as i32).with_context(|| format!("no agent process `{needle}`"))
+}
+
+fn fault_events(s: &Summary, uav: u32) -> Vec<&str> {
+    s.faults.iter().filter(|e| e.uav == uav).map(|e| e.event.as_str()).collect()
+}
+
+fn others_arrived(s: &Summary, victim: u32) {
+    assert!(s.collisions.is_empty(), "{:?}", s.collisions);
+    for u in s.uavs.iter().filter(|u| u.id != victim) {
+        assert!(u.reached, "UAV {} did not reach its goal: {}", u.id, s.reason);
+    }
+}
+
+fn stderr(out: &std::process::Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn launch_run_survives_a_killed_agent_the_failsafe_lands_its_uav_and_the_others_arrive() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let run = run_id("launch-kill");
+    let launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &[])?;
+    wait_for_ticks(dir.path(), 5, 150, Duration::from_secs(60))?;
+    // UAV 1 is the last to arrive in the paper scenario (88.7 s of sim time).
+    // SAFETY: kill(2) on a process this test's launch started.
+    assert_eq!(unsafe { libc::kill(agent_pid(&run, 1)?, libc::SIGKILL) }, 0);
+    let out = launch.wait(Duration::from_secs(120))?;
+    let s = summary(dir.path())?;
+    assert_eq!(out.status.code(), Some(1), "exit code follows the run's status: {}", stderr(&out));
+    assert_eq!(s.status, Status::Aborted, "{}", s.reason);
+    assert!(s.reason.contains("4 of 5 UAVs reached their goals"), "{}", s.reason);
+    others_arrived(&s, 1);
+    let events = fault_events(&s, 1);
+    assert_eq!(&events[..2], ["lost", "failsafe"], "{:?}", s.faults);
+    assert_eq!(events.last(), Some(&"landed"), "{:?}", s.faults);
+    assert!(stderr(&out).contains("agent 1 exited mid-run"), "launch reports the dead agent: {}", stderr(&out));
+    assert!(processes_mentioning(&run).is_empty(), "launch left processes of run {run} behind");
+    Ok(())
+}
+
+#[test]
+fn launch_run_survives_a_stopped_agent_and_ends_promptly_after_the_world() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let run = run_id("launch-stop");
+    let launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--tick-timeout", "0.5"])?;
+    wait_for_ticks(dir.path(), 5, 150, Duration::from_secs(60))?;
+    let pid = agent_pid(&run, 1)?;
+    // SAFETY: kill(2) on a process this test's launch started; launch kills it at the end.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0);
+    let out = launch.wait(Duration::from_secs(120))?;
+    let ended = SystemTime::now();
+    let s = summary(dir.path())?;
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    others_arrived(&s, 1);
+    let events = fault_events(&s, 1);
+    assert_eq!(&events[..2], ["silent", "failsafe"], "{:?}", s.faults);
+    assert_eq!(s.uavs[1].failsafe.as_deref(), Some("landed"), "{:?}", s.faults);
+    // The world wrote its summary as it finished; launch does not wait for the stopped agent
+    // (it used to keep launch alive 6 s longer).
+    let written = std::fs::metadata(dir.path().join("summary.json"))?.modified()?;
+    let after_world = ended.duration_since(written).unwrap_or_default();
+    assert!(after_world < Duration::from_secs(2), "launch ended {after_world:?} after the world's summary");
+    assert!(processes_mentioning(&run).is_empty(), "the stopped agent was left behind");
+    Ok(())
+}
+
+/// A zenoh client on `endpoint` subscribed to all of run `run`'s keys whose callback never
+/// returns until `release` is dropped: it stops reading its link after the first sample.
+struct StuckSubscriber {
+    _subscriber: zenoh::pubsub::Subscriber<()>,
+    session: zenoh::Session,
+    release: Option<mpsc::Sender<()>>,
+    delivered: std::sync::Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl StuckSubscriber {
+    fn connect(endpoint: &str, run: &str) -> Result<Self> {
+        let opts = swarm_common::bus::BusOptions { endpoint: Some(endpoint.to_owned()), ..Default::default() };
+        let session = zenoh::open(swarm_common::bus::agent_config(&opts, Duration::from_secs(10))?)
+            .wait()
+            .map_err(|e| anyhow::anyhow!("the stuck subscriber's session: {e}"))?;
+        let (release, blocked) = mpsc::channel::<()>();
+        let blocked = Mutex::new(blocked);
+        let delivered = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let count = delivered.clone();
+        let subscriber = session
+            .declare_subscriber(format!("swarm/{run}/**"))
+            .callback(move |_sample| {
+                count.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                // Blocks until the test drops `release`.
+                let _ = blocked.lock().expect("lock").recv();
+            })
+            .wait()
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        Ok(Self { _subscriber: subscriber, session, release: Some(release), delivered })
+    }
+}
+
+impl Drop for StuckSubscriber {
+    fn drop(&mut self) {
+        self.release.take();
+        let _ = self.session.close().wait();
+    }
+}
+
+/// The endpoint `launch run` reports for its world on stderr.
+fn reported_endpoint(launch: &Guard, timeout: Duration) -> Result<String> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let text = launch.stderr_text();
+        if let Some(rest) = text.split("world listening on ").nth(1) {
+            let endpoint: String = rest.chars().take_while(|c| !c.is_whitespace() && *c != ';' && *c != ',').collect();
+            return Ok(endpoint);
+        }
+        anyhow::ensure!(Instant::now() < deadline, "launch did not report its world's endpoint: {text}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn clean_paper_trajectory(extra: &[&str]) -> Result<Vec<u8>> {
+    let dir = tempfile::tempdir()?;
+    let out = launch_run(&scenario("paper.toml"), dir.path(), &run_id("stuck-clean"), extra)?
+        .wait(Duration::from_secs(120))?;
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    Ok(std::fs::read(dir.path().join("trajectory.csv"))?)
+}
+
+#[test]
+fn a_subscriber_that_never_returns_cannot_stall_a_default_mode_run() -> Result<()> {
+    let clean = clean_paper_trajectory(&["--no-record"])?;
+    let dir = tempfile::tempdir()?;
+    let run = run_id("stuck");
+    let launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--no-record"])?;
+    let endpoint = reported_endpoint(&launch, Duration::from_secs(30))?;
+    let stuck = StuckSubscriber::connect(&endpoint, &run)?;
+    let out = launch.wait(Duration::from_secs(120))?;
+    let s = summary(dir.path())?;
+    assert!(
+        stuck.delivered.load(std::sync::atomic::Ordering::SeqCst) >= 1,
+        "the stuck subscriber never got a sample: the test did not test anything"
+    );
+    drop(stuck);
+    assert_eq!(out.status.code(), Some(0), "{}: {}", s.reason, stderr(&out));
+    assert_eq!(s.status, Status::Success, "{}", s.reason);
+    assert!(s.faults.is_empty(), "{:?}", s.faults);
+    assert_eq!(s.late_commands, 0);
+    assert!(std::fs::read(dir.path().join("trajectory.csv"))? == clean, "the stuck subscriber changed the run");
+    Ok(())
+}
+
+#[test]
+fn a_subscriber_without_credentials_cannot_reach_a_secure_run_which_stays_unchanged() -> Result<()> {
+    let clean = clean_paper_trajectory(&["--no-record"])?;
+    let dir = tempfile::tempdir()?;
+    let run = run_id("stuck-secure");
+    let launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--no-record", "--secure"])?;
+    let endpoint = reported_endpoint(&launch, Duration::from_secs(30))?;
+    let refused = StuckSubscriber::connect(&endpoint, &run);
+    assert!(refused.is_err(), "a client without a login opened a session on the secure world");
+    let out = launch.wait(Duration::from_secs(120))?;
+    let s = summary(dir.path())?;
+    assert_eq!(out.status.code(), Some(0), "{}: {}", s.reason, stderr(&out));
+    assert!(std::fs::read(dir.path().join("trajectory.csv"))? == clean, "a secure run differs from a plain one");
+    Ok(())
+}
+
+/// One process per core spinning for as long as the guard lives.
+struct BusyCores(Vec<std::process::Child>);
+
+impl BusyCores {
+    fn start() -> Result<Self> {
+        let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let spin = || std::process::Command::new("sh").args(["-c", "while :; do :; done"]).spawn();
+        Ok(Self((0..cores).map(|_| spin()).collect::<std::io::Result<_>>()?))
+    }
+}
+
+impl Drop for BusyCores {
+    fn drop(&mut self) {
+        for child in &mut self.0 {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+#[test]
+fn real_time_on_busy_cores_slows_down_instead_of_crashing() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let busy = BusyCores::start()?;
+    let out = launch_run(
+        &scenario("crossing.toml"),
+        dir.path(),
+        &run_id("rt-busy"),
+        &["--realtime", "--speed", "4", "--no-record"],
+    )?
+    .wait(Duration::from_secs(180))?;
+    drop(busy);
+    let s = summary(dir.path())?;
+    assert_eq!(out.status.code(), Some(0), "{}: {}", s.reason, stderr(&out));
+    assert_eq!(s.status, Status::Success, "{}", s.reason);
+    assert!(s.collisions.is_empty(), "{:?}", s.collisions);
+    assert!(s.uavs.iter().all(|u| u.reached));
+    assert_eq!(s.clock, "realtime");
+    assert_eq!(s.requested_speed, Some(4.0));
+    // The achieved factor is sim time over wall time, and the clock never runs ahead.
+    assert!((s.achieved_speed - s.sim_time_s / s.wall_time_s).abs() < 1e-9, "{} vs {}", s.achieved_speed, s.sim_time_s);
+    assert!(s.achieved_speed > 0.0 && s.achieved_speed <= 4.0 * 1.05, "achieved {}", s.achieved_speed);
+    assert!(s.clock_wait_s >= 0.0 && s.clock_wait_s <= s.wall_time_s, "{}", s.clock_wait_s);
+    assert!(s.faults.is_empty(), "a slow host is not a fault: {:?}", s.faults);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("of 4× asked"), "the readable summary names the requested speed: {text}");
+    Ok(())
+}
