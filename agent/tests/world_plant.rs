@@ -43,8 +43,9 @@ fn a_one_metre_step_settles_in_about_five_seconds_on_the_world_plant() {
 }
 
 #[test]
-fn lee_2010_case_ii_recovers_on_the_world_plant_without_rotor_limits() {
-    let vehicle = VehicleParams { max_rotor_thrust: Some(f64::INFINITY), ..VehicleParams::default() };
+fn lee_2010_case_ii_recovers_on_the_world_plant_with_reversible_unlimited_rotors() {
+    let vehicle =
+        VehicleParams { max_rotor_thrust: Some(f64::INFINITY), reversible_rotors: true, ..VehicleParams::default() };
     let gains = ControllerGains::lee2010(vehicle.mass);
     let r0 = so3_exp(&(Vector3::x() * 0.0314f64.atan2(-0.9995)));
     let start = RigidBodyState { r: r0, ..RigidBodyState::at_rest(Vector3::zeros()) };

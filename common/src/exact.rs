@@ -22,12 +22,10 @@ pub fn option_array<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usi
     Option::<Vec<T>>::deserialize(d)?.map(exact::<D, T, N>).transpose()
 }
 
-/// `Option<[[f64; 3]; 3]>`: three rows of three numbers when present.
-pub fn option_matrix3<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[[f64; 3]; 3]>, D::Error> {
-    let Some(rows) = Option::<Vec<Vec<f64>>>::deserialize(d)? else { return Ok(None) };
-    let rows: Vec<[f64; 3]> = rows.into_iter().map(exact::<D, f64, 3>).collect::<Result<_, _>>()?;
+/// `[[f64; 3]; 3]`: exactly three rows of three numbers.
+pub fn matrix3<'de, D: Deserializer<'de>>(d: D) -> Result<[[f64; 3]; 3], D::Error> {
+    let rows: Vec<[f64; 3]> =
+        Vec::<Vec<f64>>::deserialize(d)?.into_iter().map(exact::<D, f64, 3>).collect::<Result<_, _>>()?;
     let len = rows.len();
-    let m: [[f64; 3]; 3] =
-        rows.try_into().map_err(|_| D::Error::custom(format!("expected 3 rows of 3 numbers, found {len} rows")))?;
-    Ok(Some(m))
+    rows.try_into().map_err(|_| D::Error::custom(format!("expected 3 rows of 3 numbers, found {len} rows")))
 }

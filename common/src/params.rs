@@ -19,13 +19,25 @@ pub struct VehicleParams {
     pub arm: f64,
     /// Rotor torque-to-thrust coefficient c_τf [m], > 0: τ_i = (−1)^i c_τf f_i. Default 8.004e-4.
     pub torque_coeff: f64,
-    /// Radius of the sphere used for collision checks [m], > 0 and below half a cell.
-    /// Default 0.3 (a little under the arm plus rotor).
-    pub radius: f64,
-    /// Largest thrust one rotor produces [N], > 0; `inf` switches saturation off altogether
-    /// (rotors then also reverse, as in Lee 2010's published runs, which have no limits). Default: thrust-to-weight 2.5 split over four
-    /// rotors, 2.5·m·g/4.
+    /// Radius of one rotor disc [m], finite, ≥ 0. Default 0.1 (an 8-inch propeller). Lee 2010
+    /// gives no propeller size; 0.1 m keeps the default collision sphere, arm + rotor_radius =
+    /// 0.415 m, clear of its neighbours: two UAVs settled in adjacent 1 m cells are at least
+    /// 1 − 2·0.05 = 0.9 m apart (`sim.arrive_tol`), more than twice 0.415 m. Only the default of
+    /// `radius` uses it.
+    pub rotor_radius: f64,
+    /// Radius of the sphere used for collision checks [m], finite, at least `arm` and below
+    /// half a cell. Default (`None`, the key left out): `arm + rotor_radius`, the sphere that
+    /// encloses the rotor discs (0.415 with the defaults). Read it with
+    /// [`VehicleParams::collision_radius`].
+    pub radius: Option<f64>,
+    /// Largest thrust one rotor produces [N], > 0; `inf` for rotors without an upper limit.
+    /// Default: thrust-to-weight 2.5 split over four rotors, 2.5·m·g/4.
     pub max_rotor_thrust: Option<f64>,
+    /// Rotors that also push backwards, down to −`max_rotor_thrust` (without a lower limit when
+    /// that is `inf`). Default false: each rotor's thrust lies in [0, max_rotor_thrust]. Lee
+    /// 2010's recovery from upside down (its case (ii)) needs them: upside down the controller
+    /// asks for negative thrust, which rotors clamped at 0 cannot give.
+    pub reversible_rotors: bool,
 }
 
 impl Default for VehicleParams {
@@ -35,8 +47,10 @@ impl Default for VehicleParams {
             inertia: [0.0820, 0.0845, 0.1377],
             arm: 0.315,
             torque_coeff: 8.004e-4,
-            radius: 0.3,
+            rotor_radius: 0.1,
+            radius: None,
             max_rotor_thrust: None,
+            reversible_rotors: false,
         }
     }
 }
@@ -53,6 +67,11 @@ impl VehicleParams {
     /// Per-rotor thrust limit [N] in force (possibly `inf`).
     pub fn rotor_limit(&self) -> f64 {
         self.max_rotor_thrust.unwrap_or(Self::DEFAULT_THRUST_TO_WEIGHT * self.mass * GRAVITY / 4.0)
+    }
+
+    /// Radius [m] of the collision sphere: `radius` as written, or `arm + rotor_radius`.
+    pub fn collision_radius(&self) -> f64 {
+        self.radius.unwrap_or(self.arm + self.rotor_radius)
     }
 }
 
@@ -205,5 +224,34 @@ pub struct FailsafeParams {
 impl Default for FailsafeParams {
     fn default() -> Self {
         Self { loss_timeout: 1.0, hold_time: 5.0, action: FailsafeAction::Land }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_collision_sphere_encloses_the_rotors_and_fits_beside_a_settled_neighbour() {
+        let v = VehicleParams::default();
+        assert_eq!(v.radius, None);
+        assert_eq!(v.collision_radius(), v.arm + v.rotor_radius);
+        assert!((v.collision_radius() - 0.415).abs() < 1e-12, "{}", v.collision_radius());
+        let sim = SimParams::default();
+        let settled_neighbours = 1.0 - 2.0 * sim.arrive_tol;
+        assert!(2.0 * v.collision_radius() < settled_neighbours, "two spheres in adjacent 1 m cells touch");
+    }
+
+    #[test]
+    fn an_explicit_radius_replaces_the_derived_one_and_the_derived_one_follows_the_arm() {
+        let written = VehicleParams { radius: Some(0.35), ..VehicleParams::default() };
+        assert_eq!(written.collision_radius(), 0.35);
+        let small = VehicleParams { arm: 0.2, rotor_radius: 0.05, ..VehicleParams::default() };
+        assert!((small.collision_radius() - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn rotors_do_not_reverse_by_default() {
+        assert!(!VehicleParams::default().reversible_rotors);
     }
 }

@@ -66,6 +66,7 @@ fn every_shipped_scenario_loads() {
     }
     for s in all.values() {
         assert_eq!(reachable(&s.obstacles, s.uavs[0].start), s.obstacles.free_count(), "{}: connected", s.name);
+        assert!(s.notes.is_empty(), "{}: a shipped scenario loads as written: {:?}", s.name, s.notes);
     }
 }
 
@@ -153,6 +154,8 @@ fn lee_recovery_is_lee_2010_case_ii_in_z_up_form() {
     }
     assert_eq!(s.controller.heading, [1.0, 0.0, 0.0]);
     assert_eq!(s.vehicle.max_rotor_thrust, Some(f64::INFINITY));
+    assert!(s.vehicle.reversible_rotors, "upside down, only reversed rotors give a moment");
+    assert!(s.notes.is_empty(), "the attitude is written in full: {:?}", s.notes);
     let r0_z_down = Matrix3::new(1.0, 0.0, 0.0, 0.0, -0.9995, -0.0314, 0.0, 0.0314, -0.9995);
     let d = Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, -1.0, -1.0));
     let published = d * r0_z_down * d;

@@ -49,7 +49,12 @@ fn main() {
         tick_period: 0.01,
     };
     let unlimited = AgentConfig {
-        vehicle: VehicleParams { max_rotor_thrust: Some(f64::INFINITY), ..VehicleParams::default() },
+        vehicle: VehicleParams {
+            max_rotor_thrust: Some(f64::INFINITY),
+            reversible_rotors: true,
+            radius: Some(0.4),
+            ..VehicleParams::default()
+        },
         controller: ControllerGains::lee2010(4.34),
         ..config.clone()
     };
@@ -171,6 +176,8 @@ const VALID: &[(&str, &str)] = &[
             "max = [3, 4, 4]\n",
             "[random]\n",
             "uavs = 4\n",
+            "[vehicle]\n",
+            "rotor_radius = 0.05\n",
             "[sensing]\n",
             "range = 2.5\n",
         ),
@@ -200,6 +207,23 @@ const VALID: &[(&str, &str)] = &[
         ),
     ),
     (
+        "attitudes",
+        concat!(
+            "[[uav]]\n",
+            "start = [0, 0, 0]\n",
+            "goal = [1, 0, 0]\n",
+            "attitude = [[1, 0, 0], [0, -0.9995, -0.0314], [0, 0.0314, -0.9995]]\n",
+            "[[uav]]\n",
+            "start = [0, 1, 0]\n",
+            "goal = [1, 1, 0]\n",
+            "attitude = { rpy_deg = [180, -12.5, 90] }\n",
+            "[[uav]]\n",
+            "start = [0, 2, 0]\n",
+            "goal = [1, 2, 0]\n",
+            "attitude = { quaternion = [0.7071, 0, 0, 0.7071] }\n",
+        ),
+    ),
+    (
         "every-table",
         concat!(
             "name = \"all\"\n",
@@ -215,8 +239,10 @@ const VALID: &[(&str, &str)] = &[
             "inertia = [0.02, 0.02, 0.04]\n",
             "arm = 0.2\n",
             "torque_coeff = 0.001\n",
+            "rotor_radius = 0.15\n",
             "radius = 0.5\n",
             "max_rotor_thrust = 10.0\n",
+            "reversible_rotors = true\n",
             "[controller]\n",
             "kx = 10\n",
             "kv = 5\n",
@@ -256,6 +282,10 @@ const INVALID: &[(&str, &str)] = &[
     ("no-uavs", "name = \"nobody\"\n"),
     ("too-many-random", "[room]\nsize = [2, 2, 1]\n[random]\nuavs = 3\n"),
     ("reflection", "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nattitude = [[1, 0, 0], [0, 1, 0], [0, 0, -1]]\n"),
+    ("attitude-off-so3", "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nattitude = [[1, 0, 0], [0, 0.99, 0], [0, 0, 1]]\n"),
+    ("quaternion-norm", "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nattitude = { quaternion = [1, 0, 0, 0.1] }\n"),
+    ("attitude-two-forms", "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nattitude = { rpy_deg = [0, 0, 0], quaternion = [1, 0, 0, 0] }\n"),
+    ("radius-below-arm", "[vehicle]\nradius = 0.3\n[random]\nuavs = 1\n"),
     ("inf-velocity", "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nvelocity = [inf, 0, 0]\n"),
     ("control-rate", "[sim]\ncontrol_hz = 300\n[random]\nuavs = 1\n"),
     ("vertical-heading", "[controller]\nheading = [0, 0, 1]\n[random]\nuavs = 1\n"),

@@ -225,18 +225,8 @@ fn check_scenario(text: &str, s: &Scenario) {
         }
         match given("attitude") {
             None => assert_eq!(x.r, RigidBodyState::at_rest(x.x).r, "uav[{i}] starts level"),
-            Some(rows) => {
-                // "the nearest rotation to the matrix written (it is within 1e-6 of it)".
-                // (fixed_lengths has checked the shape: three rows of three numbers.)
-                let written = rows.as_array().expect("attitude is an array of rows");
-                let mut diff = 0.0;
-                for (r, row) in written.iter().enumerate() {
-                    for (c, v) in row.as_array().expect("a row is an array").iter().enumerate() {
-                        let v = v.as_float().or_else(|| v.as_integer().map(|n| n as f64)).expect("a number");
-                        diff += (x.r[(r, c)] - v).powi(2);
-                    }
-                }
-                assert!(diff.sqrt() <= 1e-6, "uav[{i}] attitude moved {} from the matrix written", diff.sqrt());
+            Some(attitude) => {
+                written_attitude(i, attitude, &std::array::from_fn(|a| std::array::from_fn(|b| x.r[(a, b)])))
             }
         }
     }
@@ -254,8 +244,14 @@ fn check_scenario(text: &str, s: &Scenario) {
     v.inertia.iter().for_each(|&j| positive("vehicle.inertia", j));
     positive("vehicle.arm", v.arm);
     positive("vehicle.torque_coeff", v.torque_coeff);
-    positive("vehicle.radius", v.radius);
-    assert!(v.radius < room.cell / 2.0);
+    assert!(v.rotor_radius.is_finite() && v.rotor_radius >= 0.0, "vehicle.rotor_radius = {:e}", v.rotor_radius);
+    let radius = v.collision_radius();
+    positive("vehicle.radius", radius);
+    // "at least `arm` and below half a cell"; "Default: arm + rotor_radius".
+    assert!(v.arm <= radius && radius < room.cell / 2.0, "vehicle.radius {radius:e}, arm {:e}", v.arm);
+    if v.radius.is_none() {
+        assert_eq!(radius, v.arm + v.rotor_radius);
+    }
     let weight = v.mass * GRAVITY;
     assert!(weight.is_finite(), "the weight m·g of vehicle.mass = {:e} kg overflows", v.mass);
     assert!(v.max_rotor_thrust.map_or(true, |t| t > 0.0), "vehicle.max_rotor_thrust {:?}", v.max_rotor_thrust);
@@ -285,6 +281,53 @@ fn check_scenario(text: &str, s: &Scenario) {
     assert!(s.policy.stuck_after >= 1);
 }
 
+/// An accepted attitude is the rotation its form stands for (scenario/mod.rs, "Attitudes").
+/// (fixed_lengths has checked the shapes.)
+fn written_attitude(i: usize, attitude: &toml::Value, r: &[[f64; 3]; 3]) {
+    let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|n| n as f64)).expect("a number");
+    let numbers = |v: &toml::Value| -> Vec<f64> { v.as_array().expect("a list").iter().map(number).collect() };
+    let expected: [[f64; 3]; 3] = if let Some(rows) = attitude.as_array() {
+        // "replaced by the nearest rotation": for ‖MᵀM − I‖ ≤ 1e-3, within 1e-3 of it.
+        let m: Vec<Vec<f64>> = rows.iter().map(numbers).collect();
+        let mut diff = 0.0;
+        for (row, values) in m.iter().enumerate() {
+            for (col, v) in values.iter().enumerate() {
+                diff += (r[row][col] - v).powi(2);
+            }
+        }
+        assert!(diff.sqrt() <= 1e-3, "uav[{i}] attitude moved {} from the matrix written", diff.sqrt());
+        return;
+    } else if let Some(angles) = attitude.get("rpy_deg") {
+        // "R = Rz(yaw)·Ry(pitch)·Rx(roll)".
+        let a = numbers(angles);
+        let [(sr, cr), (sp, cp), (sy, cy)] = [0, 1, 2].map(|k| a[k].to_radians().sin_cos());
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    } else {
+        // "{ quaternion = [w, x, y, z] }, scalar first ... divided by its norm".
+        let q = numbers(attitude.get("quaternion").expect("an attitude table holds rpy_deg or quaternion"));
+        let norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() <= 1e-3, "uav[{i}] quaternion of norm {norm} accepted");
+        let [w, x, y, z] = [0, 1, 2, 3].map(|k| q[k] / norm);
+        [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+        ]
+    };
+    for (row, values) in expected.iter().enumerate() {
+        for (col, v) in values.iter().enumerate() {
+            assert!(
+                (r[row][col] - v).abs() <= 1e-12,
+                "uav[{i}] attitude {r:?} is not the rotation {expected:?} written"
+            );
+        }
+    }
+}
+
 /// Every fixed-length array in an accepted file has exactly its length: a longer one would be
 /// a value the parser drops without a word (SPEC §5: an invalid value is refused, naming its key).
 fn fixed_lengths(table: &toml::Table) {
@@ -311,6 +354,18 @@ fn fixed_lengths(table: &toml::Table) {
             for (r, row) in rows.iter().enumerate() {
                 three(format!("uav[{i}].attitude[{r}]"), Some(row));
             }
+        }
+        let attitude = |k: &str| u.get("attitude").and_then(|a| a.get(k)).and_then(|v| v.as_array());
+        if let Some(angles) = attitude("rpy_deg") {
+            assert_eq!(
+                angles.len(),
+                3,
+                "`uav[{i}].attitude.rpy_deg` has {} elements, yet the file is accepted",
+                angles.len()
+            );
+        }
+        if let Some(q) = attitude("quaternion") {
+            assert_eq!(q.len(), 4, "`uav[{i}].attitude.quaternion` has {} elements, yet the file is accepted", q.len());
         }
     }
 }

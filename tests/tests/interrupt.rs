@@ -27,7 +27,14 @@ fn interrupt_mid_run(signal: i32) -> Result<()> {
     assert_eq!(s.status, Status::Aborted);
     assert!(s.reason.contains("interrupted"), "{}", s.reason);
     let rows = trajectory(&out)?;
-    assert_eq!(rows.len() as u64, s.ticks * s.uavs.len() as u64, "the trajectory is complete up to the abort");
+    assert_eq!(
+        rows.len() as u64,
+        (s.ticks + 1) * s.uavs.len() as u64,
+        "the trajectory is complete up to the abort, and ends with the state at the abort"
+    );
+    // (summary.json is read by serde_json, whose float parser may be an ulp off.)
+    let ends = rows.iter().rev().take(s.uavs.len()).all(|r| (r.t - s.sim_time_s).abs() < 1e-9);
+    assert!(ends, "the last rows are at sim_time_s = {}: {:?}", s.sim_time_s, rows.last());
     assert!(s.ticks > 0);
     assert!(processes_mentioning(&run_id).is_empty(), "a child outlived launch");
     Ok(())

@@ -38,12 +38,12 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
     assert_eq!(s.uavs.len(), 5);
     assert!(s.collisions.is_empty(), "{:?}", s.collisions);
     assert_eq!(s.late_commands, 0, "a missed lockstep deadline would make the run irreproducible");
-    assert!(s.min_separation_m.unwrap() > 2.0 * scen.vehicle.radius);
+    assert!(s.min_separation_m.unwrap() > 2.0 * scen.vehicle.collision_radius());
     assert!(s.tick_rtt_us.p50 > 0.0 && s.tick_rtt_us.p99 >= s.tick_rtt_us.p50);
     assert!((s.sim_time_s - s.ticks as f64 * scen.sim.tick_period()).abs() < 1e-9);
 
     let rows = trajectory(&a)?;
-    assert_eq!(rows.len() as u64, s.ticks * 5, "one row per UAV per tick");
+    assert_eq!(rows.len() as u64, (s.ticks + 1) * 5, "one row per UAV per tick, and one at the end");
     let room: Room = scen.room;
     for (u, setup) in s.uavs.iter().zip(&scen.uavs) {
         assert!(u.reached, "UAV {} did not arrive", u.id);
@@ -73,12 +73,20 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
                 "set-point {xd:?} is not a path cell centre"
             );
         }
-        // Rows hold the state at the start of each tick, so a cell entered at the very last
-        // tick shows in the path but in no row.
-        let entered_last = u.arrival_time_s == Some(s.sim_time_s);
-        let expected =
-            if entered_last && settled.len() + 1 == u.path.len() { &u.path[..settled.len()] } else { &u.path[..] };
-        assert_eq!(settled, expected, "UAV {}", u.id);
+        // Rows hold the state at the start of each tick and at the end, so even a cell entered
+        // at the very last tick shows in a row.
+        assert_eq!(settled, u.path, "UAV {}", u.id);
+        let last = mine.last().expect("rows");
+        // (summary.json is read by serde_json, whose float parser may be an ulp off.)
+        assert!(
+            (last.t - s.sim_time_s).abs() < 1e-9,
+            "UAV {}: the file ends at {}, the run at {}",
+            u.id,
+            last.t,
+            s.sim_time_s
+        );
+        let off = (nalgebra::Vector3::from(last.x) - room.centre(u.goal)).norm();
+        assert!(off < scen.sim.arrive_tol, "UAV {} ends {off} m from its goal", u.id);
     }
 
     let out = run_paper(&b, &run_b, &[])?;

@@ -1,6 +1,7 @@
 //! `<out>/run.mcap`, read back with an independent MCAP reader: the channels and their
 //! schemas, how many messages each holds, and that every pose, transform and metric is the
-//! run's own `trajectory.csv` at the tick's simulated time.
+//! run's own `trajectory.csv` at the tick's simulated time. The recording has one pose per
+//! integrated tick; `trajectory.csv` has those rows and one more per UAV, the state at the end.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -106,14 +107,17 @@ fn run_mcap_holds_the_scene_and_every_pose_of_the_trajectory() -> Result<()> {
     }
     assert_eq!(channels, expected);
 
-    // Message counts: one pose, one metrics message per UAV per trajectory row; one /tf per tick.
+    // Message counts: one pose, one metrics message per UAV per tick; one /tf per tick. The
+    // trajectory's final rows (the state at the end) have no message.
     let messages = read_messages(&bytes)?;
     let mut counts: BTreeMap<&str, u64> = BTreeMap::new();
     for m in &messages {
         *counts.entry(m.topic.as_str()).or_default() += 1;
     }
     let ticks = s.ticks;
-    assert_eq!(rows.len() as u64, ticks * n as u64);
+    assert_eq!(rows.len() as u64, (ticks + 1) * n as u64);
+    let at_the_end = rows[rows.len() - n..].iter().all(|r| (r.t - s.sim_time_s).abs() < 1e-9);
+    assert!(at_the_end, "the final rows are at sim_time_s (to serde_json's parsing)");
     assert_eq!(counts["/tf"], ticks);
     assert_eq!(counts["/room"], 1);
     for k in 0..n {
@@ -170,7 +174,7 @@ fn run_mcap_holds_the_scene_and_every_pose_of_the_trajectory() -> Result<()> {
             assert_eq!([get("thrust")?, get("m1")?, get("m2")?, get("m3")?], [row.f, row.m[0], row.m[1], row.m[2]]);
             let psi = get("attitude_error")?;
             assert!((-1e-12..=2.0).contains(&psi), "Ψ ∈ [0, 2] up to rounding: {v}");
-            if next_metrics[k] == by_uav[k].len() {
+            if next_metrics[k] == ticks as usize {
                 assert_eq!(v["waits"].as_u64(), Some(s.uavs[k].waits as u64), "the last metrics hold the final waits");
             }
         }

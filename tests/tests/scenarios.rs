@@ -4,6 +4,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::Result;
+use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Status, Summary};
 use swarm_tests::{launch, scenario, summary, trajectory};
 
@@ -23,6 +24,7 @@ fn the_paper_stalemate_is_resolved_by_the_temporary_goal() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let s = run("goal_swap.toml", dir.path())?;
     assert!(s.uavs.iter().all(|u| u.reached));
+    ends_where_the_summary_says("goal_swap.toml", &s, &trajectory(dir.path())?)?;
     assert!(s.uavs.iter().any(|u| u.temporary_goals >= 1), "{:?}", s.uavs);
     assert!(s.uavs.iter().any(|u| u.waits > 2), "someone waited more than max_wait turns");
     Ok(())
@@ -39,7 +41,28 @@ fn crossing_paths_and_a_narrow_gap_are_flown_without_a_conflict() -> Result<()> 
         // Cells are 1 m: two UAVs in neighbouring cells are at least ~1 m apart.
         let rows = trajectory(&out)?;
         assert!(s.min_separation_m.unwrap() > 0.9, "{name}: {:?}", s.min_separation_m);
-        assert_eq!(rows.len() as u64, s.ticks * s.uavs.len() as u64);
+        assert_eq!(rows.len() as u64, (s.ticks + 1) * s.uavs.len() as u64, "a row per tick and one at the end");
+        ends_where_the_summary_says(name, &s, &rows)?;
+    }
+    Ok(())
+}
+
+/// The last row of each UAV is at `sim_time_s`, within the arrival tolerance of its goal.
+fn ends_where_the_summary_says(name: &str, s: &Summary, rows: &[swarm_tests::Row]) -> Result<()> {
+    let scen = Scenario::load(&scenario(name))?;
+    for u in &s.uavs {
+        let last = rows.iter().rfind(|r| r.id == u.id).expect("rows of every UAV");
+        let off = (nalgebra::Vector3::from(last.x) - scen.room.centre(u.goal)).norm();
+        eprintln!("{name}: UAV {} last row at {} s, {off:.4} m from its goal", u.id, last.t);
+        // (summary.json is read by serde_json, whose float parser may be an ulp off.)
+        assert!(
+            (last.t - s.sim_time_s).abs() < 1e-9,
+            "{name}: UAV {} ends at {}, the run at {}",
+            u.id,
+            last.t,
+            s.sim_time_s
+        );
+        assert!(off < scen.sim.arrive_tol, "{name}: UAV {} ends {off} m from its goal", u.id);
     }
     Ok(())
 }
@@ -48,6 +71,8 @@ fn crossing_paths_and_a_narrow_gap_are_flown_without_a_conflict() -> Result<()> 
 fn lee_2010_recovery_from_upside_down_from_a_scenario_file() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let s = run("lee_recovery.toml", dir.path())?;
+    assert!(s.uavs[0].reversed_ticks > 0, "upside down, the rotors push backwards");
+    assert_eq!(s.uavs[0].saturated_ticks, 0, "reversible rotors without a limit never saturate");
     let rows = trajectory(dir.path())?;
     let first = rows.first().unwrap();
     assert!(first.r[8] < -0.99, "starts upside down: r33 = {}", first.r[8]);
@@ -56,9 +81,11 @@ fn lee_2010_recovery_from_upside_down_from_a_scenario_file() -> Result<()> {
     let recovered = rows.iter().find(|r| psi(&r.r) < 0.01).expect("the attitude recovers");
     assert!(recovered.t < 5.0, "Ψ < 0.01 after {} s", recovered.t);
     assert!(s.uavs[0].arrival_time_s.unwrap() < 10.0, "back at x_d within 10 s");
+    ends_where_the_summary_says("lee_recovery.toml", &s, &rows)?;
     eprintln!(
-        "Lee (ii) over the bus: Ψ < 0.01 at {:.2} s, arrived (hover within 5 cm) at {:.2} s",
-        recovered.t, s.sim_time_s
+        "Lee (ii) over the bus: Ψ < 0.01 at {:.2} s, arrived (hover within 5 cm) at {:.2} s, {} ticks with a \
+         reversed rotor",
+        recovered.t, s.sim_time_s, s.uavs[0].reversed_ticks
     );
     Ok(())
 }

@@ -105,7 +105,7 @@ fn sensing(c: &mut Criterion) {
 
 fn collision(c: &mut Criterion) {
     let (occ, positions) = big_room(1000);
-    let radius = VehicleParams::default().radius;
+    let radius = VehicleParams::default().collision_radius();
     eprintln!("collision 1000 UAVs: {} contacts", detect(&positions, radius, &occ).len());
     c.bench_function("collision/detect_1000_uavs_100x100x20", |b| {
         b.iter(|| detect(black_box(&positions), radius, &occ))

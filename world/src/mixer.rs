@@ -1,6 +1,7 @@
 //! The rotors: the agent commands a collective thrust and a body moment (f, M); the plant is four
-//! rotors that each push along +b3 with a thrust in [0, f_max]. The mixer turns (f, M) into rotor
-//! thrusts, clamps them, and reports the wrench the clamped rotors really produce, so that
+//! rotors that each push along +b3 with a thrust in [0, f_max], or in [−f_max, f_max] when they
+//! are reversible (`[vehicle] reversible_rotors`; f_max may be `inf`). The mixer turns (f, M) into
+//! rotor thrusts, clamps them, and reports the wrench the clamped rotors really produce, so that
 //! saturation is part of the plant and is never hidden from the log (SPEC §2).
 //!
 //! # The allocation matrix
@@ -26,19 +27,22 @@ use swarm_common::state::Wrench;
 /// What the rotors do with one command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Actuation {
-    /// Rotor thrusts f₁..f₄ [N] after clamping to [0, f_max] (unclamped when f_max = `inf`).
+    /// Rotor thrusts f₁..f₄ [N] after clamping to [0, f_max] ([−f_max, f_max] when reversible).
     pub rotors: [f64; 4],
     /// The collective thrust [N] and body moment [N·m] the clamped rotors produce: what the
     /// rigid body receives and what the trajectory log records.
     pub applied: Wrench,
-    /// True when at least one rotor was clamped (at 0 or at f_max), i.e. `applied` differs from
-    /// the command.
+    /// True when at least one rotor was clamped (at 0, −f_max or f_max), i.e. `applied` differs
+    /// from the command.
     pub saturated: bool,
+    /// True when at least one rotor pushes backwards (negative thrust; reversible rotors only).
+    pub reversed: bool,
 }
 
 impl Actuation {
     /// Rotors stopped: no thrust, no moment. What an inactive (landed or faulted) UAV produces.
-    pub const IDLE: Actuation = Actuation { rotors: [0.0; 4], applied: Wrench::ZERO, saturated: false };
+    pub const IDLE: Actuation =
+        Actuation { rotors: [0.0; 4], applied: Wrench::ZERO, saturated: false, reversed: false };
 }
 
 /// The map between the four rotor thrusts and (f, M) for one vehicle, with its rotor limit.
@@ -50,6 +54,8 @@ pub struct Mixer {
     inverse: Matrix4<f64>,
     /// Per-rotor thrust limit f_max [N]; `inf` means no upper limit.
     limit: f64,
+    /// Lowest rotor thrust [N]: 0, or −f_max for reversible rotors.
+    floor: f64,
 }
 
 impl Mixer {
@@ -72,7 +78,9 @@ impl Mixer {
         }
         let inverse =
             allocation.try_inverse().expect("rotor allocation is invertible for arm > 0 and torque_coeff > 0");
-        Self { allocation, inverse, limit: vehicle.rotor_limit() }
+        let limit = vehicle.rotor_limit();
+        let floor = if vehicle.reversible_rotors { -limit } else { 0.0 };
+        Self { allocation, inverse, limit, floor }
     }
 
     /// Per-rotor thrust limit f_max [N] (`inf` when saturation is off).
@@ -93,22 +101,21 @@ impl Mixer {
         Wrench { thrust: u[0], moment: Vector3::new(u[1], u[2], u[3]) }
     }
 
-    /// Runs `command` through the rotors: each thrust is clamped to [0, f_max] and the wrench the
-    /// clamped rotors produce is returned with them. With f_max = `inf` saturation is off
-    /// altogether, as in Lee 2010's published runs: the rotors are then reversible and produce
-    /// the command exactly, negative thrusts included (an upside-down vehicle can only recover
-    /// that way; with thrust clamped at 0 it falls with no moment at all). A NaN in the command gives NaN rotors and a
+    /// Runs `command` through the rotors: each thrust is clamped to [0, f_max] ([−f_max, f_max]
+    /// for reversible rotors) and the wrench the clamped rotors produce is returned with them.
+    /// With f_max = `inf` there is no upper limit, but rotors that are not reversible still
+    /// clamp at 0: an upside-down vehicle then falls with no moment at all, since its controller
+    /// asks for negative thrust. Reversible rotors without a limit produce every command
+    /// exactly, as in Lee 2010's published runs. A NaN in the command gives NaN rotors and a
     /// NaN wrench rather than a plausible one, so the fault reaches the state where the caller
     /// sees it ([`Wrench::is_finite`], [`crate::fleet::Fleet::non_finite`]).
     pub fn apply(&self, command: &Wrench) -> Actuation {
         let wanted = self.rotor_thrusts(command);
-        if self.limit == f64::INFINITY {
-            return Actuation { rotors: wanted, applied: *command, saturated: false };
-        }
-        let rotors = wanted.map(|f| f.clamp(0.0, self.limit));
+        let rotors = wanted.map(|f| f.clamp(self.floor, self.limit));
         let saturated = rotors.iter().zip(&wanted).any(|(got, want)| got != want);
+        let reversed = rotors.iter().any(|&f| f < 0.0);
         let applied = if saturated { self.wrench(&rotors) } else { *command };
-        Actuation { rotors, applied, saturated }
+        Actuation { rotors, applied, saturated, reversed }
     }
 }
 
@@ -222,20 +229,67 @@ mod tests {
         assert!(act.applied.moment.x < command.moment.x);
     }
 
+    /// A roll moment so large for its thrust that rotor 4 must push backwards.
+    fn needs_a_reversed_rotor() -> Wrench {
+        Wrench { thrust: 10.0, moment: Vector3::new(20.0, 0.0, 0.0) }
+    }
+
     #[test]
-    fn without_a_limit_nothing_saturates_and_rotors_reverse() {
+    fn without_an_upper_limit_rotors_still_clamp_at_zero_unless_reversible() {
         let v = VehicleParams { max_rotor_thrust: Some(f64::INFINITY), ..vehicle() };
         let mixer = Mixer::new(&v);
         let big = Wrench { thrust: 1e4, moment: Vector3::new(1.0, 2.0, 0.5) };
         let act = mixer.apply(&big);
-        assert!(!act.saturated);
+        assert!(!act.saturated && !act.reversed);
         assert_eq!(act.applied, big);
+
+        let command = needs_a_reversed_rotor();
+        let wanted = mixer.rotor_thrusts(&command);
+        assert!(wanted[3] < 0.0 && wanted[..3].iter().all(|&f| f >= 0.0), "{wanted:?}");
+        let act = mixer.apply(&command);
+        assert!(act.saturated, "a negative thrust asked for is a saturation");
+        assert!(!act.reversed);
+        assert_eq!(act.rotors, [wanted[0], wanted[1], wanted[2], 0.0]);
+        assert!(close(&act.applied, &wrench_from_forces(&v, &Matrix3::identity(), &act.rotors), 1e-12));
+        assert!(act.applied.moment.x < command.moment.x);
+
+        let upside_down = Wrench { thrust: -v.mass * swarm_common::GRAVITY, moment: Vector3::new(0.1, 0.0, 0.0) };
+        let act = mixer.apply(&upside_down);
+        assert!(act.saturated && !act.reversed);
+        assert_eq!(act.rotors, [0.0; 4]);
+        assert_eq!(act.applied, Wrench::ZERO, "all four clamp to zero: no thrust and no moment");
+    }
+
+    #[test]
+    fn reversible_rotors_without_a_limit_produce_negative_thrust_exactly() {
+        let v = VehicleParams { max_rotor_thrust: Some(f64::INFINITY), reversible_rotors: true, ..vehicle() };
+        let mixer = Mixer::new(&v);
+        let command = needs_a_reversed_rotor();
+        let act = mixer.apply(&command);
+        assert!(!act.saturated && act.reversed);
+        assert_eq!(act.applied, command);
+        assert!(act.rotors[3] < 0.0, "{:?}", act.rotors);
         let pushing_down = Wrench { thrust: -1.0, moment: Vector3::new(0.1, 0.0, 0.0) };
         let act = mixer.apply(&pushing_down);
-        assert!(!act.saturated);
+        assert!(!act.saturated && act.reversed);
         assert_eq!(act.applied, pushing_down);
-        assert!(act.rotors.iter().all(|f| *f < 0.0 || f.abs() < 1.0), "reversed rotors: {:?}", act.rotors);
         assert!(close(&mixer.wrench(&act.rotors), &pushing_down, 1e-12));
+        let hover = Wrench { thrust: v.mass * swarm_common::GRAVITY, moment: Vector3::zeros() };
+        assert!(!mixer.apply(&hover).reversed, "nothing reverses when nothing needs to");
+    }
+
+    #[test]
+    fn reversible_rotors_with_a_limit_clamp_at_minus_the_limit() {
+        let v = VehicleParams { reversible_rotors: true, ..vehicle() };
+        let mixer = Mixer::new(&v);
+        let limit = mixer.rotor_limit();
+        let command = Wrench { thrust: 0.0, moment: Vector3::new(40.0, 0.0, 0.0) };
+        let wanted = mixer.rotor_thrusts(&command);
+        assert!(wanted[3] < -limit && wanted[1] > limit, "{wanted:?}");
+        let act = mixer.apply(&command);
+        assert!(act.saturated && act.reversed);
+        assert_eq!(act.rotors, [wanted[0], limit, wanted[2], -limit]);
+        assert!(close(&act.applied, &wrench_from_forces(&v, &Matrix3::identity(), &act.rotors), 1e-12));
     }
 
     #[test]

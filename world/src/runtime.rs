@@ -118,6 +118,7 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
 
     let ending = sim.ending().cloned().expect("the loop ends with an ending");
     bus.tell_run_ended(&sim, ending.status, &clock).await;
+    files.trajectory.write(&sim.final_rows())?;
     files.trajectory.finish()?;
     files.recorder.finish().await?;
     output::write_events(&opts.out, sim.events())?;

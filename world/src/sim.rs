@@ -27,7 +27,8 @@ const ARRIVAL_MIN_UPRIGHT: f64 = 0.985;
 const ARRIVAL_MAX_RATE: f64 = 0.1;
 
 /// One row of `trajectory.csv`: a UAV's state at a tick, what its rotors produced over the
-/// following interval, and its set-point.
+/// following interval, and its set-point. The last row of each UAV ([`WorldSim::final_rows`])
+/// is its state when the run ended, with the wrench and set-point of the interval before, as held.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrajectoryRow {
     pub time: f64,
@@ -102,6 +103,9 @@ struct UavBook {
     intent: Option<(Intent, u64)>,
     stuck: Option<String>,
     saturated_ticks: u64,
+    reversed_ticks: u64,
+    /// What the rotors produced over the last integrated tick (zero before the first).
+    applied: Wrench,
     /// Sim time of the tick the last accepted command answered.
     last_command_time: f64,
     failsafe: Option<Failsafe>,
@@ -126,6 +130,8 @@ pub struct WorldSim {
     sensing: Sensing,
     books: Vec<UavBook>,
     tick: u64,
+    /// The tick whose trajectory rows were handed out last.
+    rows_until: Option<u64>,
     collisions: Vec<CollisionRecord>,
     min_separation: Option<f64>,
     last_progress_time: f64,
@@ -155,6 +161,8 @@ impl WorldSim {
                 intent: None,
                 stuck: None,
                 saturated_ticks: 0,
+                reversed_ticks: 0,
+                applied: Wrench::ZERO,
                 last_command_time: 0.0,
                 failsafe: None,
                 rejoined: false,
@@ -168,12 +176,13 @@ impl WorldSim {
             obstacles: scenario.obstacles.clone(),
             obstacle_columns: ObstacleColumns::new(&scenario.obstacles),
             sim: scenario.sim.clone(),
-            radius: scenario.vehicle.radius,
+            radius: scenario.vehicle.collision_radius(),
             hover_thrust: scenario.vehicle.mass * swarm_common::GRAVITY,
             fleet: Fleet::new(states, &scenario.vehicle),
             sensing: Sensing::new(scenario.sensing.range),
             books,
             tick: 0,
+            rows_until: None,
             collisions: Vec::new(),
             min_separation: None,
             last_progress_time: 0.0,
@@ -319,16 +328,11 @@ impl WorldSim {
         self.engage_failsafe(id as usize, "agent lost (liveliness)".into());
     }
 
-    /// The agent flying `id` missed the lockstep deadline: the world stops waiting for it,
+    /// The agent flying `id` missed the tick deadline: the world stops waiting for it,
     /// holds its last command, and the failsafe takes over after `[failsafe] loss_timeout`.
     pub fn agent_silent(&mut self, id: UavId, deadline_s: f64) {
         let time = self.time();
-        self.events.push(event(
-            time,
-            id,
-            "silent",
-            format!("no command within the {deadline_s:.1} s lockstep deadline"),
-        ));
+        self.events.push(event(time, id, "silent", format!("no command within the {deadline_s:.1} s tick deadline")));
     }
 
     /// A new agent joined for `id` (after a loss); its first command takes over from the
@@ -426,21 +430,13 @@ impl WorldSim {
             self.check_faults(t, &start_states);
             self.check_collisions(t);
         }
-        let rows = start_states
-            .iter()
-            .enumerate()
-            .map(|(i, s)| {
-                let book = &mut self.books[i];
-                if actuations[i].saturated {
-                    book.saturated_ticks += 1;
-                }
-                let setpoint = match &book.failsafe {
-                    Some(fs) => self.room.centre(fs.cell),
-                    None => book.command.as_ref().map_or(self.room.centre(book.start), |c| Vector3::from(c.setpoint)),
-                };
-                TrajectoryRow { time, id: i as UavId, state: *s, applied: actuations[i].applied, setpoint }
-            })
-            .collect();
+        for (book, a) in self.books.iter_mut().zip(&actuations) {
+            book.saturated_ticks += a.saturated as u64;
+            book.reversed_ticks += a.reversed as u64;
+            book.applied = a.applied;
+        }
+        let rows = start_states.iter().enumerate().map(|(i, s)| self.row(time, i, *s)).collect();
+        self.rows_until = Some(self.tick);
         self.tick += 1;
         self.update_occupancy();
         // The failsafes' claims, fresh every tick, so the agents can commit around them.
@@ -451,6 +447,31 @@ impl WorldSim {
         }
         self.check_end();
         rows
+    }
+
+    /// The last trajectory rows, for the end of the run: every UAV's state at [`WorldSim::time`],
+    /// with the wrench and set-point of the last tick, as held. [`WorldSim::advance`] returns
+    /// the rows of a tick's start, so without these the file would stop one tick short of
+    /// `sim_time_s` (and of an arrival on the last tick). Empty when the rows of this time
+    /// were handed out already.
+    pub fn final_rows(&mut self) -> Vec<TrajectoryRow> {
+        if self.rows_until == Some(self.tick) {
+            return Vec::new();
+        }
+        self.rows_until = Some(self.tick);
+        let time = self.time();
+        self.fleet.states().iter().enumerate().map(|(i, s)| self.row(time, i, *s)).collect()
+    }
+
+    /// UAV `i`'s row at `time` in `state`: the wrench its rotors produced over the last
+    /// integrated tick and the set-point it flies to (the failsafe's cell while that flies it).
+    fn row(&self, time: f64, i: usize, state: RigidBodyState) -> TrajectoryRow {
+        let book = &self.books[i];
+        let setpoint = match &book.failsafe {
+            Some(fs) => self.room.centre(fs.cell),
+            None => book.command.as_ref().map_or(self.room.centre(book.start), |c| Vector3::from(c.setpoint)),
+        };
+        TrajectoryRow { time, id: i as UavId, state, applied: book.applied, setpoint }
     }
 
     /// The wrench each UAV's rotors are asked for this tick: the held command, the failsafe's,
@@ -719,6 +740,7 @@ impl WorldSim {
                 path: b.path.clone(),
                 stuck: b.stuck.clone(),
                 saturated_ticks: b.saturated_ticks,
+                reversed_ticks: b.reversed_ticks,
                 failsafe: b.failsafe.as_ref().map(|f| f.phase.name().to_owned()),
                 faulted: b.faulted.clone(),
             })
@@ -738,6 +760,7 @@ fn cell_text(c: Cell) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarm_common::controller::Setpoint;
     use swarm_common::intent::Mode;
 
     fn command(thrust: f64, setpoint: [f64; 3]) -> Command {
@@ -753,6 +776,77 @@ mod tests {
             goal: Cell::new(0, 0, 0),
             plan: Vec::new(),
         }
+    }
+
+    fn scenario(text: &str) -> Scenario {
+        Scenario::from_toml_str(text).expect("a valid scenario")
+    }
+
+    #[test]
+    fn the_final_rows_are_the_state_the_run_ended_in() {
+        let s = scenario("[room]\nsize = [3, 1, 1]\n[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 0, 0]\n");
+        let goal = s.room.centre(s.uavs[0].goal);
+        let controller = Controller::new(&s.vehicle, &s.controller);
+        let mut sim = WorldSim::new(&s);
+        let mut rows = Vec::new();
+        while sim.ending().is_none() {
+            assert!(sim.time() < 20.0, "a one-cell step takes about 5 s");
+            let out = controller.update(&sim.states()[0], &Setpoint::hold(goal, Vector3::x()));
+            let command = Command {
+                tick: sim.tick(),
+                moment: out.wrench.moment.into(),
+                goal: s.uavs[0].goal,
+                ..command(out.wrench.thrust, goal.into())
+            };
+            sim.set_command(command).unwrap();
+            rows.extend(sim.advance());
+        }
+        assert_eq!(sim.ending().unwrap().status, Status::Success, "{:?}", sim.ending());
+        let last_tick = *rows.last().unwrap();
+        let end = sim.final_rows();
+        assert_eq!(end.len(), 1);
+        let end = end[0];
+        assert_eq!(end.time, sim.time());
+        assert_eq!(sim.uav_summaries()[0].arrival_time_s, Some(end.time), "the run ends on the arrival");
+        assert_eq!(end.state, sim.states()[0]);
+        let off = (end.state.x - goal).norm();
+        eprintln!("last tick row {:.3e} m from the goal, final row {off:.3e} m", (last_tick.state.x - goal).norm());
+        assert!(off < s.sim.arrive_tol);
+        assert!((end.time - last_tick.time - s.sim.tick_period()).abs() < 1e-12);
+        assert_eq!((end.applied, end.setpoint), (last_tick.applied, last_tick.setpoint), "held from the last tick");
+        assert!(sim.final_rows().is_empty(), "one final row per UAV, not two");
+    }
+
+    #[test]
+    fn a_run_ended_before_its_first_tick_has_final_rows_at_time_zero() {
+        let s =
+            scenario("[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 0, 0]\n[[uav]]\nstart = [5, 5, 5]\ngoal = [6, 5, 5]\n");
+        let mut sim = WorldSim::new(&s);
+        sim.abort("interrupted".into());
+        let end = sim.final_rows();
+        assert_eq!(end.iter().map(|r| (r.id, r.time)).collect::<Vec<_>>(), vec![(0, 0.0), (1, 0.0)]);
+        assert_eq!(end[1].state, s.uavs[1].initial);
+        assert_eq!(end[1].applied, Wrench::ZERO, "nothing was applied yet");
+        assert_eq!(end[1].setpoint, s.room.centre(s.uavs[1].start));
+    }
+
+    /// Reversed and saturated ticks of one UAV of `vehicle` asked for a negative thrust for 3 ticks.
+    fn ticks_pushing_down(vehicle: &str) -> (u64, u64) {
+        let s = scenario(&format!("[vehicle]\n{vehicle}\n[[uav]]\nstart = [5, 5, 5]\ngoal = [6, 5, 5]\n"));
+        let mut sim = WorldSim::new(&s);
+        for _ in 0..3 {
+            sim.set_command(Command { tick: sim.tick(), ..command(-10.0, [5.5; 3]) }).unwrap();
+            sim.advance();
+        }
+        let u = &sim.uav_summaries()[0];
+        (u.reversed_ticks, u.saturated_ticks)
+    }
+
+    #[test]
+    fn ticks_with_a_reversed_rotor_are_counted_apart_from_saturation() {
+        assert_eq!(ticks_pushing_down("max_rotor_thrust = inf\nreversible_rotors = true"), (3, 0));
+        assert_eq!(ticks_pushing_down("max_rotor_thrust = inf"), (0, 3), "clamped at 0: saturated, not reversed");
+        assert_eq!(ticks_pushing_down("reversible_rotors = true"), (3, 0));
     }
 
     #[test]

@@ -80,11 +80,11 @@ mod tests {
         let bytes = encode(&Hello { protocol: 1, requested: Some(3) });
         assert_eq!(
             hex(&bytes),
-            "0201" /* envelope v2, protocol 1 */
+            "0301" /* envelope v3, protocol 1 */
                 .to_owned()
                 + "0103"
         );
-        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "020100");
+        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "030100");
     }
 
     #[test]
@@ -108,7 +108,7 @@ mod tests {
         assert_eq!(
             hex(&bytes),
             concat!(
-                "02", // envelope version
+                "03", // envelope version
                 "00", // Welcome
                 "02",
                 "02",               // id, rank
@@ -122,8 +122,10 @@ mod tests {
                 "aa60545227a0c13f", // inertia
                 "295c8fc2f528d43f", // arm 0.315
                 "c39a6fe93d3a4a3f", // torque_coeff 8.004e-4
-                "333333333333d33f", // radius 0.3
+                "9a9999999999b93f", // rotor_radius 0.1
+                "00",               // radius None: arm + rotor_radius
                 "00",               // max_rotor_thrust None
+                "00",               // reversible_rotors false
                 "0000000000003940",
                 "0000000000004440",
                 "0000000000004940",
@@ -140,6 +142,6 @@ mod tests {
             )
         );
         let refused = JoinReply::Refused { reason: "no".into() };
-        assert_eq!(hex(&encode(&refused)), "0201026e6f");
+        assert_eq!(hex(&encode(&refused)), "0301026e6f");
     }
 }

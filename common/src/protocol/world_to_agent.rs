@@ -130,7 +130,7 @@ mod tests {
         let one = "000000000000f03f";
         let zero = "0000000000000000";
         let expected = [
-            "02",               // envelope version
+            "03",               // envelope version
             "00",               // Observation
             "01",               // id
             "ac02",             // tick 300
@@ -179,7 +179,7 @@ mod tests {
         let end = WorldToAgent::End(RunEnd { tick: 5, status: "success".into() });
         assert_eq!(
             hex(&encode(&end)),
-            "02010507" /* End, tick 5, 7 bytes */
+            "03010507" /* End, tick 5, 7 bytes */
                 .to_owned()
                 + "73756363657373"
         );

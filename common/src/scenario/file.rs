@@ -4,6 +4,10 @@
 //! [`super::validate`] and [`super::uavs`] for the checks that turn this into a
 //! [`super::Scenario`].
 
+use std::fmt;
+
+use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
+use serde::de::{Deserializer, Error, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 
 use super::ObstacleBox;
@@ -81,9 +85,9 @@ pub(super) struct UavFile {
     /// Initial velocity (m/s).
     #[serde(default, deserialize_with = "crate::exact::option_array")]
     pub velocity: Option<[f64; 3]>,
-    /// Initial attitude R as its three rows.
-    #[serde(default, deserialize_with = "crate::exact::option_matrix3")]
-    pub attitude: Option<[[f64; 3]; 3]>,
+    /// Initial attitude R.
+    #[serde(default)]
+    pub attitude: Option<AttitudeFile>,
     /// Initial body angular velocity Ω (rad/s).
     #[serde(default, deserialize_with = "crate::exact::option_array")]
     pub angular_velocity: Option<[f64; 3]>,
@@ -94,4 +98,62 @@ pub(super) struct UavFile {
 #[serde(deny_unknown_fields)]
 pub(super) struct RandomFile {
     pub uavs: u32,
+}
+
+/// `attitude` as written, in one of three forms. What each must satisfy is checked in
+/// [`super::uavs`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum AttitudeFile {
+    /// `[[r11, r12, r13], [r21, r22, r23], [r31, r32, r33]]`: the rotation matrix by rows.
+    Rows([[f64; 3]; 3]),
+    /// `{ rpy_deg = [roll, pitch, yaw] }` in degrees: R = Rz(yaw)·Ry(pitch)·Rx(roll).
+    RpyDeg([f64; 3]),
+    /// `{ quaternion = [w, x, y, z] }`: a unit quaternion, scalar first.
+    Quaternion([f64; 4]),
+}
+
+/// The two table forms of `attitude`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AttitudeTable {
+    #[serde(default, deserialize_with = "crate::exact::option_array")]
+    rpy_deg: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "crate::exact::option_array")]
+    quaternion: Option<[f64; 4]>,
+}
+
+/// An array is a matrix, a table one of the other two forms: the form is told by its shape
+/// rather than by trying each in turn (serde's untagged enums), so an error names what is wrong
+/// within the form written.
+impl<'de> Deserialize<'de> for AttitudeFile {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Forms;
+        impl<'de> Visitor<'de> for Forms {
+            type Value = AttitudeFile;
+
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str(
+                    "a rotation matrix as three rows of three numbers, { rpy_deg = [roll, pitch, yaw] } (degrees) \
+                     or { quaternion = [w, x, y, z] }",
+                )
+            }
+
+            fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<AttitudeFile, A::Error> {
+                crate::exact::matrix3(SeqAccessDeserializer::new(seq)).map(AttitudeFile::Rows)
+            }
+
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<AttitudeFile, A::Error> {
+                let table = AttitudeTable::deserialize(MapAccessDeserializer::new(map))?;
+                match (table.rpy_deg, table.quaternion) {
+                    (Some(angles), None) => Ok(AttitudeFile::RpyDeg(angles)),
+                    (None, Some(q)) => Ok(AttitudeFile::Quaternion(q)),
+                    (Some(_), Some(_)) => Err(A::Error::custom("give either rpy_deg or quaternion, not both")),
+                    (None, None) => Err(A::Error::custom(
+                        "an attitude table needs rpy_deg = [roll, pitch, yaw] (degrees) or quaternion = [w, x, y, z]",
+                    )),
+                }
+            }
+        }
+        d.deserialize_any(Forms)
+    }
 }

@@ -4,7 +4,9 @@
 //! [`Scenario::from_toml_str`] parses the file with serde (unknown keys are errors naming the
 //! key and line), then validates it; a [`Scenario`] that exists is one the world and the agents
 //! can run without further checks. Every rejection is a [`ScenarioError::Invalid`] naming the
-//! key by its TOML path (`uav[2].goal`, `sim.control_hz`, ...) and saying what is wrong.
+//! key by its TOML path (`uav[2].goal`, `sim.control_hz`, ...) and saying what is wrong. A value
+//! accepted but not used exactly as written (an attitude matrix written with a few digits,
+//! snapped onto SO(3)) leaves a [`Note`] in [`Scenario::notes`] for the caller to show.
 //!
 //! # Layout
 //! - `file`: the raw serde tables, exactly as written.
@@ -24,7 +26,19 @@
 //!   recovery case is such a UAV with an attitude override).
 //! - An initial `position` away from the start cell's centre, as long as it lies in the room
 //!   and not in an obstacle (a disturbed start; the UAV's cell of departure is still `start`).
-//! - `vehicle.max_rotor_thrust = inf`: rotors without an upper limit (Lee 2010's runs).
+//! - `vehicle.max_rotor_thrust = inf`: rotors without an upper limit, and
+//!   `vehicle.reversible_rotors = true`: rotors that push backwards too (Lee 2010's runs have
+//!   both).
+//!
+//! # Attitudes
+//! `uav[i].attitude` is written in one of three forms:
+//! - `[[r11, r12, r13], [r21, r22, r23], [r31, r32, r33]]`, the rotation matrix by rows (body
+//!   to world). One within 1e-3 of orthonormal (‖RᵀR − I‖, so four written digits do) is
+//!   replaced by the nearest rotation, with a note unless it was orthonormal to 1e-9.
+//! - `{ rpy_deg = [roll, pitch, yaw] }` in degrees: R = Rz(yaw)·Ry(pitch)·Rx(roll), i.e. roll
+//!   about the world's x axis first, then pitch about y, then yaw about z.
+//! - `{ quaternion = [w, x, y, z] }`, scalar first: its norm must be within 1e-3 of 1; it is
+//!   divided by its norm (with a note unless the norm was 1 to 1e-9).
 //!
 //! # The `[random]` draw
 //! Part of the file format: the same file gives the same UAVs on every machine.
@@ -82,6 +96,22 @@ pub struct Scenario {
     pub sensing: SensingParams,
     pub policy: PolicyParams,
     pub failsafe: FailsafeParams,
+    /// What the loader changed in what the file says, in file order; the world logs them.
+    pub notes: Vec<Note>,
+}
+
+/// A value the loader accepted but does not use exactly as written, and what it uses instead.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Note {
+    /// The TOML path of the value, like [`ScenarioError::Invalid`]'s.
+    pub key: String,
+    pub text: String,
+}
+
+impl std::fmt::Display for Note {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "`{}`: {}", self.key, self.text)
+    }
 }
 
 /// An `[[obstacle]]` table: the box of cells `min ≤ (i, j, k) < max` (min inclusive, max
@@ -122,8 +152,9 @@ pub struct UavSetup {
     pub start: Cell,
     pub goal: Cell,
     /// At rest at the start cell's centre with R = I unless the file overrides it. An
-    /// attitude from the file is the nearest rotation to the matrix written (it is within
-    /// 1e-6 of it), so the integrator starts exactly on SO(3).
+    /// attitude from the file is exactly on SO(3), so that the integrator starts there: the
+    /// nearest rotation to a matrix written (within 1e-3 of it), or the rotation of the
+    /// angles or the normalised quaternion written (module docs, "Attitudes").
     pub initial: RigidBodyState,
 }
 
@@ -171,7 +202,8 @@ impl Scenario {
         validate::sensing(&room, &file.sim, &file.sensing)?;
         validate::policy(&file.policy)?;
         validate::failsafe(&file.failsafe)?;
-        let uavs = uavs::setups(&file, &obstacles)?;
+        let mut notes = Vec::new();
+        let uavs = uavs::setups(&file, &obstacles, &mut notes)?;
         Ok(Scenario {
             name: file.name,
             seed: file.seed,
@@ -185,6 +217,7 @@ impl Scenario {
             sensing: file.sensing,
             policy: file.policy,
             failsafe: file.failsafe,
+            notes,
         })
     }
 

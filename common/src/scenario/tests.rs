@@ -266,7 +266,32 @@ fn vehicle_parameters_must_be_positive_and_finite() {
     assert_invalid(with_uav("[vehicle]\ninertia = [0.08, -0.01, 0.13]"), "vehicle.inertia", &["J22", "got -0.01"]);
     assert_invalid(with_uav("[vehicle]\ninertia = [0.08, 0.08, nan]"), "vehicle.inertia", &["J33", "got NaN"]);
     assert_invalid(with_uav("[vehicle]\nradius = 0.5"), "vehicle.radius", &["does not fit in a cell", "0.5 m"]);
+    for bad in ["-0.1", "nan", "inf"] {
+        assert_invalid(with_uav(&format!("[vehicle]\nrotor_radius = {bad}")), "vehicle.rotor_radius", &[">= 0"]);
+    }
+}
+
+#[test]
+fn the_collision_radius_defaults_to_arm_plus_rotor_radius_and_encloses_the_arm() {
+    let s = parse(ONE_UAV).unwrap();
+    assert_eq!(s.vehicle.radius, None);
+    assert!((s.vehicle.collision_radius() - 0.415).abs() < 1e-12);
+    let s = with_uav("[vehicle]\narm = 0.2\nrotor_radius = 0.05").unwrap();
+    assert!((s.vehicle.collision_radius() - 0.25).abs() < 1e-15, "the default follows the arm written");
+    let s = with_uav("[vehicle]\nradius = 0.32").unwrap();
+    assert_eq!((s.vehicle.radius, s.vehicle.collision_radius()), (Some(0.32), 0.32));
+    assert_invalid(
+        with_uav("[vehicle]\nradius = 0.3"),
+        "vehicle.radius",
+        &["0.3 m is smaller than vehicle.arm = 0.315 m", "rotors would lie outside", "leave radius out", "0.415 m"],
+    );
+    assert_invalid(
+        with_uav("[room]\ncell = 0.8"),
+        "vehicle.radius",
+        &["the default arm + rotor_radius = 0.315 + 0.1 = 0.415 m does not fit in a cell of 0.8 m", "(0.4 m)"],
+    );
     assert_invalid(with_uav("[room]\ncell = 0.5"), "vehicle.radius", &["below half a cell (0.25 m)"]);
+    assert!(with_uav("[room]\ncell = 0.8\n[vehicle]\nrotor_radius = 0.08").is_ok());
 }
 
 #[test]
@@ -274,7 +299,11 @@ fn rotor_thrust_must_be_positive_and_able_to_hover() {
     for bad in ["0.0", "-3.0", "nan", "-inf"] {
         assert_invalid(with_uav(&format!("[vehicle]\nmax_rotor_thrust = {bad}")), "vehicle.max_rotor_thrust", &["> 0"]);
     }
-    assert!(with_uav("[vehicle]\nmax_rotor_thrust = inf").is_ok());
+    let unlimited = with_uav("[vehicle]\nmax_rotor_thrust = inf").unwrap();
+    assert!(!unlimited.vehicle.reversible_rotors, "no upper limit does not make the rotors reversible");
+    let reversible = with_uav("[vehicle]\nmax_rotor_thrust = inf\nreversible_rotors = true").unwrap();
+    assert!(reversible.vehicle.reversible_rotors);
+    assert_parse_error(with_uav("[vehicle]\nreversible_rotors = 1"), &["reversible_rotors", "bool"]);
     // m·g = 4.34 · 9.81 = 42.5754 N: four rotors of 10 N cannot lift it, of 10.65 N can.
     assert_invalid(
         with_uav("[vehicle]\nmax_rotor_thrust = 10.0"),
@@ -361,12 +390,31 @@ fn initial_states_must_be_finite_and_in_free_space() {
     assert_invalid(one_uav_with("attitude = [[1, 0, 0], [0, 1, 0], [0, 0, nan]]"), "uav[0].attitude", &["finite"]);
 }
 
+/// The attitude of `uav[0]` written as `attitude`, and the notes the loader left.
+fn attitude(attitude: &str) -> (Matrix3<f64>, Vec<Note>) {
+    let s = one_uav_with(&format!("attitude = {attitude}")).unwrap();
+    let r = s.uavs[0].initial.r;
+    assert!(orthogonality_error(&r) < 1e-15 && (r.determinant() - 1.0).abs() < 1e-15, "{attitude}: {r}");
+    (r, s.notes)
+}
+
+/// R = Rz(yaw)·Ry(pitch)·Rx(roll) [degrees], from the exponential map.
+fn rz_ry_rx(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
+    let about = |axis: Vector3<f64>, deg: f64| so3_exp(&(axis * deg.to_radians()));
+    about(Vector3::z(), yaw) * about(Vector3::y(), pitch) * about(Vector3::x(), roll)
+}
+
 #[test]
-fn an_attitude_must_be_a_rotation_and_is_snapped_onto_so3() {
+fn an_attitude_matrix_must_be_a_rotation_and_is_snapped_onto_so3() {
     assert_invalid(
         one_uav_with("attitude = [[1, 0, 0], [0, 1, 0], [0, 0, 1.001]]"),
         "uav[0].attitude",
-        &["not a rotation", "‖RᵀR − I‖"],
+        &["not a rotation", "‖RᵀR − I‖ = 2.0e-3 exceeds 1e-3", "rpy_deg"],
+    );
+    assert_invalid(
+        one_uav_with("attitude = [[1, 0, 0], [0, -0.99, -0.03], [0, 0.03, -0.99]]"),
+        "uav[0].attitude",
+        &["[[1.0, 0.0, 0.0], [0.0, -0.99, -0.03], [0.0, 0.03, -0.99]] is not a rotation", "‖RᵀR − I‖ = 2.7e-2"],
     );
     assert_invalid(one_uav_with("attitude = [[1, 0, 0], [0, 1, 0], [0, 0, -1]]"), "uav[0].attitude", &["reflection"]);
     let exact = so3_exp(&Vector3::new(0.3, -1.1, 2.0));
@@ -374,12 +422,86 @@ fn an_attitude_must_be_a_rotation_and_is_snapped_onto_so3() {
     assert!(orthogonality_error(&rounded) < 1e-6 && orthogonality_error(&rounded) > 1e-9);
     let rows: Vec<String> =
         (0..3).map(|r| format!("[{}, {}, {}]", rounded[(r, 0)], rounded[(r, 1)], rounded[(r, 2)])).collect();
-    let s = one_uav_with(&format!("attitude = [{}]", rows.join(", "))).unwrap();
-    let r = s.uavs[0].initial.r;
+    let (r, notes) = attitude(&format!("[{}]", rows.join(", ")));
     eprintln!("written ‖RᵀR − I‖ = {:e}, stored {:e}", orthogonality_error(&rounded), orthogonality_error(&r));
-    assert!(orthogonality_error(&r) < 1e-15);
-    assert!((r.determinant() - 1.0).abs() < 1e-15);
     assert!((r - exact).norm() < 1e-7, "the snap moves the matrix by rounding size only");
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    let (identity, notes) = attitude("[[1, 0, 0], [0, 1, 0], [0, 0, 1]]");
+    assert_eq!((identity, notes), (Matrix3::identity(), vec![]), "a matrix written in full leaves no note");
+}
+
+#[test]
+fn lee_2010s_four_digit_matrix_is_the_rotation_about_e1_it_rounds() {
+    let (r, notes) = attitude("[[1, 0, 0], [0, -0.9995, -0.0314], [0, 0.0314, -0.9995]]");
+    let about_e1 = so3_exp(&(Vector3::x() * 0.0314f64.atan2(-0.9995)));
+    assert!((r - about_e1).norm() < 1e-15, "the nearest rotation to a scaled rotation is that rotation: {r}");
+    assert_eq!(notes.len(), 1);
+    let note = notes[0].to_string();
+    eprintln!("{note}");
+    assert_eq!(notes[0].key, "uav[0].attitude");
+    for fragment in ["`uav[0].attitude`: ", "is 2.0e-5 off orthonormal (‖RᵀR − I‖)", "nearest rotation", "6.9e-6"]
+    {
+        assert!(note.contains(fragment), "note lacks {fragment:?}: {note}");
+    }
+}
+
+#[test]
+fn an_attitude_in_roll_pitch_yaw_degrees_is_rz_ry_rx() {
+    let (upside_down, notes) = attitude("{ rpy_deg = [180, 0, 0] }");
+    assert!((upside_down - Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))).norm() < 1e-15);
+    assert!(notes.is_empty());
+    let (yawed, _) = attitude("{ rpy_deg = [0, 0, 90] }");
+    assert!((yawed * Vector3::x() - Vector3::y()).norm() < 1e-15, "yaw turns b1 towards e2");
+    // Roll first, then pitch, about the world's axes: Ry(90)·Rx(90) takes b2 to e1 and b3 to
+    // −e2 (the other order, Rx(90)·Ry(90), would take b2 to e3).
+    let (both, _) = attitude("{ rpy_deg = [90, 90, 0] }");
+    assert!((both * Vector3::y() - Vector3::x()).norm() < 1e-15, "{both}");
+    assert!((both * Vector3::z() + Vector3::y()).norm() < 1e-15, "{both}");
+    let (r, _) = attitude("{ rpy_deg = [30.5, -20, 110] }");
+    assert!((r - rz_ry_rx(30.5, -20.0, 110.0)).norm() < 1e-15);
+    assert!((r - rz_ry_rx(110.0, -20.0, 30.5)).norm() > 0.1, "the order matters");
+    assert_invalid(one_uav_with("attitude = { rpy_deg = [0, nan, 0] }"), "uav[0].attitude", &["rpy_deg", "finite"]);
+}
+
+#[test]
+fn an_attitude_quaternion_is_scalar_first_and_must_have_unit_norm() {
+    let (flip, notes) = attitude("{ quaternion = [0, 1, 0, 0] }");
+    assert!((flip - Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))).norm() < 1e-15);
+    assert!(notes.is_empty());
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let (yawed, _) = attitude(&format!("{{ quaternion = [{h}, 0, 0, {h}] }}"));
+    assert!((yawed - rz_ry_rx(0.0, 0.0, 90.0)).norm() < 1e-15);
+    let (identity, _) = attitude("{ quaternion = [1, 0, 0, 0] }");
+    assert_eq!(identity, Matrix3::identity());
+    let (nearly, notes) = attitude("{ quaternion = [0.7071, 0, 0, 0.7071] }");
+    assert!((nearly - yawed).norm() < 1e-15, "normalised");
+    assert_eq!(notes.len(), 1);
+    assert!(notes[0].to_string().contains("has norm 0.99999"), "{}", notes[0]);
+    assert_invalid(
+        one_uav_with("attitude = { quaternion = [0, 2, 0, 0] }"),
+        "uav[0].attitude",
+        &["[0.0, 2.0, 0.0, 0.0] has norm 2, not 1", "[w, x, y, z]", "within 1e-3"],
+    );
+    assert_invalid(one_uav_with("attitude = { quaternion = [0, 0, 0, 0] }"), "uav[0].attitude", &["norm 0"]);
+    assert_invalid(one_uav_with("attitude = { quaternion = [1, 0, 0, 0.05] }"), "uav[0].attitude", &["norm 1.00124"]);
+    assert_invalid(one_uav_with("attitude = { quaternion = [1, 0, inf, 0] }"), "uav[0].attitude", &["finite"]);
+}
+
+#[test]
+fn an_attitude_of_another_shape_is_a_parse_error_naming_the_forms() {
+    let forms = "a rotation matrix as three rows of three numbers, { rpy_deg = [roll, pitch, yaw] } (degrees) or { \
+                 quaternion = [w, x, y, z] }";
+    assert_parse_error(one_uav_with("attitude = 3"), &["attitude", "line 7", forms]);
+    assert_parse_error(one_uav_with("attitude = [[1, 0, 0], [0, 1, 0]]"), &["expected 3 rows of 3 numbers, found 2"]);
+    assert_parse_error(one_uav_with("attitude = [[1, 0, 0], [0, 1], [0, 0, 1]]"), &["expected a list of 3 numbers"]);
+    assert_parse_error(one_uav_with("attitude = { rpy_deg = [1, 2] }"), &["expected a list of 3 numbers, found 2"]);
+    assert_parse_error(one_uav_with("attitude = { quaternion = [1, 0, 0] }"), &["expected a list of 4 numbers"]);
+    assert_parse_error(one_uav_with("attitude = { rpy = [0, 0, 0] }"), &["unknown field `rpy`", "rpy_deg"]);
+    assert_parse_error(
+        one_uav_with("attitude = { rpy_deg = [0, 0, 0], quaternion = [1, 0, 0, 0] }"),
+        &["either rpy_deg or quaternion, not both"],
+    );
+    assert_parse_error(one_uav_with("attitude = {}"), &["needs rpy_deg = [roll, pitch, yaw] (degrees) or quaternion"]);
 }
 
 #[test]

@@ -3,20 +3,34 @@
 
 use std::collections::HashMap;
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
-use super::file::{ScenarioFile, UavFile};
+use super::file::{AttitudeFile, ScenarioFile, UavFile};
 use super::MAX_UAVS;
-use super::{random, ObstacleBox, ScenarioError, UavSetup};
+use super::{random, Note, ObstacleBox, ScenarioError, UavSetup};
 use crate::geometry::orthogonality_error;
 use crate::grid::{Cell, Occupancy, Room};
 use crate::state::RigidBodyState;
 
-/// Largest ‖RᵀR − I‖ accepted for an initial attitude: enough for a matrix written with
-/// about seven significant digits, far below any visible tilt.
-const ATTITUDE_TOLERANCE: f64 = 1e-6;
+/// Largest ‖RᵀR − I‖ accepted for an attitude matrix: a matrix written with four significant
+/// digits is about 2e-5 off, and the nearest rotation is then a fraction of a milliradian from
+/// it, far below any visible tilt.
+const ATTITUDE_TOLERANCE: f64 = 1e-3;
 
-pub(super) fn setups(file: &ScenarioFile, obstacles: &Occupancy) -> Result<Vec<UavSetup>, ScenarioError> {
+/// A unit quaternion's norm may be this far from 1.
+const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
+
+/// A matrix this close to orthonormal (‖RᵀR − I‖), or a quaternion whose norm is this close
+/// to 1, is one written in full: snapping it is rounding, and the loader says nothing.
+const WRITTEN_IN_FULL: f64 = 1e-9;
+
+/// The UAVs of `file`; what the loader changed in an initial state (an attitude it snapped onto
+/// SO(3)) goes to `notes`.
+pub(super) fn setups(
+    file: &ScenarioFile,
+    obstacles: &Occupancy,
+    notes: &mut Vec<Note>,
+) -> Result<Vec<UavSetup>, ScenarioError> {
     let room = obstacles.room();
     match (&file.uav, &file.random) {
         (Some(_), Some(_)) => Err(ScenarioError::invalid(
@@ -41,7 +55,7 @@ pub(super) fn setups(file: &ScenarioFile, obstacles: &Occupancy) -> Result<Vec<U
                     format!("{} UAVs cannot have distinct starts: the room has only {free} free cells", list.len()),
                 ));
             }
-            from_tables(list, &file.obstacle, obstacles)
+            from_tables(list, &file.obstacle, obstacles, notes)
         }
         (None, Some(r)) => {
             if r.uavs == 0 {
@@ -78,7 +92,12 @@ fn no_uavs() -> ScenarioError {
     ScenarioError::invalid("uav", "the scenario has no UAVs: add [[uav]] tables or a [random] table")
 }
 
-fn from_tables(list: &[UavFile], boxes: &[ObstacleBox], obstacles: &Occupancy) -> Result<Vec<UavSetup>, ScenarioError> {
+fn from_tables(
+    list: &[UavFile],
+    boxes: &[ObstacleBox],
+    obstacles: &Occupancy,
+    notes: &mut Vec<Note>,
+) -> Result<Vec<UavSetup>, ScenarioError> {
     let room = obstacles.room();
     let mut starts: HashMap<Cell, usize> = HashMap::new();
     let mut goals: HashMap<Cell, usize> = HashMap::new();
@@ -100,7 +119,7 @@ fn from_tables(list: &[UavFile], boxes: &[ObstacleBox], obstacles: &Occupancy) -
                 format!("{goal} is also the goal of uav[{other}]: two UAVs cannot both settle in one cell"),
             ));
         }
-        setups.push(UavSetup { id: i as u32, start, goal, initial: initial_state(i, u, room, boxes)? });
+        setups.push(UavSetup { id: i as u32, start, goal, initial: initial_state(i, u, room, boxes, notes)? });
     }
     Ok(setups)
 }
@@ -116,7 +135,13 @@ fn free_cell(key: &str, c: Cell, room: &Room, boxes: &[ObstacleBox]) -> Result<(
     }
 }
 
-fn initial_state(i: usize, u: &UavFile, room: &Room, boxes: &[ObstacleBox]) -> Result<RigidBodyState, ScenarioError> {
+fn initial_state(
+    i: usize,
+    u: &UavFile,
+    room: &Room,
+    boxes: &[ObstacleBox],
+    notes: &mut Vec<Note>,
+) -> Result<RigidBodyState, ScenarioError> {
     let finite = |name: &str, v: [f64; 3]| -> Result<Vector3<f64>, ScenarioError> {
         if v.iter().all(|c| c.is_finite()) {
             Ok(Vector3::from(v))
@@ -148,16 +173,31 @@ fn initial_state(i: usize, u: &UavFile, room: &Room, boxes: &[ObstacleBox]) -> R
     let v = u.velocity.map(|v| finite("velocity", v)).transpose()?.unwrap_or_else(Vector3::zeros);
     let omega = u.angular_velocity.map(|w| finite("angular_velocity", w)).transpose()?.unwrap_or_else(Vector3::zeros);
     let r = match u.attitude {
-        Some(rows) => rotation(&format!("uav[{i}].attitude"), rows)?,
+        Some(attitude) => {
+            let key = format!("uav[{i}].attitude");
+            let (r, note) = rotation(&key, attitude)?;
+            notes.extend(note.map(|text| Note { key, text }));
+            r
+        }
         None => Matrix3::identity(),
     };
     Ok(RigidBodyState { x, v, r, omega })
 }
 
-/// The attitude from its rows, checked to be a rotation within [`ATTITUDE_TOLERANCE`] and
-/// replaced by the nearest rotation (the orthogonal polar factor U Vᵀ of its SVD), so that a
-/// matrix written with a few digits still starts the integrator exactly on SO(3).
-fn rotation(key: &str, rows: [[f64; 3]; 3]) -> Result<Matrix3<f64>, ScenarioError> {
+/// The rotation an `attitude` stands for, exactly on SO(3) so that the integrator starts there,
+/// and a note when it is not exactly what was written.
+fn rotation(key: &str, attitude: AttitudeFile) -> Result<(Matrix3<f64>, Option<String>), ScenarioError> {
+    match attitude {
+        AttitudeFile::Rows(rows) => from_rows(key, rows),
+        AttitudeFile::RpyDeg(angles) => Ok((from_rpy_deg(key, angles)?, None)),
+        AttitudeFile::Quaternion(q) => from_quaternion(key, q),
+    }
+}
+
+/// A matrix within [`ATTITUDE_TOLERANCE`] of orthonormal, replaced by the nearest rotation (the
+/// orthogonal polar factor U Vᵀ of its SVD), so that a matrix written with a few digits still
+/// starts the integrator exactly on SO(3).
+fn from_rows(key: &str, rows: [[f64; 3]; 3]) -> Result<(Matrix3<f64>, Option<String>), ScenarioError> {
     if !rows.iter().flatten().all(|c| c.is_finite()) {
         return Err(ScenarioError::invalid(key, format!("must be finite, got {rows:?}")));
     }
@@ -167,8 +207,9 @@ fn rotation(key: &str, rows: [[f64; 3]; 3]) -> Result<Matrix3<f64>, ScenarioErro
         return Err(ScenarioError::invalid(
             key,
             format!(
-                "{rows:?} is not a rotation: ‖RᵀR − I‖ = {error:e} exceeds {ATTITUDE_TOLERANCE:e} (rows must be \
-                 orthonormal)"
+                "{rows:?} is not a rotation: ‖RᵀR − I‖ = {error:.1e} exceeds {ATTITUDE_TOLERANCE:e} (rows must be \
+                 orthonormal; {{ rpy_deg = [roll, pitch, yaw] }} or {{ quaternion = [w, x, y, z] }} are easier to \
+                 write)"
             ),
         ));
     }
@@ -179,5 +220,49 @@ fn rotation(key: &str, rows: [[f64; 3]; 3]) -> Result<Matrix3<f64>, ScenarioErro
         ));
     }
     let svd = m.svd(true, true);
-    Ok(svd.u.expect("U was requested") * svd.v_t.expect("Vᵀ was requested"))
+    let r = svd.u.expect("U was requested") * svd.v_t.expect("Vᵀ was requested");
+    let note = (error > WRITTEN_IN_FULL).then(|| {
+        format!(
+            "{rows:?} is {error:.1e} off orthonormal (‖RᵀR − I‖); flying the nearest rotation, which differs from it \
+             by at most {:.1e} in any entry",
+            (r - m).abs().max()
+        )
+    });
+    Ok((r, note))
+}
+
+/// R = Rz(yaw)·Ry(pitch)·Rx(roll) of angles in degrees: roll about the world's x axis first,
+/// then pitch about y, then yaw about z.
+fn from_rpy_deg(key: &str, angles: [f64; 3]) -> Result<Matrix3<f64>, ScenarioError> {
+    if !angles.iter().all(|a| a.is_finite()) {
+        return Err(ScenarioError::invalid(key, format!("rpy_deg must be finite, got {angles:?}")));
+    }
+    let [roll, pitch, yaw] = angles.map(f64::to_radians);
+    let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), roll);
+    let ry = Rotation3::from_axis_angle(&Vector3::y_axis(), pitch);
+    let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+    Ok((rz * ry * rx).into_inner())
+}
+
+/// A quaternion [w, x, y, z] whose norm is within [`QUATERNION_NORM_TOLERANCE`] of 1,
+/// normalised.
+fn from_quaternion(key: &str, q: [f64; 4]) -> Result<(Matrix3<f64>, Option<String>), ScenarioError> {
+    if !q.iter().all(|c| c.is_finite()) {
+        return Err(ScenarioError::invalid(key, format!("quaternion must be finite, got {q:?}")));
+    }
+    let [w, x, y, z] = q;
+    let quaternion = Quaternion::new(w, x, y, z);
+    let norm = quaternion.norm();
+    if (norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
+        return Err(ScenarioError::invalid(
+            key,
+            format!(
+                "quaternion {q:?} has norm {norm}, not 1: a unit quaternion [w, x, y, z] (scalar first) is needed, \
+                 its norm within {QUATERNION_NORM_TOLERANCE:e} of 1"
+            ),
+        ));
+    }
+    let note = ((norm - 1.0).abs() > WRITTEN_IN_FULL)
+        .then(|| format!("quaternion {q:?} has norm {norm}; flying it divided by its norm"));
+    Ok((UnitQuaternion::from_quaternion(quaternion).to_rotation_matrix().into_inner(), note))
 }

@@ -120,13 +120,37 @@ pub(super) fn vehicle(room: &Room, v: &VehicleParams) -> Result<(), ScenarioErro
     }
     positive("vehicle.arm", v.arm)?;
     positive("vehicle.torque_coeff", v.torque_coeff)?;
-    positive("vehicle.radius", v.radius)?;
-    if v.radius >= room.cell / 2.0 {
+    if !(v.rotor_radius.is_finite() && v.rotor_radius >= 0.0) {
+        return Err(ScenarioError::invalid(
+            "vehicle.rotor_radius",
+            format!("must be a finite number >= 0, got {}", v.rotor_radius),
+        ));
+    }
+    if let Some(r) = v.radius {
+        positive("vehicle.radius", r)?;
+    }
+    let radius = v.collision_radius();
+    let source = match v.radius {
+        Some(r) => format!("{r} m"),
+        // Rounded to nanometres, so that 0.315 + 0.1 reads 0.415.
+        None => format!("the default arm + rotor_radius = {} + {} = {} m", v.arm, v.rotor_radius, nanometres(radius)),
+    };
+    if radius < v.arm {
         return Err(ScenarioError::invalid(
             "vehicle.radius",
             format!(
-                "{} m does not fit in a cell of {} m: the radius must be below half a cell ({} m)",
-                v.radius,
+                "{source} is smaller than vehicle.arm = {} m: the rotors would lie outside the collision sphere and \
+                 their contacts go uncounted; leave radius out for arm + rotor_radius = {} m",
+                v.arm,
+                nanometres(v.arm + v.rotor_radius)
+            ),
+        ));
+    }
+    if radius >= room.cell / 2.0 {
+        return Err(ScenarioError::invalid(
+            "vehicle.radius",
+            format!(
+                "{source} does not fit in a cell of {} m: the radius must be below half a cell ({} m)",
                 room.cell,
                 room.cell / 2.0
             ),
@@ -152,6 +176,11 @@ pub(super) fn vehicle(room: &Room, v: &VehicleParams) -> Result<(), ScenarioErro
         ));
     }
     Ok(())
+}
+
+/// `metres` rounded to whole nanometres, for messages.
+fn nanometres(metres: f64) -> f64 {
+    (metres * 1e9).round() / 1e9
 }
 
 pub(super) fn controller(c: &ControllerGains) -> Result<(), ScenarioError> {

@@ -207,7 +207,7 @@ impl Scene {
             room,
             obstacle_cells: room.cells().filter(|&c| scenario.obstacles.is_blocked(c)).collect(),
             sensing_range: scenario.sensing.range,
-            radius: scenario.vehicle.radius,
+            radius: scenario.vehicle.collision_radius(),
             arm: scenario.vehicle.arm,
             controller: Controller::new(&scenario.vehicle, &scenario.controller),
             heading: V3::from(scenario.controller.heading).normalize(),
