@@ -19,6 +19,8 @@
 #   SWARM_USER       uid:gid the processes run as, so the files are yours: "$(id -u):$(id -g)" [0:0]
 #   SWARM_RUN        run id that namespaces every zenoh key [compose]
 #   SWARM_IMAGE      image to run [uav-swarm:local]
+#   SWARM_LEASE      zenoh lease in seconds: a container cut off from the network (or paused)
+#                    is dropped after this long and the world's failsafe takes over its UAV [2]
 #   RUST_LOG         log filter [info, zenoh at warn]
 #
 # Zenoh: scouting is off and endpoints are explicit (multicast does not cross Docker networks):
@@ -49,6 +51,8 @@ services:
       - ${SWARM_RUN:-compose}
       - --endpoint
       - tcp/0.0.0.0:7447
+      - --lease
+      - ${SWARM_LEASE:-2}
     volumes:
       - type: bind
         source: ${SWARM_SCENARIO:-./scenarios/paper.toml}
@@ -66,6 +70,8 @@ services:
       - ${SWARM_RUN:-compose}
       - --endpoint
       - tcp/world:7447
+      - --lease
+      - ${SWARM_LEASE:-2}
 
 networks:
   # A bridge network of this project alone; nothing is published on the host. (Not

@@ -107,6 +107,9 @@ pub fn run(args: RunArgs) -> Result<i32> {
     let started = Instant::now();
     // Every invalid value is refused here, before any process starts.
     let scenario = Scenario::load(&args.scenario)?;
+    if !args.quiet && !args.json {
+        scenario.notes.iter().for_each(|note| eprintln!("note: {}: {note}", args.scenario.display()));
+    }
     let n = scenario.uav_count();
     swarm_world::output::prepare_dir(&args.out)?;
     let logs = args.out.join("logs");

@@ -82,6 +82,7 @@ pub async fn run(opts: WorldOptions) -> Result<Summary> {
 pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + Send + 'static) -> Result<Summary> {
     let process_start = unix_now();
     let scenario = Scenario::load(&opts.scenario)?;
+    scenario.notes.iter().for_each(|note| warn!("{}: {note}", opts.scenario.display()));
     // Credentials for another run are refused before anything is written.
     if let Some(bus::Secure::World(dir)) = &opts.bus.secure {
         swarm_common::secure::load_manifest(dir)?.check(dir, &opts.run_id, scenario.uav_count())?;
