@@ -50,31 +50,11 @@ fn docker_ok() -> Result<()> {
     Ok(())
 }
 
-/// Runs a command to completion within `timeout`, capturing its output (read while it runs,
-/// so a chatty command cannot fill a pipe and stall); kills it and fails after `timeout`.
+/// Runs a command to completion within `timeout`, capturing its output (written to files
+/// while it runs, so a chatty command cannot fill a pipe and stall); kills it and fails after
+/// `timeout`.
 fn run(cmd: &mut Command, timeout: Duration) -> Result<Output> {
-    use std::io::Read;
-    let name = format!("{cmd:?}");
-    let mut child = cmd
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .with_context(|| format!("starting {name}"))?;
-    let drain = |pipe: Option<Box<dyn Read + Send>>| {
-        std::thread::spawn(move || {
-            let mut bytes = Vec::new();
-            if let Some(mut p) = pipe {
-                let _ = p.read_to_end(&mut bytes);
-            }
-            bytes
-        })
-    };
-    let stdout = drain(child.stdout.take().map(|p| Box::new(p) as Box<dyn Read + Send>));
-    let stderr = drain(child.stderr.take().map(|p| Box::new(p) as Box<dyn Read + Send>));
-    let guard = Guard { child, name };
-    let status = guard.wait(timeout)?.status;
-    Ok(Output { status, stdout: stdout.join().unwrap_or_default(), stderr: stderr.join().unwrap_or_default() })
+    Guard::spawn(&format!("{cmd:?}"), cmd)?.wait(timeout)
 }
 
 /// `docker <args>`, which must succeed; its stdout.
@@ -228,9 +208,7 @@ impl Stack {
     fn up(&self, uavs: usize) -> Result<Guard> {
         let scale = format!("agent={uavs}");
         let mut cmd = self.command(&["up", "--no-color", "--exit-code-from", "world", "--scale", &scale, "world"]);
-        let log = std::fs::File::create(self.up_log())?;
-        let child = cmd.stdin(Stdio::null()).stdout(log.try_clone()?).stderr(log).spawn()?;
-        Ok(Guard { child, name: format!("compose up ({})", self.project) })
+        Guard::spawn_logged(&format!("compose up ({})", self.project), &mut cmd, &self.up_log())
     }
 
     fn up_log(&self) -> PathBuf {

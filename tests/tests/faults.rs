@@ -9,7 +9,7 @@ use anyhow::Result;
 use swarm_common::protocol::{self, AgentToWorld, Command, WorldToAgent};
 use swarm_common::summary::{Status, Summary};
 use swarm_tests::{
-    agent_process, free_endpoint, run_id, scenario, summary, trajectory, wait_for_clock, world_process, Guard,
+    agent_process, run_id, scenario, summary, trajectory, wait_for_clock, wait_for_ticks, world_process, Guard,
 };
 use zenoh::Wait;
 
@@ -25,11 +25,16 @@ fn fault_events<'a>(s: &'a Summary, uav: u32) -> Vec<&'a str> {
     s.faults.iter().filter(|e| e.uav == uav).map(|e| e.event.as_str()).collect()
 }
 
-/// The files a run leaves are complete and parseable: one trajectory row per UAV per tick,
-/// every number finite, and an events file with its header.
+/// The files a run leaves are complete and parseable: one trajectory row per UAV per tick and
+/// one more with the state at the end, every number finite, and an events file with its header.
 fn files_are_complete(out: &Path, s: &Summary) -> Result<()> {
     let rows = trajectory(out)?;
-    assert_eq!(rows.len() as u64, s.ticks * s.uavs.len() as u64, "one row per UAV per tick");
+    let uavs = s.uavs.len();
+    assert_eq!(rows.len() as u64, (s.ticks + 1) * uavs as u64, "one row per UAV per tick, and one at the end");
+    assert!(
+        rows[rows.len() - uavs..].iter().all(|r| (r.t - s.sim_time_s).abs() < 1e-9),
+        "the last rows are the state at the end"
+    );
     let finite = |r: &swarm_tests::Row| {
         [r.t, r.f]
             .iter()
@@ -62,11 +67,10 @@ fn others_arrived(s: &Summary, victim: u32) {
 #[test]
 fn a_killed_agent_is_taken_over_by_the_failsafe_and_the_others_fly_on() -> Result<()> {
     let dir = tempfile::tempdir()?;
-    let (run, endpoint) = (run_id("agent-killed"), free_endpoint());
-    let w = world_process(&run, &endpoint, &scenario("paper.toml"), dir.path(), &[])?;
+    let run = run_id("agent-killed");
+    let (w, endpoint) = world_process(&run, &scenario("paper.toml"), dir.path(), &[])?;
     let mut agents = agents(&run, &endpoint, 5)?;
-    wait_for_clock(dir.path(), Duration::from_secs(30));
-    std::thread::sleep(Duration::from_millis(300));
+    wait_for_ticks(dir.path(), 5, 30, Duration::from_secs(30))?;
     // UAV 1 is the last to arrive in the paper scenario (88.7 s of sim time).
     agents[1].child.kill()?;
     let out = w.wait(Duration::from_secs(90))?;
@@ -89,11 +93,10 @@ fn a_killed_agent_is_taken_over_by_the_failsafe_and_the_others_fly_on() -> Resul
 #[test]
 fn a_hung_agent_is_held_for_the_loss_timeout_then_the_failsafe_takes_over() -> Result<()> {
     let dir = tempfile::tempdir()?;
-    let (run, endpoint) = (run_id("agent-hung"), free_endpoint());
-    let w = world_process(&run, &endpoint, &scenario("paper.toml"), dir.path(), &["--tick-timeout", "0.5"])?;
+    let run = run_id("agent-hung");
+    let (w, endpoint) = world_process(&run, &scenario("paper.toml"), dir.path(), &["--tick-timeout", "0.5"])?;
     let agents = agents(&run, &endpoint, 5)?;
-    wait_for_clock(dir.path(), Duration::from_secs(30));
-    std::thread::sleep(Duration::from_millis(300));
+    wait_for_ticks(dir.path(), 5, 30, Duration::from_secs(30))?;
     // SAFETY: kill(2) on a process this test started (the guard kills it at the end).
     unsafe { libc::kill(agents[1].child.id() as libc::pid_t, libc::SIGSTOP) };
     let out = w.wait(Duration::from_secs(90))?;
@@ -115,11 +118,10 @@ fn a_hung_agent_is_held_for_the_loss_timeout_then_the_failsafe_takes_over() -> R
 #[test]
 fn a_restarted_agent_rejoins_takes_back_from_the_failsafe_and_reaches_its_goal() -> Result<()> {
     let dir = tempfile::tempdir()?;
-    let (run, endpoint) = (run_id("agent-restarted"), free_endpoint());
-    let w = world_process(&run, &endpoint, &scenario("paper.toml"), dir.path(), &[])?;
+    let run = run_id("agent-restarted");
+    let (w, endpoint) = world_process(&run, &scenario("paper.toml"), dir.path(), &[])?;
     let mut agents = agents(&run, &endpoint, 5)?;
-    wait_for_clock(dir.path(), Duration::from_secs(30));
-    std::thread::sleep(Duration::from_millis(300));
+    wait_for_ticks(dir.path(), 5, 30, Duration::from_secs(30))?;
     agents[1].child.kill()?;
     agents[1].child.wait()?;
     let _again = agent(&run, &endpoint, 1)?;
@@ -142,15 +144,15 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
     // The reference: the same scenario with nobody else on the bus.
     let clean = tempfile::tempdir()?;
     {
-        let (run, endpoint) = (run_id("garbage-clean"), free_endpoint());
-        let w = world_process(&run, &endpoint, &paper, clean.path(), &[])?;
+        let run = run_id("garbage-clean");
+        let (w, endpoint) = world_process(&run, &paper, clean.path(), &[])?;
         let _agents = agents(&run, &endpoint, 5)?;
         assert_eq!(w.wait(Duration::from_secs(60))?.status.code(), Some(0));
     }
 
     let dir = tempfile::tempdir()?;
-    let (run, endpoint) = (run_id("garbage"), free_endpoint());
-    let w = world_process(&run, &endpoint, &paper, dir.path(), &[])?;
+    let run = run_id("garbage");
+    let (w, endpoint) = world_process(&run, &paper, dir.path(), &[])?;
     let key = |id: u32, what: &str| format!("swarm/{run}/uav/{id}/{what}");
     let (cmd0, obs0) = (key(0, "cmd"), key(0, "obs"));
     let bus = swarm_common::bus::BusOptions { endpoint: Some(endpoint.clone()), ..Default::default() };
@@ -274,8 +276,8 @@ fn an_exploding_state_faults_that_uav_and_the_rest_of_the_run_goes_on() -> Resul
          [[uav]]\nstart = [9, 5, 1]\ngoal = [6, 5, 1]\n",
     )?;
     let out = dir.path().join("out");
-    let (run, endpoint) = (run_id("explode"), free_endpoint());
-    let w = world_process(&run, &endpoint, &file, &out, &["--tick-timeout", "0.5"])?;
+    let run = run_id("explode");
+    let (w, endpoint) = world_process(&run, &file, &out, &["--tick-timeout", "0.5"])?;
     let _agents = agents(&run, &endpoint, 2)?;
     let status = w.wait(Duration::from_secs(60))?.status;
     let s = summary(&out)?;

@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use anyhow::Result;
 use swarm_common::summary::Status;
-use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, wait_for_clock, Guard};
+use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, wait_for_ticks, Guard};
 
 fn interrupt_mid_run(signal: i32) -> Result<()> {
     let dir = tempfile::tempdir()?;
@@ -16,9 +16,8 @@ fn interrupt_mid_run(signal: i32) -> Result<()> {
         "launch run",
         &["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", &run_id, "--realtime", "--quiet"],
     )?;
-    // Wait until the clock runs, then interrupt launch alone.
-    wait_for_clock(&out, Duration::from_secs(30));
-    std::thread::sleep(Duration::from_millis(300));
+    // Wait until the swarm flies, then interrupt launch alone.
+    wait_for_ticks(&out, 5, 30, Duration::from_secs(30))?;
     // SAFETY: kill(2) on the pid of a child this test started.
     unsafe { libc::kill(run.child.id() as libc::pid_t, signal) };
     let output = run.wait(Duration::from_secs(20))?;

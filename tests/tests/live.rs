@@ -12,7 +12,7 @@ use foxglove::messages::{PoseInFrame, SceneUpdate};
 use foxglove::Decode;
 use serde_json::{json, Value};
 use swarm_common::summary::Status;
-use swarm_tests::{free_endpoint, processes_mentioning, run_id, scenario, summary, trajectory, Guard};
+use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, Guard};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::{Message, WebSocket};
 
@@ -76,7 +76,6 @@ fn the_live_view_advertises_the_channels_and_streams_the_trajectory() -> Result<
     let run_id = run_id("live");
     let port = free_port();
     let live = format!("127.0.0.1:{port}");
-    let endpoint = free_endpoint();
     let run = Guard::launch(
         "launch run --live",
         &[
@@ -86,8 +85,6 @@ fn the_live_view_advertises_the_channels_and_streams_the_trajectory() -> Result<
             out.to_str().unwrap(),
             "--run-id",
             &run_id,
-            "--endpoint",
-            &endpoint,
             "--realtime",
             "--live",
             &live,

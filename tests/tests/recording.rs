@@ -14,11 +14,10 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use swarm_common::grid::Cell;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Status, Summary};
-use swarm_tests::{free_endpoint, launch, scenario, summary, trajectory, Row};
+use swarm_tests::{launch, scenario, summary, trajectory, Row};
 
 fn run(file: &Path, out: &Path, extra: &[&str]) -> Result<Summary> {
-    let endpoint = free_endpoint();
-    let mut args = vec!["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--endpoint", &endpoint];
+    let mut args = vec!["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
     args.push("--quiet");
     let o = launch(&args, Duration::from_secs(120))?;

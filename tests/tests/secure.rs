@@ -16,7 +16,7 @@ use swarm_common::intent::{Intent, Mode, UavId};
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentToWorld, Command, Hello, JoinReply, PROTOCOL_VERSION};
 use swarm_common::summary::Status;
-use swarm_tests::{free_endpoint, launch, processes_mentioning, run_id, scenario, summary, Guard};
+use swarm_tests::{launch, processes_mentioning, run_id, scenario, summary, world_process, Guard};
 use zenoh::Wait;
 
 const TIMEOUT: Duration = Duration::from_secs(120);
@@ -37,20 +37,9 @@ fn credentials(scenario_file: &Path, run: &str, dir: &Path) -> Result<()> {
     Ok(())
 }
 
-fn secure_world(run: &str, endpoint: &str, scenario_file: &Path, out: &Path, creds: &Path) -> Result<Guard> {
-    let args = [
-        "world",
-        scenario_file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--run",
-        run,
-        "--endpoint",
-        endpoint,
-        "--secure",
-        creds.to_str().unwrap(),
-    ];
-    Guard::launch(&format!("secure world {run}"), &args)
+/// A secure world, once it listens, and the endpoint it listens on.
+fn secure_world(run: &str, scenario_file: &Path, out: &Path, creds: &Path) -> Result<(Guard, String)> {
+    world_process(run, scenario_file, out, &["--secure", creds.to_str().unwrap()])
 }
 
 fn secure_agents(run: &str, endpoint: &str, creds: &Path, n: usize) -> Result<Vec<Guard>> {
@@ -65,7 +54,7 @@ fn secure_agents(run: &str, endpoint: &str, creds: &Path, n: usize) -> Result<Ve
 }
 
 /// A zenoh client session logged in with agent `id`'s credentials, built as an agent builds
-/// its own; it retries until the world listens.
+/// its own.
 fn session_as(endpoint: &str, creds: &Path, id: UavId) -> Result<zenoh::Session> {
     let opts = BusOptions {
         endpoint: Some(endpoint.to_owned()),
@@ -179,11 +168,11 @@ fn a_rogue_with_agent_2s_credentials_can_neither_command_nor_watch_other_uavs_an
     let crossing = scenario("crossing.toml");
     let expected = reference(&crossing, &dir.path().join("reference"))?;
 
-    let (run, endpoint) = (run_id("rogue"), free_endpoint());
+    let run = run_id("rogue");
     let keys = RunId::new(&run).unwrap();
     let (creds, out) = (dir.path().join("creds"), dir.path().join("out"));
     credentials(&crossing, &run, &creds)?;
-    let world = secure_world(&run, &endpoint, &crossing, &out, &creds)?;
+    let (world, endpoint) = secure_world(&run, &crossing, &out, &creds)?;
 
     // The rogue is in place before any agent starts, so it is there for the whole run. It
     // listens on one session and forges on another (a session hears its own publications).
@@ -240,11 +229,11 @@ fn a_rogue_with_agent_2s_credentials_can_neither_command_nor_watch_other_uavs_an
 fn the_same_probes_get_through_where_the_credentials_allow_them() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let crossing = scenario("crossing.toml");
-    let (run, endpoint) = (run_id("allowed"), free_endpoint());
+    let run = run_id("allowed");
     let keys = RunId::new(&run).unwrap();
     let (creds, out) = (dir.path().join("creds"), dir.path().join("out"));
     credentials(&crossing, &run, &creds)?;
-    let world = secure_world(&run, &endpoint, &crossing, &out, &creds)?;
+    let (world, endpoint) = secure_world(&run, &crossing, &out, &creds)?;
 
     // Agent 1's own login may watch UAV 1's observations; agent 3's may publish on UAV 3's
     // command key (its forged commands and garbage reach the world, which counts them).
@@ -269,7 +258,7 @@ fn the_same_probes_get_through_where_the_credentials_allow_them() -> Result<()> 
 fn a_wrong_password_or_no_login_cannot_open_a_session_and_the_agent_names_its_credentials() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let goal_swap = scenario("goal_swap.toml");
-    let (run, endpoint) = (run_id("login"), free_endpoint());
+    let run = run_id("login");
     let (creds, out) = (dir.path().join("creds"), dir.path().join("out"));
     credentials(&goal_swap, &run, &creds)?;
 
@@ -277,7 +266,7 @@ fn a_wrong_password_or_no_login_cannot_open_a_session_and_the_agent_names_its_cr
     let o = launch(
         &["world", goal_swap.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run", "other-run"]
             .into_iter()
-            .chain(["--endpoint", &endpoint, "--secure", creds.to_str().unwrap()])
+            .chain(["--endpoint", "tcp/127.0.0.1:0", "--secure", creds.to_str().unwrap()])
             .collect::<Vec<_>>(),
         TIMEOUT,
     )?;
@@ -285,7 +274,7 @@ fn a_wrong_password_or_no_login_cannot_open_a_session_and_the_agent_names_its_cr
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains(&format!("made for run \"{run}\"")), "{err}");
 
-    let _world = secure_world(&run, &endpoint, &goal_swap, &out, &creds)?;
+    let (_world, endpoint) = secure_world(&run, &goal_swap, &out, &creds)?;
     // The world is up and takes a good login …
     let good = session_as(&endpoint, &creds, 0).context("agent 0's own login")?;
     drop(good);

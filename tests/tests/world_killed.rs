@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use swarm_common::summary::Status;
-use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, wait_for_clock, Guard};
+use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, wait_for_ticks, Guard};
 
 #[test]
 fn a_killed_world_stops_every_agent_and_launch_still_leaves_the_files() -> Result<()> {
@@ -17,8 +17,8 @@ fn a_killed_world_stops_every_agent_and_launch_still_leaves_the_files() -> Resul
         "launch run",
         &["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", &run, "--realtime", "--quiet"],
     )?;
-    wait_for_clock(&out, Duration::from_secs(30));
-    std::thread::sleep(Duration::from_millis(1500));
+    // 1.5 s into the flight (the run is in real time, at 100 ticks per second).
+    wait_for_ticks(&out, 5, 150, Duration::from_secs(30))?;
     let world_pid = processes_mentioning(&run)
         .into_iter()
         .find(|pid| {
