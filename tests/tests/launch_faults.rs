@@ -5,11 +5,11 @@
 use std::path::Path;
 use std::sync::mpsc;
 use std::sync::Mutex;
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, SystemTime};
 
 use anyhow::{Context, Result};
 use swarm_common::summary::{Status, Summary};
-use swarm_tests::{processes_mentioning, run_id, scenario, summary, wait_for_clock, Guard};
+use swarm_tests::{processes_mentioning, run_id, scenario, summary, wait_for_ticks, Guard};
 use zenoh::Wait;
 
 /// Starts `launch run <scenario> --out <out> --run-id <run> <extra>`.
@@ -18,22 +18,6 @@ fn launch_run(scenario: &Path, out: &Path, run: &str, extra: &[&str]) -> Result<
     let mut args = vec!["run", scenario, "--out", out, "--run-id", run];
     args.extend_from_slice(extra);
     Guard::launch(&format!("launch run {run}"), &args)
-}
-
-/// Waits until `out/trajectory.csv.partial` holds at least `ticks` complete ticks of `uavs`.
-fn wait_for_ticks(out: &Path, uavs: usize, ticks: usize, timeout: Duration) -> Result<()> {
-    wait_for_clock(out, timeout);
-    let deadline = Instant::now() + timeout;
-    loop {
-        let rows = std::fs::read_to_string(out.join("trajectory.csv.partial"))
-            .map(|t| t.lines().count().saturating_sub(1))
-            .unwrap_or(0);
-        if rows >= uavs * ticks {
-            return Ok(());
-        }
-        anyhow::ensure!(Instant::now() < deadline, "the run at {} did not reach tick {ticks}", out.display());
-        std::thread::sleep(Duration::from_millis(5));
-    }
 }
 
 /// The pid of the agent process flying UAV `id` of run `run` (launch starts agent i as `--id i`).
@@ -146,17 +130,10 @@ impl Drop for StuckSubscriber {
 }
 
 /// The endpoint `launch run` reports for its world on stderr.
-fn reported_endpoint(launch: &Guard, timeout: Duration) -> Result<String> {
-    let deadline = Instant::now() + timeout;
-    loop {
-        let text = launch.stderr_text();
-        if let Some(rest) = text.split("world listening on ").nth(1) {
-            let endpoint: String = rest.chars().take_while(|c| !c.is_whitespace() && *c != ';' && *c != ',').collect();
-            return Ok(endpoint);
-        }
-        anyhow::ensure!(Instant::now() < deadline, "launch did not report its world's endpoint: {text}");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+fn reported_endpoint(launch: &mut Guard, timeout: Duration) -> Result<String> {
+    let line = launch.wait_for_stderr_line(|l| l.contains("world listening on "), timeout)?;
+    let rest = line.split("world listening on ").nth(1).unwrap_or_default();
+    Ok(rest.chars().take_while(|c| !c.is_whitespace() && *c != ';' && *c != ',').collect())
 }
 
 fn clean_paper_trajectory(extra: &[&str]) -> Result<Vec<u8>> {
@@ -172,8 +149,8 @@ fn a_subscriber_that_never_returns_cannot_stall_a_default_mode_run() -> Result<(
     let clean = clean_paper_trajectory(&["--no-record"])?;
     let dir = tempfile::tempdir()?;
     let run = run_id("stuck");
-    let launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--no-record"])?;
-    let endpoint = reported_endpoint(&launch, Duration::from_secs(30))?;
+    let mut launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--no-record"])?;
+    let endpoint = reported_endpoint(&mut launch, Duration::from_secs(30))?;
     let stuck = StuckSubscriber::connect(&endpoint, &run)?;
     let out = launch.wait(Duration::from_secs(120))?;
     let s = summary(dir.path())?;
@@ -195,8 +172,8 @@ fn a_subscriber_without_credentials_cannot_reach_a_secure_run_which_stays_unchan
     let clean = clean_paper_trajectory(&["--no-record"])?;
     let dir = tempfile::tempdir()?;
     let run = run_id("stuck-secure");
-    let launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--no-record", "--secure"])?;
-    let endpoint = reported_endpoint(&launch, Duration::from_secs(30))?;
+    let mut launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--no-record", "--secure"])?;
+    let endpoint = reported_endpoint(&mut launch, Duration::from_secs(30))?;
     let refused = StuckSubscriber::connect(&endpoint, &run);
     assert!(refused.is_err(), "a client without a login opened a session on the secure world");
     let out = launch.wait(Duration::from_secs(120))?;

@@ -109,9 +109,16 @@ fn real_time_mode_completes_the_paper_scenario() -> Result<()> {
     assert!(out.status.success(), "{}: {}", s.status, s.reason);
     assert_eq!(s.clock, "realtime");
     assert_eq!(s.status, Status::Success);
+    // `--speed 4` is honoured: asked for, reported, and never exceeded (the clock only waits).
+    assert_eq!(s.requested_speed, Some(4.0));
+    assert!((s.achieved_speed - s.sim_time_s / s.wall_time_s).abs() < 1e-9);
+    assert!(s.achieved_speed > 0.5 && s.achieved_speed <= 4.0 * 1.05, "achieved {}×", s.achieved_speed);
     assert!(s.uavs.iter().all(|u| u.reached));
     assert!(s.collisions.is_empty());
     assert!(processes_mentioning(&run).is_empty());
-    eprintln!("real time ×4: {} ticks, {} late commands, wall {:.2} s", s.ticks, s.late_commands, s.wall_time_s);
+    eprintln!(
+        "real time ×4: {} ticks, {} late commands, wall {:.2} s, achieved {:.2}×, clock waited {:.2} s",
+        s.ticks, s.late_commands, s.wall_time_s, s.achieved_speed, s.clock_wait_s
+    );
     Ok(())
 }
