@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::sync::mpsc;
 use std::sync::Mutex;
-use std::time::{Duration, SystemTime};
+use std::time::{Duration, Instant, SystemTime};
 
 use anyhow::{Context, Result};
 use swarm_common::summary::{Status, Summary};
@@ -229,5 +229,45 @@ fn real_time_on_busy_cores_slows_down_instead_of_crashing() -> Result<()> {
     assert!(s.faults.is_empty(), "a slow host is not a fault: {:?}", s.faults);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("of 4× asked"), "the readable summary names the requested speed: {text}");
+    Ok(())
+}
+
+#[test]
+fn with_a_short_lease_a_stopped_agent_is_dropped_by_zenoh_and_counted_lost() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let run = run_id("launch-lease");
+    // A tick deadline far longer than the lease: the loss can only come from the lease.
+    let extra = ["--lease", "1", "--tick-timeout", "30"];
+    let launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &extra)?;
+    wait_for_ticks(dir.path(), 5, 150, Duration::from_secs(60))?;
+    let stopped = Instant::now();
+    // SAFETY: kill(2) on a process this test's launch started; launch kills it at the end.
+    assert_eq!(unsafe { libc::kill(agent_pid(&run, 1)?, libc::SIGSTOP) }, 0);
+    let out = launch.wait(Duration::from_secs(120))?;
+    let s = summary(dir.path())?;
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    others_arrived(&s, 1);
+    let events = fault_events(&s, 1);
+    assert_eq!(&events[..2], ["lost", "failsafe"], "the lease, not the deadline, noticed it: {:?}", s.faults);
+    assert!(s.late_commands == 0, "no tick waited out its deadline: {}", s.late_commands);
+    eprintln!("stopped agent dropped; run over {:.1} s after the stop", stopped.elapsed().as_secs_f64());
+    Ok(())
+}
+
+#[test]
+fn a_world_that_cannot_listen_stops_launch_run_before_any_agent_with_the_reason() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    // A port this test holds: the world cannot listen there.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0")?;
+    let endpoint = format!("tcp/127.0.0.1:{}", taken.local_addr()?.port());
+    let run = run_id("launch-no-listen");
+    let out = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--endpoint", &endpoint])?
+        .wait(Duration::from_secs(60))?;
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains("the world process failed to start"), "{err}");
+    assert!(err.contains(&endpoint[4..]) || err.to_lowercase().contains("address"), "names the endpoint: {err}");
+    assert!(!dir.path().join("logs/agent-0.log").exists(), "no agent was started");
+    assert!(processes_mentioning(&run).is_empty());
     Ok(())
 }
