@@ -343,3 +343,31 @@ pub fn agent_process(run: &str, endpoint: &str, extra: &[&str]) -> Result<Guard>
     args.extend_from_slice(extra);
     Guard::launch(&format!("agent {run} {}", extra.join(" ")), &args)
 }
+
+/// Each UAV's last row of `rows` is at `s.sim_time_s` and, for a UAV that reached its goal,
+/// within the arrival tolerance of it: the file shows what the summary claims.
+pub fn ends_where_the_summary_says(
+    s: &Summary,
+    scenario: &swarm_common::scenario::Scenario,
+    rows: &[Row],
+) -> Result<()> {
+    for u in &s.uavs {
+        let last = rows.iter().rfind(|r| r.id == u.id).context("rows of every UAV")?;
+        let off = (nalgebra::Vector3::from(last.x) - scenario.room.centre(u.goal)).norm();
+        anyhow::ensure!(
+            (last.t - s.sim_time_s).abs() < 1e-9,
+            "{}: UAV {} ends at {}, the run at {}",
+            s.scenario,
+            u.id,
+            last.t,
+            s.sim_time_s
+        );
+        anyhow::ensure!(
+            !u.reached || off < scenario.sim.arrive_tol,
+            "{}: UAV {} arrived but ends {off} m from its goal",
+            s.scenario,
+            u.id
+        );
+    }
+    Ok(())
+}

@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::sync::mpsc;
 use std::sync::Mutex;
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, SystemTime};
 
 use anyhow::{Context, Result};
 use swarm_common::summary::{Status, Summary};
@@ -37,56 +37,70 @@ fn others_arrived(s: &Summary, victim: u32) {
     }
 }
 
+/// What [`signal_agent_1_mid_run`] leaves: launch's output, the summary, when launch ended
+/// and the run folder.
+struct Faulted {
+    out: std::process::Output,
+    summary: Summary,
+    ended: SystemTime,
+    dir: tempfile::TempDir,
+}
+
+/// Runs `launch run <scenario> <extra>`, sends `signal` to UAV 1's agent once `ticks` ticks
+/// of `uavs` UAVs are written, and returns what it left, having checked
+/// what every such fault must give: exit code 1, the other UAVs arrived with no collision,
+/// and no process of the run left behind.
+fn signal_agent_1_mid_run(
+    name: &str,
+    scenario_file: &str,
+    extra: &[&str],
+    (uavs, ticks): (usize, usize),
+    signal: libc::c_int,
+) -> Result<Faulted> {
+    let dir = tempfile::tempdir()?;
+    let run = run_id(name);
+    let launch = launch_run(&scenario(scenario_file), dir.path(), &run, extra)?;
+    wait_for_ticks(dir.path(), uavs, ticks, Duration::from_secs(60))?;
+    // SAFETY: kill(2) on a process this test's launch started; launch reaps or kills it.
+    assert_eq!(unsafe { libc::kill(agent_pid(&run, 1)?, signal) }, 0);
+    let out = launch.wait(Duration::from_secs(120))?;
+    let s = summary(dir.path())?;
+    assert_eq!(out.status.code(), Some(1), "exit code follows the run's status: {}", stderr(&out));
+    others_arrived(&s, 1);
+    assert!(processes_mentioning(&run).is_empty(), "launch left processes of run {run} behind");
+    Ok(Faulted { out, summary: s, ended: SystemTime::now(), dir })
+}
+
 fn stderr(out: &std::process::Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 #[test]
 fn launch_run_survives_a_killed_agent_the_failsafe_lands_its_uav_and_the_others_arrive() -> Result<()> {
-    let dir = tempfile::tempdir()?;
-    let run = run_id("launch-kill");
-    let launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &[])?;
-    wait_for_ticks(dir.path(), 5, 150, Duration::from_secs(60))?;
     // UAV 1 is the last to arrive in the paper scenario (88.7 s of sim time).
-    // SAFETY: kill(2) on a process this test's launch started.
-    assert_eq!(unsafe { libc::kill(agent_pid(&run, 1)?, libc::SIGKILL) }, 0);
-    let out = launch.wait(Duration::from_secs(120))?;
-    let s = summary(dir.path())?;
-    assert_eq!(out.status.code(), Some(1), "exit code follows the run's status: {}", stderr(&out));
+    let f = signal_agent_1_mid_run("launch-kill", "paper.toml", &[], (5, 150), libc::SIGKILL)?;
+    let s = &f.summary;
     assert_eq!(s.status, Status::Aborted, "{}", s.reason);
     assert!(s.reason.contains("4 of 5 UAVs reached their goals"), "{}", s.reason);
-    others_arrived(&s, 1);
-    let events = fault_events(&s, 1);
+    let events = fault_events(s, 1);
     assert_eq!(&events[..2], ["lost", "failsafe"], "{:?}", s.faults);
     assert_eq!(events.last(), Some(&"landed"), "{:?}", s.faults);
-    assert!(stderr(&out).contains("agent 1 exited mid-run"), "launch reports the dead agent: {}", stderr(&out));
-    assert!(processes_mentioning(&run).is_empty(), "launch left processes of run {run} behind");
+    assert!(stderr(&f.out).contains("agent 1 exited mid-run"), "launch reports the dead agent: {}", stderr(&f.out));
     Ok(())
 }
 
 #[test]
 fn launch_run_survives_a_stopped_agent_and_ends_promptly_after_the_world() -> Result<()> {
-    let dir = tempfile::tempdir()?;
-    let run = run_id("launch-stop");
-    let launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--tick-timeout", "0.5"])?;
-    wait_for_ticks(dir.path(), 5, 150, Duration::from_secs(60))?;
-    let pid = agent_pid(&run, 1)?;
-    // SAFETY: kill(2) on a process this test's launch started; launch kills it at the end.
-    assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0);
-    let out = launch.wait(Duration::from_secs(120))?;
-    let ended = SystemTime::now();
-    let s = summary(dir.path())?;
-    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
-    others_arrived(&s, 1);
-    let events = fault_events(&s, 1);
+    let f = signal_agent_1_mid_run("launch-stop", "paper.toml", &["--tick-timeout", "0.5"], (5, 150), libc::SIGSTOP)?;
+    let s = &f.summary;
+    let events = fault_events(s, 1);
     assert_eq!(&events[..2], ["silent", "failsafe"], "{:?}", s.faults);
     assert_eq!(s.uavs[1].failsafe.as_deref(), Some("landed"), "{:?}", s.faults);
     // The world wrote its summary as it finished; launch does not wait for the stopped agent
     // (it used to keep launch alive 6 s longer).
-    let written = std::fs::metadata(dir.path().join("summary.json"))?.modified()?;
-    let after_world = ended.duration_since(written).unwrap_or_default();
+    let written = std::fs::metadata(f.dir.path().join("summary.json"))?.modified()?;
+    let after_world = f.ended.duration_since(written).unwrap_or_default();
     assert!(after_world < Duration::from_secs(2), "launch ended {after_world:?} after the world's summary");
-    assert!(processes_mentioning(&run).is_empty(), "the stopped agent was left behind");
     Ok(())
 }
 
@@ -234,23 +248,13 @@ fn real_time_on_busy_cores_slows_down_instead_of_crashing() -> Result<()> {
 
 #[test]
 fn with_a_short_lease_a_stopped_agent_is_dropped_by_zenoh_and_counted_lost() -> Result<()> {
-    let dir = tempfile::tempdir()?;
-    let run = run_id("launch-lease");
     // A tick deadline far longer than the lease: the loss can only come from the lease.
     let extra = ["--lease", "1", "--tick-timeout", "30"];
-    let launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &extra)?;
-    wait_for_ticks(dir.path(), 5, 150, Duration::from_secs(60))?;
-    let stopped = Instant::now();
-    // SAFETY: kill(2) on a process this test's launch started; launch kills it at the end.
-    assert_eq!(unsafe { libc::kill(agent_pid(&run, 1)?, libc::SIGSTOP) }, 0);
-    let out = launch.wait(Duration::from_secs(120))?;
-    let s = summary(dir.path())?;
-    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
-    others_arrived(&s, 1);
-    let events = fault_events(&s, 1);
+    let f = signal_agent_1_mid_run("launch-lease", "paper.toml", &extra, (5, 150), libc::SIGSTOP)?;
+    let s = &f.summary;
+    let events = fault_events(s, 1);
     assert_eq!(&events[..2], ["lost", "failsafe"], "the lease, not the deadline, noticed it: {:?}", s.faults);
-    assert!(s.late_commands == 0, "no tick waited out its deadline: {}", s.late_commands);
-    eprintln!("stopped agent dropped; run over {:.1} s after the stop", stopped.elapsed().as_secs_f64());
+    assert_eq!(s.late_commands, 0, "no tick waited out its deadline");
     Ok(())
 }
 
@@ -269,5 +273,17 @@ fn a_world_that_cannot_listen_stops_launch_run_before_any_agent_with_the_reason(
     assert!(err.contains(&endpoint[4..]) || err.to_lowercase().contains("address"), "names the endpoint: {err}");
     assert!(!dir.path().join("logs/agent-0.log").exists(), "no agent was started");
     assert!(processes_mentioning(&run).is_empty());
+    Ok(())
+}
+
+#[test]
+fn in_real_time_a_stopped_agent_is_marked_silent_and_the_failsafe_flies_its_uav() -> Result<()> {
+    let extra = ["--realtime", "--speed", "4", "--tick-timeout", "0.5", "--no-record"];
+    let f = signal_agent_1_mid_run("launch-rt-stop", "crossing.toml", &extra, (4, 100), libc::SIGSTOP)?;
+    let s = &f.summary;
+    let events = fault_events(s, 1);
+    assert_eq!(&events[..2], ["silent", "failsafe"], "{:?}", s.faults);
+    // The clock waited for the stopped agent once, up to the deadline, then flew on.
+    assert!(s.clock_wait_s >= 0.5, "clock waited {} s", s.clock_wait_s);
     Ok(())
 }

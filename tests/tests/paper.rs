@@ -76,18 +76,8 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
         // Rows hold the state at the start of each tick and at the end, so even a cell entered
         // at the very last tick shows in a row.
         assert_eq!(settled, u.path, "UAV {}", u.id);
-        let last = mine.last().expect("rows");
-        // (summary.json is read by serde_json, whose float parser may be an ulp off.)
-        assert!(
-            (last.t - s.sim_time_s).abs() < 1e-9,
-            "UAV {}: the file ends at {}, the run at {}",
-            u.id,
-            last.t,
-            s.sim_time_s
-        );
-        let off = (nalgebra::Vector3::from(last.x) - room.centre(u.goal)).norm();
-        assert!(off < scen.sim.arrive_tol, "UAV {} ends {off} m from its goal", u.id);
     }
+    swarm_tests::ends_where_the_summary_says(&s, &scen, &rows)?;
 
     let out = run_paper(&b, &run_b, &[])?;
     assert!(out.status.success());

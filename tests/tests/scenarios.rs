@@ -47,24 +47,8 @@ fn crossing_paths_and_a_narrow_gap_are_flown_without_a_conflict() -> Result<()> 
     Ok(())
 }
 
-/// The last row of each UAV is at `sim_time_s`, within the arrival tolerance of its goal.
 fn ends_where_the_summary_says(name: &str, s: &Summary, rows: &[swarm_tests::Row]) -> Result<()> {
-    let scen = Scenario::load(&scenario(name))?;
-    for u in &s.uavs {
-        let last = rows.iter().rfind(|r| r.id == u.id).expect("rows of every UAV");
-        let off = (nalgebra::Vector3::from(last.x) - scen.room.centre(u.goal)).norm();
-        eprintln!("{name}: UAV {} last row at {} s, {off:.4} m from its goal", u.id, last.t);
-        // (summary.json is read by serde_json, whose float parser may be an ulp off.)
-        assert!(
-            (last.t - s.sim_time_s).abs() < 1e-9,
-            "{name}: UAV {} ends at {}, the run at {}",
-            u.id,
-            last.t,
-            s.sim_time_s
-        );
-        assert!(off < scen.sim.arrive_tol, "{name}: UAV {} ends {off} m from its goal", u.id);
-    }
-    Ok(())
+    swarm_tests::ends_where_the_summary_says(s, &Scenario::load(&scenario(name))?, rows)
 }
 
 #[test]
