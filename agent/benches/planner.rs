@@ -1,5 +1,5 @@
-//! A* timings (SPEC §4): the paper's 12 × 12 × 12 room corner to corner, and a large
-//! 128 × 128 × 32 room with 20 % random obstacles (seeded) between random connected free
+//! A* timings (docs/coordination.md §3): the paper's 12 × 12 × 12 room corner to corner, and a
+//! large 128 × 128 × 32 room with 20 % random obstacles (seeded) between random connected free
 //! pairs. Targets: ≤ 50 µs and ≤ 2 ms median.
 
 use std::collections::VecDeque;
@@ -30,7 +30,7 @@ fn small_room(c: &mut Criterion) {
     c.bench_function("astar 12^3 empty, corner to corner", |b| {
         b.iter(|| planner.plan(black_box(start), black_box(goal), |_| false).unwrap())
     });
-    // The SPEC §5 example obstacle: a wall of cells [3, 5) × [2, 10) × [0, 9).
+    // The first obstacle of scenarios/paper.toml: a wall of cells [3, 5) × [2, 10) × [0, 9).
     let mut wall = Occupancy::empty(room);
     room.cells()
         .filter(|c| (3..5).contains(&c.0[0]) && (2..10).contains(&c.0[1]) && c.0[2] < 9)

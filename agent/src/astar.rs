@@ -1,5 +1,5 @@
-//! A* over the room's grid (SPEC §4, paper §IV-A): 6-connected (±x, ±y, ±z), unit step
-//! cost, Manhattan heuristic.
+//! A* over the room's grid (docs/coordination.md §3, paper §IV-A): 6-connected (±x, ±y, ±z), unit
+//! step cost, Manhattan heuristic.
 //!
 //! The Manhattan distance is consistent for unit-cost face steps, so the first time a cell
 //! is taken off the open list its cost is final and the path returned is a shortest one.

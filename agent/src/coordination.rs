@@ -1,5 +1,5 @@
-//! The paper's decision logic (SPEC §4, paper §IV-C) as a pure state machine, one per UAV:
-//! which cell to fly to next, when to wait, and the goal + e1 stalemate rule.
+//! The paper's decision logic (docs/coordination.md §5–§7, paper §IV-C) as a pure state machine,
+//! one per UAV: which cell to fly to next, when to wait, and the goal + e1 stalemate rule.
 //!
 //! Each control tick the agent passes a [`CoordInput`] (its state, its remembered obstacles,
 //! the neighbours it senses with the intents the world relayed, the predicted cells) and
@@ -131,7 +131,7 @@ pub enum CoordEvent {
     Committed(Cell),
 }
 
-/// Counters for the run summary (SPEC §6).
+/// Counters for the run summary (docs/files.md §3).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CoordStats {
     pub moves: u32,

@@ -3,12 +3,13 @@
 //!
 //! # Layout
 //! Sans-io core (plain functions of their inputs; no bus, no clock):
-//! - [`controller`]: the Lee–Leok–McClamroch geometric controller on SE(3) (SPEC §3); it
+//! - [`controller`]: the Lee–Leok–McClamroch geometric controller on SE(3) (docs/model.md §6); it
 //!   lives in `swarm_common::controller` because the world's failsafe flies it too.
 //! - [`astar`]: 6-connected A* over the grid with a Manhattan heuristic.
 //! - [`local_map`]: obstacles remembered once sensed, unknown cells assumed free.
 //! - [`prediction`]: a neighbour's next cell from its observed moves.
-//! - [`coordination`]: priorities, claims, waits and the stalemate rule (SPEC §4).
+//! - [`coordination`]: priorities, claims, waits and the stalemate rule
+//!   (docs/coordination.md §5–§7).
 //! - [`onboard`]: all of the above as one function: observation in, command out.
 //!
 //! Process shell:

@@ -1,7 +1,7 @@
-//! What one UAV knows about the room's obstacles (SPEC §4): only the cells it has sensed.
-//! Obstacles once seen are remembered forever (they do not move); every cell never seen
-//! as an obstacle is assumed free, so the planner is optimistic about unexplored space and
-//! re-plans when sensing proves it wrong.
+//! What one UAV knows about the room's obstacles (docs/coordination.md §2): only the cells it has
+//! sensed. Obstacles once seen are remembered forever (they do not move); every cell never seen as
+//! an obstacle is assumed free, so the planner is optimistic about unexplored space and re-plans
+//! when sensing proves it wrong.
 
 use swarm_common::grid::{Cell, Occupancy, Room};
 

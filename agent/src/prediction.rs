@@ -1,6 +1,6 @@
-//! Where a neighbour goes next, guessed from what it did last (SPEC §4, paper §IV-A): the
-//! same displacement again. The coordinator avoids predicted cells like obstacles when it
-//! plans its next step, so a UAV does not step in front of one flying toward it.
+//! Where a neighbour goes next, guessed from what it did last (docs/coordination.md §4, paper
+//! §IV-A): the same displacement again. The coordinator avoids predicted cells like obstacles when
+//! it plans its next step, so a UAV does not step in front of one flying toward it.
 //!
 //! # Rule
 //! Each observation round gives, per visible neighbour, the cell containing its position.

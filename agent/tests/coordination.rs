@@ -1,9 +1,9 @@
-//! The coordination rules (SPEC §4) exercised by a small discrete multi-UAV simulator: no
-//! physics, lockstep ticks, each UAV sees the others' intents of the previous tick (only
-//! within sensing range) and flies in a straight line at a fixed number of ticks per cell.
-//! Every tick of every run checks the safety invariants: no two UAVs hold the same cell
-//! (so no shared target and no swap), no held cell is an obstacle, and no two UAVs come
-//! closer than one cell edge.
+//! The coordination rules (docs/coordination.md §5–§7) exercised by a small discrete multi-UAV
+//! simulator: no physics, lockstep ticks, each UAV sees the others' intents of the previous tick
+//! (only within sensing range) and flies in a straight line at a fixed number of ticks per cell.
+//! Every tick of every run checks the safety invariants: no two UAVs hold the same cell (so no
+//! shared target and no swap), no held cell is an obstacle, and no two UAVs come closer than one
+//! cell edge.
 
 use nalgebra::Vector3;
 use proptest::prelude::*;

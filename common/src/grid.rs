@@ -1,4 +1,4 @@
-//! The room as a grid of cubic cells (SPEC §1): cell (i, j, k) has its centre at
+//! The room as a grid of cubic cells (docs/coordination.md §1): cell (i, j, k) has its centre at
 //! ((i+½)·cell, (j+½)·cell, (k+½)·cell), k = 0 on the floor.
 
 use nalgebra::Vector3;

@@ -8,7 +8,7 @@ use crate::grid::Cell;
 /// A UAV's identifier: its index in the scenario's `[[uav]]` list.
 pub type UavId = u32;
 
-/// A UAV's coordination state, broadcast with every command (SPEC §4).
+/// A UAV's coordination state, broadcast with every command (docs/coordination.md §5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Intent {
     /// Priority rank: 0 is the highest; ties are broken by the lower id.

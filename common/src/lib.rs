@@ -4,8 +4,8 @@
 //!
 //! # Layout
 //! - [`bus`] (feature `bus`): zenoh session settings and the telemetry init.
-//! - [`controller`]: the Lee–Leok–McClamroch geometric controller on SE(3) (SPEC §3), flown
-//!   by each agent and by the world's onboard failsafe when an agent is lost.
+//! - [`controller`]: the Lee–Leok–McClamroch geometric controller on SE(3) (docs/model.md §6),
+//!   flown by each agent and by the world's onboard failsafe when an agent is lost.
 //! - [`geometry`]: hat/vee maps, the SO(3) exponential, orthogonality checks.
 //! - [`grid`]: cells, the room and its obstacle occupancy.
 //! - [`params`]: typed `[vehicle]`, `[controller]`, `[sim]`, `[sensing]`, `[policy]` tables.
@@ -17,7 +17,7 @@
 //! - [`state`]: the rigid-body state and the thrust/moment command.
 //! - [`summary`]: `summary.json`, as the world writes it and `launch` and tests read it.
 //! - [`secure`] (feature `bus`): secure mode's per-run credentials and access control.
-//! - [`scenario`]: the TOML scenario file (SPEC §5), its validation and the seeded draw.
+//! - [`scenario`]: the TOML scenario file (docs/files.md §1), its validation and the seeded draw.
 //!
 //! Nothing in this crate does I/O except [`scenario::Scenario::load`], which reads a file,
 //! and the `bus` and `secure` modules, which only the process crates enable.
@@ -38,5 +38,5 @@ pub mod secure;
 pub mod state;
 pub mod summary;
 
-/// Standard gravity g [m/s²] (SPEC §2).
+/// Standard gravity g [m/s²] (docs/model.md §1).
 pub const GRAVITY: f64 = 9.81;

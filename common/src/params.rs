@@ -1,4 +1,4 @@
-//! Typed parameter tables of the scenario file (SPEC §5). Each default is the paper's
+//! Typed parameter tables of the scenario file (docs/files.md §1.3). Each default is the paper's
 //! (or Lee 2010's) value, stated once here; the doc of each field gives unit and range.
 
 use nalgebra::{Matrix3, Vector3};
@@ -75,7 +75,7 @@ impl VehicleParams {
     }
 }
 
-/// `[controller]`: gains of the geometric controller (SPEC §3).
+/// `[controller]`: gains of the geometric controller (docs/model.md §6).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerGains {
@@ -133,7 +133,7 @@ impl Default for SimParams {
 }
 
 impl SimParams {
-    /// Speed below which a UAV counts as settled in a cell [m/s] (SPEC §4).
+    /// Speed below which a UAV counts as settled in a cell [m/s] (docs/coordination.md §1).
     pub const ARRIVE_SPEED: f64 = 0.1;
 
     /// Physics steps per control tick (1/(dt·control_hz), validated to be a whole number).
@@ -170,7 +170,7 @@ pub enum PolicyKind {
     Paper,
 }
 
-/// `[policy]`: the coordination rules (SPEC §4).
+/// `[policy]`: the coordination rules (docs/coordination.md §5–§7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PolicyParams {

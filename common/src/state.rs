@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-/// State of one rigid body in the world frame (z up, SPEC §1–§2).
+/// State of one rigid body in the world frame (z up, docs/model.md §1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RigidBodyState {
     /// Position of the centre of mass x [m].

@@ -1,5 +1,6 @@
-//! `summary.json` (SPEC §6): what a run leaves behind, read by `launch`, by tests and by
-//! people. The SPEC's keys keep their names; the extra keys after them say how the run went.
+//! `summary.json` (docs/files.md §3): what a run leaves behind, read by `launch`, by tests and by
+//! people. The keys from `status` to `uavs` (and in each UAV from `id` to `path`) keep their
+//! names in every version; the keys after them say how the run went.
 
 use std::collections::BTreeMap;
 

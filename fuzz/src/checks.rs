@@ -102,7 +102,8 @@ pub fn message<T: Serialize + DeserializeOwned + Debug>(data: &[u8]) -> Option<T
     Some(value)
 }
 
-/// Top-level keys of a scenario file (SPEC §5); every `ScenarioError::Invalid` key starts with one.
+/// Top-level keys of a scenario file (docs/files.md §1); every `ScenarioError::Invalid` key starts
+/// with one.
 const TOP_LEVEL_KEYS: [&str; 12] = [
     "name",
     "seed",
@@ -328,8 +329,9 @@ fn written_attitude(i: usize, attitude: &toml::Value, r: &[[f64; 3]; 3]) {
     }
 }
 
-/// Every fixed-length array in an accepted file has exactly its length: a longer one would be
-/// a value the parser drops without a word (SPEC §5: an invalid value is refused, naming its key).
+/// Every fixed-length array in an accepted file has exactly its length: a longer one would be a
+/// value the parser drops without a word (docs/files.md §1: an invalid value is refused, naming its
+/// key).
 fn fixed_lengths(table: &toml::Table) {
     let three = |key: String, value: Option<&toml::Value>| {
         if let Some(a) = value.and_then(|v| v.as_array()) {

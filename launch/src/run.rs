@@ -22,7 +22,7 @@ use crate::report;
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Scenario file (TOML, SPEC §5), e.g. scenarios/paper.toml.
+    /// Scenario file (TOML; its keys, units and defaults are in docs/files.md §1), e.g. scenarios/paper.toml.
     pub scenario: PathBuf,
     /// Output folder: summary.json, trajectory.csv, run.mcap and logs/.
     #[arg(long, default_value = "out")]

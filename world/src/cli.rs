@@ -12,7 +12,7 @@ use crate::runtime::{ClockMode, WorldOptions};
 
 #[derive(Debug, Clone, Args)]
 pub struct WorldArgs {
-    /// Scenario file (TOML, SPEC §5).
+    /// Scenario file (TOML; its keys, units and defaults are in docs/files.md §1).
     pub scenario: PathBuf,
     /// Output folder for summary.json, trajectory.csv and run.mcap.
     #[arg(long, default_value = "out")]

@@ -1,4 +1,4 @@
-//! The rigid-body model of SPEC §2 (paper eq. 1, z up):
+//! The rigid-body model of docs/model.md §2 (the paper's eq. 1, written z up):
 //!
 //! ```text
 //!     ẋ = v

@@ -128,7 +128,7 @@ impl Failsafe {
 }
 
 /// True when `state` is settled in `cell` (within `arrive_tol` of its centre, slower than the
-/// arrival speed; SPEC §4).
+/// arrival speed; docs/coordination.md §1).
 pub fn settled_in(room: &Room, sim: &SimParams, state: &RigidBodyState) -> Option<Cell> {
     let cell = room.cell_containing(&state.x)?;
     let settled = (state.x - room.centre(cell)).norm() < sim.arrive_tol && state.v.norm() < SimParams::ARRIVE_SPEED;

@@ -1,6 +1,6 @@
 //! Every UAV's rigid body, stepped together: one command per UAV per control tick goes through
 //! that UAV's rotors once, and the wrench the rotors really produce is held over the tick's
-//! physics sub-steps (zero-order hold, SPEC §2).
+//! physics sub-steps (zero-order hold, docs/model.md §5).
 
 use swarm_common::params::VehicleParams;
 use swarm_common::state::{RigidBodyState, Wrench};

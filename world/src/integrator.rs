@@ -2,8 +2,8 @@
 //! SO(3) × ℝ⁹, with the wrench held constant over the step (zero-order hold).
 //!
 //! # Why this method
-//! The attitude must stay on SO(3) by construction (SPEC §2). RKMK writes each stage's attitude as
-//! R₀ exp(û) and integrates u in the Lie algebra, where the equation is a plain ODE:
+//! The attitude must stay on SO(3) by construction (docs/model.md §5). RKMK writes each stage's
+//! attitude as R₀ exp(û) and integrates u in the Lie algebra, where the equation is a plain ODE:
 //! `u̇ = dexp⁻¹_{−u}(Ω) = Ω + ½ u × Ω + 1/12 u × (u × Ω) + O(‖u‖⁴)`
 //! (from R = R₀ exp(û) and Ṙ = R Ω̂). Over one step u = O(dt), so the dropped terms are O(dt⁴) in
 //! u̇ and O(dt⁵) in u: keeping the ½ and 1/12 terms (the Bernoulli numbers up to B₂; B₃ = 0) is

@@ -4,7 +4,7 @@
 //! # Layout
 //! Sans-io core (plain functions of their inputs; no bus, no clock):
 //! - [`mixer`]: (f, M) ↔ four rotor thrusts, with per-rotor saturation.
-//! - [`dynamics`]: the rigid-body equations of SPEC §2 (z up).
+//! - [`dynamics`]: the rigid-body equations of docs/model.md §2 (z up).
 //! - [`integrator`]: a Lie-group integrator that keeps R on SO(3) by construction.
 //! - [`fleet`]: many UAVs stepped together under zero-order-hold commands.
 //! - [`collision`]: UAV spheres against each other, obstacle cells and the room's walls.

@@ -2,7 +2,7 @@
 //! rotors that each push along +b3 with a thrust in [0, f_max], or in [−f_max, f_max] when they
 //! are reversible (`[vehicle] reversible_rotors`; f_max may be `inf`). The mixer turns (f, M) into
 //! rotor thrusts, clamps them, and reports the wrench the clamped rotors really produce, so that
-//! saturation is part of the plant and is never hidden from the log (SPEC §2).
+//! saturation is part of the plant and is never hidden from the log (docs/model.md §3).
 //!
 //! # The allocation matrix
 //! Rotor i sits at p_i in the body frame (z up): p₁ = d b1, p₂ = d b2, p₃ = −d b1, p₄ = −d b2. Its
@@ -16,7 +16,7 @@
 //!     M3 = Σ (−1)^i c_τf f_i = c_τf (−f1 + f2 − f3 + f4)
 //! ```
 //!
-//! which is the matrix SPEC §2 states. [`Mixer::new`] builds the matrix from these rotor
+//! which is the matrix of docs/model.md §3. [`Mixer::new`] builds the matrix from these rotor
 //! positions and spin signs rather than from a typed-in table, and the tests check it against the
 //! moments of the rotor forces computed independently in the world frame.
 

@@ -1,4 +1,4 @@
-//! The files a run leaves in its output folder (SPEC §6): `trajectory.csv`, streamed as
+//! The files a run leaves in its output folder (docs/files.md §2): `trajectory.csv`, streamed as
 //! the run goes, and `summary.json`, written at the end. Both are written to a temporary
 //! name and renamed into place, so a reader never sees a half-written file and an earlier
 //! run's files stay intact until the new ones are complete.
@@ -12,7 +12,7 @@ use swarm_common::summary::{EventRecord, Summary};
 
 use crate::sim::TrajectoryRow;
 
-/// The header of `trajectory.csv`; its columns are part of the SPEC.
+/// The header of `trajectory.csv`; its columns are part of the file format (docs/files.md §4).
 pub const TRAJECTORY_HEADER: &str =
     "t,id,x,y,z,vx,vy,vz,r11,r12,r13,r21,r22,r23,r31,r32,r33,wx,wy,wz,f,m1,m2,m3,xd,yd,zd";
 

@@ -1,6 +1,6 @@
-//! What each UAV observes (SPEC §4): the obstacle cells whose centre lies within `range` of its
-//! position and the other UAVs within `range`. "Within" is inclusive: a centre at exactly
-//! `range` is seen.
+//! What each UAV observes (docs/coordination.md §2): the obstacle cells whose centre lies within
+//! `range` of its position and the other UAVs within `range`. "Within" is inclusive: a centre at
+//! exactly `range` is seen.
 //!
 //! Both searches cost what a UAV's neighbourhood holds, not what the room or the fleet holds:
 //! UAVs go through a [`NeighbourGrid`] (a uniform grid hash with buckets as large as the range, so

@@ -603,7 +603,7 @@ impl WorldSim {
     }
 
     /// A UAV occupies a cell once it is within `arrive_tol` of its centre and slower than
-    /// 0.1 m/s (SPEC §4); entering a new cell is progress.
+    /// 0.1 m/s (docs/coordination.md §1); entering a new cell is progress.
     fn update_occupancy(&mut self) {
         let time = self.time();
         let mut arrivals = Vec::new();

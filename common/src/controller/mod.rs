@@ -1,6 +1,6 @@
 //! The geometric tracking controller of Lee, Leok & McClamroch, "Geometric tracking control of
 //! a quadrotor UAV on SE(3)" (CDC 2010, arXiv 1003.2005), position-controlled flight mode,
-//! written in the z-up world frame of SPEC §1 (SPEC §3):
+//! written in the z-up world frame (docs/model.md §1, §6):
 //!
 //! ```text
 //! e_x = x − x_d    e_v = v − ẋ_d    F_d = −k_x e_x − k_v e_v + m g e3 + m ẍ_d    f = F_d · R e3

@@ -1,5 +1,5 @@
-//! A test plant for the controller: the rigid body of SPEC §2 integrated by RKMK4 on SO(3),
-//! optional per-rotor clamping, and the 100 Hz zero-order-hold loop of the real system.
+//! A test plant for the controller: the rigid body of docs/model.md §2 integrated by RKMK4 on
+//! SO(3), optional per-rotor clamping, and the 100 Hz zero-order-hold loop of the real system.
 //!
 //! The world crate owns the real integrator; the agent crate must not depend on it, so this
 //! compact copy exists only for the controller's closed-loop tests.
@@ -17,7 +17,7 @@ pub(super) struct Plant {
     pub state: RigidBodyState,
     mass: f64,
     inertia: Vector3<f64>,
-    /// Maps rotor thrusts [f1..f4] to [f, M1, M2, M3] (SPEC §2).
+    /// Maps rotor thrusts [f1..f4] to [f, M1, M2, M3] (docs/model.md §3).
     allocation: Matrix4<f64>,
     allocation_inv: Matrix4<f64>,
     rotor_limit: Option<f64>,

@@ -1,5 +1,5 @@
 //! What the controller tracks: a desired position with four derivatives and a desired
-//! heading with two (SPEC §3).
+//! heading with two (docs/model.md §6).
 
 use nalgebra::Vector3;
 

@@ -46,7 +46,8 @@ pub struct Neighbour {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunEnd {
     pub tick: u64,
-    /// SPEC §6 status: "success", "deadlock", "collision", "timeout" or "aborted".
+    /// The status of `summary.json` (docs/files.md §3): "success", "deadlock", "collision",
+    /// "timeout" or "aborted".
     pub status: String,
 }
 

@@ -1,8 +1,7 @@
-//! The scenario file as written (SPEC §5): raw serde tables that mirror the TOML one to one.
-//! Every table denies unknown keys, so a typo is an error naming the key and its line instead
-//! of a silently ignored setting. Nothing here is checked beyond its type; see
-//! [`super::validate`] and [`super::uavs`] for the checks that turn this into a
-//! [`super::Scenario`].
+//! The scenario file as written (docs/files.md §1): raw serde tables that mirror the TOML one to
+//! one. Every table denies unknown keys, so a typo is an error naming the key and its line instead
+//! of a silently ignored setting. Nothing here is checked beyond its type; see [`super::validate`]
+//! and [`super::uavs`] for the checks that turn this into a [`super::Scenario`].
 
 use std::fmt;
 

@@ -1,4 +1,4 @@
-//! The TOML scenario file (SPEC §5): what room, which obstacles, which UAVs with which
+//! The TOML scenario file (docs/files.md §1): what room, which obstacles, which UAVs with which
 //! starts, goals and initial states, and every parameter table.
 //!
 //! [`Scenario::from_toml_str`] parses the file with serde (unknown keys are errors naming the

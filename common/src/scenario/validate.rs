@@ -227,7 +227,7 @@ pub(super) fn sim(room: &Room, s: &SimParams) -> Result<(), ScenarioError> {
     control_rate(s)
 }
 
-/// The control period must be a whole number of physics steps (SPEC §2: commands are held
+/// The control period must be a whole number of physics steps (docs/model.md §5: commands are held
 /// for exactly that many steps).
 fn control_rate(s: &SimParams) -> Result<(), ScenarioError> {
     let physics_hz = 1.0 / s.dt;

@@ -109,7 +109,7 @@ impl RunRecord {
 }
 
 /// Sum over UAVs of the length of the polyline through their positions in `trajectory.csv`
-/// (columns t, id, x, y, z first, SPEC §6).
+/// (columns t, id, x, y, z first, docs/files.md §4).
 pub fn flown_path_length(trajectory: &Path) -> Result<f64> {
     let file = std::fs::File::open(trajectory).with_context(|| format!("opening {}", trajectory.display()))?;
     let mut last: Vec<Option<[f64; 3]>> = Vec::new();

@@ -22,7 +22,7 @@ use foxglove::messages::{
 
 use crate::sim::TrajectoryRow;
 
-/// The fixed frame everything is drawn in: the room's corner, z up (SPEC §1).
+/// The fixed frame everything is drawn in: the room's corner, z up (docs/model.md §1).
 pub const WORLD_FRAME: &str = "world";
 
 /// The body frame of UAV `id`, as named in `/tf`.
@@ -252,7 +252,7 @@ impl Scene {
     /// One UAV's metrics for a tick's row and the command that was held over it. The attitude
     /// error is that of the commanded attitude Rc the shared controller computes from the
     /// row's state and the command's set-point: exactly what the agent flew, since it runs the
-    /// same controller on the same state (SPEC §3, hover set-points with heading b1d).
+    /// same controller on the same state (docs/model.md §6, hover set-points with heading b1d).
     pub fn metrics(&self, row: &TrajectoryRow, command: Option<&Command>) -> Metrics {
         let attitude_error =
             command.map(|_| self.controller.update(&row.state, &Setpoint::hold(row.setpoint, self.heading)).psi);

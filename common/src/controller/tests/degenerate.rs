@@ -1,5 +1,5 @@
-//! Inputs where a formula of SPEC §3 divides by zero, non-finite inputs, and random inputs:
-//! the controller stays finite and never panics.
+//! Inputs where a formula of docs/model.md §6 divides by zero, non-finite inputs, and random
+//! inputs: the controller stays finite and never panics.
 
 use crate::geometry::{orthogonality_error, so3_exp};
 use crate::params::{ControllerGains, VehicleParams};

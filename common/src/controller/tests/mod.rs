@@ -11,9 +11,9 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::Setpoint;
 
-/// The frame change between Lee 2010's z-down world and SPEC's z-up one: a rotation by π about
-/// e1, D = diag(1, −1, −1). Vectors map as D v, attitudes as D R D (body frames flip the same way:
-/// b1 forward stays, b2 right becomes left, b3 down becomes up).
+/// The frame change between Lee 2010's z-down world and the z-up one of docs/model.md §1: a
+/// rotation by π about e1, D = diag(1, −1, −1). Vectors map as D v, attitudes as D R D (body
+/// frames flip the same way: b1 forward stays, b2 right becomes left, b3 down becomes up).
 fn z_down_to_up() -> Matrix3<f64> {
     Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
 }
