@@ -14,6 +14,8 @@ pub enum WorldReport {
     Listening { endpoints: Vec<String> },
     /// Every UAV has a live agent; the clock starts now.
     ClockStarted { uavs: u32 },
+    /// The live view (Foxglove WebSocket) listens at this URL, with its real port.
+    LiveView { url: String },
     /// How far the run has got, at most a few times a second.
     Progress { sim_time_s: f64, max_time_s: f64, arrived: u32, uavs: u32 },
 }
@@ -42,7 +44,9 @@ mod tests {
         assert_eq!(started.line(), r#"{"clock_started":{"uavs":5}}"#);
         let progress = WorldReport::Progress { sim_time_s: 1.5, max_time_s: 600.0, arrived: 2, uavs: 5 };
         assert_eq!(progress.line(), r#"{"progress":{"sim_time_s":1.5,"max_time_s":600.0,"arrived":2,"uavs":5}}"#);
-        for report in [listening, started, progress] {
+        let live = WorldReport::LiveView { url: "ws://127.0.0.1:8765".into() };
+        assert_eq!(live.line(), r#"{"live_view":{"url":"ws://127.0.0.1:8765"}}"#);
+        for report in [listening, started, live, progress] {
             assert_eq!(WorldReport::parse(&report.line()), Some(report));
         }
         assert_eq!(WorldReport::parse("2026-01-01 INFO something"), None);

@@ -175,7 +175,6 @@ pub fn run(args: RunArgs) -> Result<i32> {
             })?;
         }
         world_args.extend(["--live".into(), addr.to_string()]);
-        eprintln!("live view on ws://{addr}: in Foxglove, open a connection → Foxglove WebSocket → ws://{addr}");
     }
     if args.no_record {
         world_args.push("--no-record".into());
@@ -258,7 +257,13 @@ pub fn run(args: RunArgs) -> Result<i32> {
             break status;
         }
         while let Ok(report) = reports.try_recv() {
-            clock_started |= matches!(report, WorldReport::ClockStarted { .. });
+            match report {
+                WorldReport::ClockStarted { .. } => clock_started = true,
+                WorldReport::LiveView { url } => {
+                    eprintln!("live view on {url}: in Foxglove, open a connection → Foxglove WebSocket → {url}")
+                }
+                WorldReport::Listening { .. } | WorldReport::Progress { .. } => {}
+            }
         }
         for (i, slot) in agents.iter_mut().enumerate() {
             let Some(agent) = slot else { continue };

@@ -16,13 +16,7 @@ use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, G
 use tungstenite::client::IntoClientRequest;
 use tungstenite::{Message, WebSocket};
 
-fn free_port() -> u16 {
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
-    listener.local_addr().expect("local addr").port()
-}
-
-/// Connects to the live view, retrying until its server is up (it starts with the clock;
-/// before that, `launch` itself holds the port for a moment to check that it is free).
+/// Connects to the live view, retrying until its server answers.
 fn connect(port: u16, deadline: Instant) -> Result<WebSocket<TcpStream>> {
     loop {
         match handshake(port) {
@@ -74,9 +68,7 @@ fn the_live_view_advertises_the_channels_and_streams_the_trajectory() -> Result<
     let out = dir.path().join("out");
     let file = scenario("crossing.toml");
     let run_id = run_id("live");
-    let port = free_port();
-    let live = format!("127.0.0.1:{port}");
-    let run = Guard::launch(
+    let mut run = Guard::launch(
         "launch run --live",
         &[
             "run",
@@ -87,10 +79,18 @@ fn the_live_view_advertises_the_channels_and_streams_the_trajectory() -> Result<
             &run_id,
             "--realtime",
             "--live",
-            &live,
+            "127.0.0.1:0",
             "--quiet",
         ],
     )?;
+    // Port 0: the live view binds a free port and launch reports it.
+    let line = run.wait_for_stderr_line(|l| l.starts_with("live view on ws://"), Duration::from_secs(60))?;
+    let port: u16 = line
+        .strip_prefix("live view on ws://127.0.0.1:")
+        .and_then(|rest| rest.split(':').next())
+        .and_then(|p| p.parse().ok())
+        .with_context(|| format!("no port in {line:?}"))?;
+    assert_ne!(port, 0, "the reported port is the real one");
     let deadline = Instant::now() + Duration::from_secs(60);
     let mut ws = match connect(port, deadline) {
         Ok(ws) => ws,

@@ -103,6 +103,8 @@ impl std::fmt::Display for LiveAddr {
 /// writes them, so recording stays off the lockstep round trip.
 pub struct Recorder {
     active: Option<Active>,
+    /// Where the live view listens (the real port when port 0 was asked for).
+    live: Option<LiveAddr>,
 }
 
 struct Active {
@@ -190,7 +192,7 @@ impl Recorder {
     /// server, as `options` ask; logs the room at t = 0.
     pub async fn start(scenario: &Scenario, out: &Path, options: &RecordOptions) -> Result<Self> {
         if !options.file && options.live.is_none() {
-            return Ok(Self { active: None });
+            return Ok(Self { active: None, live: None });
         }
         let context = Context::new();
         let n = scenario.uav_count() as UavId;
@@ -252,10 +254,11 @@ impl Recorder {
                     })?;
                 let bound = LiveAddr { host: addr.host.clone(), port: handle.port() };
                 info!("live view: open Foxglove and connect to ws://{bound}");
-                Some(handle)
+                Some((handle, bound))
             }
             None => None,
         };
+        let (server, live) = server.map_or((None, None), |(handle, bound)| (Some(handle), Some(bound)));
 
         latest.room_channel.log_with_time(&latest.room, 0u64);
         let mut worker = Worker {
@@ -296,7 +299,12 @@ impl Recorder {
             handoff: Duration::ZERO,
             count: 0,
         };
-        Ok(Self { active: Some(active) })
+        Ok(Self { active: Some(active), live })
+    }
+
+    /// Where the live view listens, if it was asked for.
+    pub fn live_addr(&self) -> Option<&LiveAddr> {
+        self.live.as_ref()
     }
 
     /// Records one control tick: `rows` as written to `trajectory.csv` (state at the tick's

@@ -111,6 +111,9 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
         trajectory: TrajectoryWriter::create(&opts.out)?,
         recorder: Recorder::start(&scenario, &opts.out, &opts.record).await?,
     };
+    if let Some(addr) = files.recorder.live_addr() {
+        report(&opts, WorldReport::LiveView { url: format!("ws://{addr}") });
+    }
     let startup_s = unix_now() - opts.launched_at.unwrap_or(process_start);
     let first_tick = Instant::now();
     let mut clock = Clock::new(opts.clock, n);
