@@ -17,12 +17,12 @@ use swarm_common::protocol::{self, AgentToWorld, Command, Neighbour, Observation
 /// every `bench/**` publisher through zenoh's per-key QoS overwrite: `launch` does not
 /// depend on zenoh directly, so it cannot name the QoS types the builder methods take.
 pub const QOS_OVERWRITE: &str = r#"[{ key_exprs: ["bench/**"],
-    config: { congestion_control: "block", priority: "real_time", express: true } }]"#;
+    config: { congestion_control: "drop", priority: "real_time", express: true } }]"#;
 
 /// Checks a publisher's `{:?}` for the project's QoS, so that a zenoh release that ignored
 /// the overwrite could not silently make the comparison unfair.
 pub fn check_qos(publisher_debug: &str) -> Result<()> {
-    for field in ["congestion_control: Block", "priority: RealTime", "is_express: true"] {
+    for field in ["congestion_control: Drop", "priority: RealTime", "is_express: true"] {
         ensure!(
             publisher_debug.contains(field),
             "a bench publisher lacks the project's QoS (`{field}`): {publisher_debug}"
@@ -142,11 +142,13 @@ mod tests {
 
     #[test]
     fn a_publisher_without_the_projects_qos_is_refused() {
-        let ours = "Publisher { congestion_control: Block, priority: RealTime, is_express: true, .. }";
+        let ours = "Publisher { congestion_control: Drop, priority: RealTime, is_express: true, .. }";
         assert!(check_qos(ours).is_ok());
-        let batched = "Publisher { congestion_control: Block, priority: RealTime, is_express: false, .. }";
+        let batched = "Publisher { congestion_control: Drop, priority: RealTime, is_express: false, .. }";
         let err = check_qos(batched).unwrap_err().to_string();
         assert!(err.contains("is_express: true"), "{err}");
+        let blocking = "Publisher { congestion_control: Block, priority: RealTime, is_express: true, .. }";
+        assert!(check_qos(blocking).unwrap_err().to_string().contains("congestion_control: Drop"));
         assert!(check_qos("Publisher { congestion_control: Drop, priority: Data, is_express: true }").is_err());
     }
 }
