@@ -69,7 +69,7 @@
 use nalgebra::Vector3;
 use swarm_common::grid::{Cell, Room};
 use swarm_common::intent::{Intent, Mode, StuckReason, UavId};
-use swarm_common::params::{PolicyParams, SimParams};
+use swarm_common::params::PolicyParams;
 
 use crate::astar::Planner;
 use crate::local_map::LocalMap;
@@ -270,8 +270,7 @@ impl Coordinator {
     }
 
     fn settled_in(&self, cell: Cell, input: &CoordInput) -> bool {
-        (input.position - self.room.centre(cell)).norm() < self.arrive_tol
-            && input.velocity.norm() < SimParams::ARRIVE_SPEED
+        self.room.settled_cell(&input.position, &input.velocity, self.arrive_tol) == Some(cell)
     }
 
     fn enter(&mut self, cell: Cell, time: f64, events: &mut Vec<CoordEvent>) {

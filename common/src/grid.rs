@@ -89,6 +89,15 @@ impl Room {
         Vector3::new(c.0[0] as f64 + 0.5, c.0[1] as f64 + 0.5, c.0[2] as f64 + 0.5) * self.cell
     }
 
+    /// The cell a UAV at `x` moving at `v` is *settled* in: within `arrive_tol` of its centre
+    /// and slower than [`crate::params::SimParams::ARRIVE_SPEED`] (docs/coordination.md §1).
+    /// The one rule for occupying a cell, used by the world, the failsafe and the agents.
+    pub fn settled_cell(&self, x: &Vector3<f64>, v: &Vector3<f64>, arrive_tol: f64) -> Option<Cell> {
+        let cell = self.cell_containing(x)?;
+        ((x - self.centre(cell)).norm() < arrive_tol && v.norm() < crate::params::SimParams::ARRIVE_SPEED)
+            .then_some(cell)
+    }
+
     /// The cell containing point `p`, or `None` outside the room.
     #[inline]
     pub fn cell_containing(&self, p: &Vector3<f64>) -> Option<Cell> {
@@ -171,6 +180,17 @@ mod tests {
             assert_eq!(ROOM.cell_containing(&ROOM.centre(c)), Some(c));
         }
         assert_eq!(ROOM.centre(Cell::new(0, 0, 0)), Vector3::new(0.25, 0.25, 0.25));
+    }
+
+    #[test]
+    fn a_uav_is_settled_near_a_cell_centre_and_slow_only() {
+        let c = Cell::new(3, 2, 1);
+        let near = ROOM.centre(c) + Vector3::new(0.04, 0.0, 0.0);
+        let still = Vector3::zeros();
+        assert_eq!(ROOM.settled_cell(&near, &still, 0.05), Some(c));
+        assert_eq!(ROOM.settled_cell(&near, &still, 0.03), None, "too far from the centre");
+        assert_eq!(ROOM.settled_cell(&near, &Vector3::new(0.0, 0.2, 0.0), 0.05), None, "too fast");
+        assert_eq!(ROOM.settled_cell(&Vector3::new(-1.0, 0.0, 0.0), &still, 0.05), None, "outside the room");
     }
 
     #[test]

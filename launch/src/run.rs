@@ -81,10 +81,14 @@ const LISTEN_TIMEOUT: Duration = Duration::from_secs(30);
 const AGENT_GRACE: Duration = Duration::from_millis(500);
 
 /// The endpoint agents connect to: the one asked for, or, when its port was 0, the world's
-/// reported locator on that protocol and host.
+/// reported locator on that protocol and host (any of that protocol when the host was
+/// unspecified, such as 0.0.0.0, which the world reports as its interfaces' addresses).
 fn agent_endpoint(asked: &str, listening: &[String]) -> Result<String> {
     let Some(prefix) = asked.strip_suffix(":0") else { return Ok(asked.to_owned()) };
-    listening.iter().find(|l| l.starts_with(prefix) && l[prefix.len()..].starts_with(':')).cloned().with_context(|| {
+    let protocol = prefix.split_once('/').map_or(prefix, |(p, _)| p);
+    let same_host = |l: &&String| l.strip_prefix(prefix).is_some_and(|rest| rest.starts_with(':'));
+    let same_protocol = |l: &&String| l.strip_prefix(protocol).is_some_and(|rest| rest.starts_with('/'));
+    listening.iter().find(same_host).or_else(|| listening.iter().find(same_protocol)).cloned().with_context(|| {
         format!("the world was asked to listen on {asked} but reports {listening:?}: give --endpoint with a port")
     })
 }
@@ -367,5 +371,20 @@ impl Progress {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::agent_endpoint;
+
+    #[test]
+    fn agents_connect_where_the_world_reports_it_listens_when_it_was_given_port_0() {
+        let listening = vec!["tcp/10.0.0.5:41000".to_owned(), "tcp/127.0.0.1:40123".to_owned()];
+        assert_eq!(agent_endpoint("tcp/127.0.0.1:0", &listening).unwrap(), "tcp/127.0.0.1:40123");
+        assert_eq!(agent_endpoint("tcp/0.0.0.0:0", &listening).unwrap(), "tcp/10.0.0.5:41000");
+        assert_eq!(agent_endpoint("tcp/127.0.0.1:7447", &listening).unwrap(), "tcp/127.0.0.1:7447");
+        let err = agent_endpoint("udp/127.0.0.1:0", &listening).unwrap_err().to_string();
+        assert!(err.contains("give --endpoint with a port"), "{err}");
     }
 }

@@ -10,7 +10,6 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use nalgebra::Vector3;
 use swarm_common::grid::Cell;
-use swarm_common::params::SimParams;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Percentiles, Status, Summary, UavSummary};
@@ -64,9 +63,8 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: &str, rea
         }
         let Some(u) = uavs.get_mut(v[1] as usize) else { continue };
         let x = Vector3::new(v[2], v[3], v[4]);
-        let speed = Vector3::new(v[5], v[6], v[7]).norm();
         let Some(cell): Option<Cell> = room.cell_containing(&x) else { continue };
-        let settled = (x - room.centre(cell)).norm() < scenario.sim.arrive_tol && speed < SimParams::ARRIVE_SPEED;
+        let settled = room.settled_cell(&x, &Vector3::new(v[5], v[6], v[7]), scenario.sim.arrive_tol) == Some(cell);
         if settled && u.path.last() != Some(&cell) {
             u.path.push(cell);
             u.moves += 1;

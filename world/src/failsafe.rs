@@ -130,9 +130,7 @@ impl Failsafe {
 /// True when `state` is settled in `cell` (within `arrive_tol` of its centre, slower than the
 /// arrival speed; docs/coordination.md §1).
 pub fn settled_in(room: &Room, sim: &SimParams, state: &RigidBodyState) -> Option<Cell> {
-    let cell = room.cell_containing(&state.x)?;
-    let settled = (state.x - room.centre(cell)).norm() < sim.arrive_tol && state.v.norm() < SimParams::ARRIVE_SPEED;
-    settled.then_some(cell)
+    room.settled_cell(&state.x, &state.v, sim.arrive_tol)
 }
 
 #[cfg(test)]

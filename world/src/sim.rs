@@ -609,8 +609,7 @@ impl WorldSim {
         let mut arrivals = Vec::new();
         for (i, (book, s)) in self.books.iter_mut().zip(self.fleet.states()).enumerate() {
             let Some(cell) = self.room.cell_containing(&s.x) else { continue };
-            let settled =
-                (s.x - self.room.centre(cell)).norm() < self.sim.arrive_tol && s.v.norm() < SimParams::ARRIVE_SPEED;
+            let settled = self.room.settled_cell(&s.x, &s.v, self.sim.arrive_tol) == Some(cell);
             if settled && cell != book.occupied {
                 book.occupied = cell;
                 book.path.push(cell);
