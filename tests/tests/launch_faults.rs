@@ -249,7 +249,7 @@ fn real_time_on_busy_cores_slows_down_instead_of_crashing() -> Result<()> {
 #[test]
 fn with_a_short_lease_a_stopped_agent_is_dropped_by_zenoh_and_counted_lost() -> Result<()> {
     // A tick deadline far longer than the lease: the loss can only come from the lease.
-    let extra = ["--lease", "1", "--tick-timeout", "30"];
+    let extra = ["--lease", "2", "--tick-timeout", "30"];
     let f = signal_agent_1_mid_run("launch-lease", "paper.toml", &extra, (5, 150), libc::SIGSTOP)?;
     let s = &f.summary;
     let events = fault_events(s, 1);
