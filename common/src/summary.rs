@@ -37,6 +37,57 @@ impl std::fmt::Display for Status {
     }
 }
 
+/// Which clock ran the world (`summary.json` `clock`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ClockKind {
+    Lockstep,
+    Realtime,
+}
+
+impl ClockKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ClockKind::Lockstep => "lockstep",
+            ClockKind::Realtime => "realtime",
+        }
+    }
+}
+
+impl std::fmt::Display for ClockKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// What a UAV hit (`summary.json` `collisions[].kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CollisionKind {
+    /// Another UAV.
+    Uav,
+    /// An obstacle cell.
+    Obstacle,
+    /// A wall, the floor or the ceiling.
+    Boundary,
+}
+
+impl CollisionKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CollisionKind::Uav => "uav",
+            CollisionKind::Obstacle => "obstacle",
+            CollisionKind::Boundary => "boundary",
+        }
+    }
+}
+
+impl std::fmt::Display for CollisionKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub status: Status,
@@ -57,8 +108,7 @@ pub struct Summary {
     /// A sentence on why the run ended.
     pub reason: String,
     pub run_id: String,
-    /// "lockstep" or "realtime".
-    pub clock: String,
+    pub clock: ClockKind,
     /// Commands missing when their tick was integrated: in real time, answers that had not
     /// come by their tick (the previous command, one tick old, was flown); in both clocks,
     /// agents that missed the tick deadline and were marked silent.
@@ -125,8 +175,7 @@ pub struct UavSummary {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CollisionRecord {
     pub time_s: f64,
-    /// "uav", "obstacle" or "boundary".
-    pub kind: String,
+    pub kind: CollisionKind,
     pub uavs: Vec<u32>,
     pub cell: Option<Cell>,
     /// The wall, floor or ceiling touched ("boundary").

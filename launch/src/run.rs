@@ -13,7 +13,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use swarm_common::protocol::keys::RunId;
 use swarm_common::report::WorldReport;
 use swarm_common::scenario::Scenario;
-use swarm_common::summary::{Status, Summary};
+use swarm_common::summary::{ClockKind, Status, Summary};
 
 use swarm_world::record::LiveAddr;
 
@@ -313,7 +313,7 @@ pub fn run(args: RunArgs) -> Result<i32> {
                  trajectory.csv; the world's log ends: {}",
                 log_tail(&logs.join("world.log")).lines().last().unwrap_or("")
             );
-            let clock = if args.realtime { "realtime" } else { "lockstep" };
+            let clock = if args.realtime { ClockKind::Realtime } else { ClockKind::Lockstep };
             crate::salvage::salvage(&args.out, &scenario, &run_id, clock, reason)?
         }
         None => bail!(

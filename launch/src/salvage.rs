@@ -12,7 +12,7 @@ use nalgebra::Vector3;
 use swarm_common::grid::Cell;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::scenario::Scenario;
-use swarm_common::summary::{Percentiles, Status, Summary, UavSummary};
+use swarm_common::summary::{ClockKind, Percentiles, Status, Summary, UavSummary};
 
 /// The partial trajectory the world writes while it runs.
 pub fn partial_trajectory(out: &Path) -> std::path::PathBuf {
@@ -20,7 +20,7 @@ pub fn partial_trajectory(out: &Path) -> std::path::PathBuf {
 }
 
 /// Keeps the complete ticks of the partial trajectory and writes an aborted summary.
-pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: &str, reason: String) -> Result<Summary> {
+pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind, reason: String) -> Result<Summary> {
     let partial = partial_trajectory(out);
     let text = fs::read_to_string(&partial).with_context(|| format!("reading {}", partial.display()))?;
     let n = scenario.uav_count();
@@ -88,7 +88,7 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: &str, rea
         uavs,
         reason,
         run_id: run_id.to_string(),
-        clock: clock.into(),
+        clock,
         late_commands: 0,
         requested_speed: None,
         achieved_speed: 0.0,

@@ -381,7 +381,7 @@ fn the_paper_scenario_in_compose_succeeds_and_writes_the_same_trajectory_as_on_l
     let s: Summary = summary(&stack.out)?;
     assert_eq!(s.status, Status::Success, "{}", s.reason);
     assert_eq!(s.run_id, stack.run);
-    assert_eq!(s.clock, "lockstep");
+    assert_eq!(s.clock, swarm_common::summary::ClockKind::Lockstep);
     assert!(s.uavs.iter().all(|u| u.reached));
     for file in ["summary.json", "trajectory.csv", "scenario.toml"] {
         owned_by(&stack.out.join(file), stack.uid())?;

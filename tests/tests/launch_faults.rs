@@ -234,7 +234,7 @@ fn real_time_on_busy_cores_slows_down_instead_of_crashing() -> Result<()> {
     assert_eq!(s.status, Status::Success, "{}", s.reason);
     assert!(s.collisions.is_empty(), "{:?}", s.collisions);
     assert!(s.uavs.iter().all(|u| u.reached));
-    assert_eq!(s.clock, "realtime");
+    assert_eq!(s.clock, swarm_common::summary::ClockKind::Realtime);
     assert_eq!(s.requested_speed, Some(4.0));
     // The achieved factor is sim time over wall time, and the clock never runs ahead.
     assert!((s.achieved_speed - s.sim_time_s / s.wall_time_s).abs() < 1e-9, "{} vs {}", s.achieved_speed, s.sim_time_s);

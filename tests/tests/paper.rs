@@ -97,7 +97,7 @@ fn real_time_mode_completes_the_paper_scenario() -> Result<()> {
     let out = run_paper(dir.path(), &run, &["--realtime", "--speed", "4"])?;
     let s = summary(dir.path())?;
     assert!(out.status.success(), "{}: {}", s.status, s.reason);
-    assert_eq!(s.clock, "realtime");
+    assert_eq!(s.clock, swarm_common::summary::ClockKind::Realtime);
     assert_eq!(s.status, Status::Success);
     // `--speed 4` is honoured: asked for, reported, and never exceeded (the clock only waits).
     assert_eq!(s.requested_speed, Some(4.0));

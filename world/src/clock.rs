@@ -28,11 +28,11 @@ pub enum ClockMode {
 }
 
 impl ClockMode {
-    /// The name `summary.json` gives the clock.
-    pub fn name(self) -> &'static str {
+    /// The clock as `summary.json` names it.
+    pub fn kind(self) -> swarm_common::summary::ClockKind {
         match self {
-            ClockMode::Lockstep => "lockstep",
-            ClockMode::Realtime { .. } => "realtime",
+            ClockMode::Lockstep => swarm_common::summary::ClockKind::Lockstep,
+            ClockMode::Realtime { .. } => swarm_common::summary::ClockKind::Realtime,
         }
     }
 }

@@ -140,7 +140,7 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
         uavs: sim.uav_summaries(),
         reason: ending.reason.clone(),
         run_id: opts.run_id.to_string(),
-        clock: opts.clock.name().into(),
+        clock: opts.clock.kind(),
         late_commands: stats.late_commands,
         requested_speed: match opts.clock {
             ClockMode::Lockstep => None,

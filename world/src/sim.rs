@@ -13,7 +13,7 @@ use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{Command, Neighbour, Observation};
 use swarm_common::scenario::Scenario;
 use swarm_common::state::{RigidBodyState, Wrench};
-use swarm_common::summary::{CollisionRecord, EventRecord, Status, UavSummary};
+use swarm_common::summary::{CollisionKind, CollisionRecord, EventRecord, Status, UavSummary};
 
 use crate::collision::{self, Collision};
 use crate::failsafe::{self, Failsafe, Phase, Transition};
@@ -569,7 +569,7 @@ impl WorldSim {
             let record = match c {
                 Collision::Uavs { a, b, distance } => CollisionRecord {
                     time_s: time,
-                    kind: "uav".into(),
+                    kind: CollisionKind::Uav,
                     uavs: vec![a as u32, b as u32],
                     cell: None,
                     wall: None,
@@ -577,7 +577,7 @@ impl WorldSim {
                 },
                 Collision::Obstacle { uav, cell, distance } => CollisionRecord {
                     time_s: time,
-                    kind: "obstacle".into(),
+                    kind: CollisionKind::Obstacle,
                     uavs: vec![uav as u32],
                     cell: Some(cell),
                     wall: None,
@@ -585,7 +585,7 @@ impl WorldSim {
                 },
                 Collision::Boundary { uav, wall, penetration } => CollisionRecord {
                     time_s: time,
-                    kind: "boundary".into(),
+                    kind: CollisionKind::Boundary,
                     uavs: vec![uav as u32],
                     cell: None,
                     wall: Some(format!("{wall:?}")),
