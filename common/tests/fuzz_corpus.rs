@@ -2,7 +2,7 @@
 //! and `fuzz/seeds/<target>/`, the seeds written by `fuzz/examples/seed_corpus.rs`) through the
 //! same checks the fuzz targets run (`fuzz/src/checks.rs`, included here by path), on the stable
 //! toolchain and without a fuzzer: CI keeps every input the fuzzer ever found interesting
-//! passing. README, "Fuzzing", says how to run the fuzzers themselves.
+//! passing. docs/fuzzing.md says how to run the fuzzers themselves.
 
 #[path = "../../fuzz/src/checks.rs"]
 mod checks;
@@ -19,14 +19,14 @@ fn fuzz_dir() -> PathBuf {
 /// The files of `dir`, sorted; fails when the folder is missing or empty.
 fn files(dir: &Path) -> Vec<PathBuf> {
     let entries = std::fs::read_dir(dir).unwrap_or_else(|e| {
-        panic!("{} is missing ({e}): the fuzz corpus belongs in the repository (README, Fuzzing)", dir.display())
+        panic!("{} is missing ({e}): the fuzz corpus belongs in the repository (docs/fuzzing.md)", dir.display())
     });
     let mut files: Vec<PathBuf> =
         entries.map(|e| e.expect("a directory entry").path()).filter(|p| p.is_file()).collect();
     files.sort();
     assert!(
         !files.is_empty(),
-        "{} is empty: the fuzz corpus belongs in the repository (README, Fuzzing)",
+        "{} is empty: the fuzz corpus belongs in the repository (docs/fuzzing.md)",
         dir.display()
     );
     files

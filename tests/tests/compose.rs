@@ -112,7 +112,7 @@ fn ensure_image() -> Result<()> {
     Ok(())
 }
 
-/// The Compose command line this machine has: `docker-compose` (v1, what the README shows),
+/// The Compose command line this machine has: `docker-compose` (v1, what docs/containers.md shows),
 /// else the `docker compose` plugin.
 #[derive(Clone)]
 struct Compose {
@@ -203,7 +203,7 @@ impl Stack {
         cmd
     }
 
-    /// The README's command, `up --exit-code-from world world`, with `uavs` agents; its
+    /// The documented command (docs/containers.md), `up --exit-code-from world world`, with `uavs` agents; its
     /// output goes to `compose-up.log` beside the output folder.
     fn up(&self, uavs: usize) -> Result<Guard> {
         let scale = format!("agent={uavs}");

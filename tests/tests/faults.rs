@@ -159,8 +159,7 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
     let config = swarm_common::bus::agent_config(&bus, Duration::from_secs(10))?;
     let rogue = zenoh::open(config).wait().map_err(|e| anyhow::anyhow!("rogue session: {e}"))?;
     // Replays of agent 0's commands, and the latest tick it was sent, from the bus.
-    // Ring buffers: a subscriber that blocks when full would push back through the world's
-    // blocking publishers and stall the run (see the README on the default mode's trust).
+    // Ring buffers keep the newest samples: the test reads them at its own pace.
     let ring = || zenoh::handlers::RingChannel::new(256);
     let replay = rogue
         .declare_subscriber(cmd0.clone())
