@@ -416,7 +416,9 @@ async fn tick_loop(
         }
         ClockMode::Lockstep => None,
     };
-    let expected = |bus: &Bus, sim: &WorldSim| -> Vec<bool> {
+    // Which UAVs have an agent whose commands fly them: worked out once a tick, and again only
+    // after an event that can change it ([`on_event`] says so).
+    let expected_now = |bus: &Bus, sim: &WorldSim| -> Vec<bool> {
         (0..n as UavId).map(|id| bus.is_alive(id) && !sim.in_failsafe(id) || sim.awaits_agent(id)).collect()
     };
 
@@ -428,8 +430,9 @@ async fn tick_loop(
         let tick = sim.tick();
         let observations = sim.observations();
         let published = Instant::now();
-        for (id, expected) in expected(bus, sim).into_iter().enumerate() {
-            if expected {
+        let mut expected = expected_now(bus, sim);
+        for (id, &flies) in expected.iter().enumerate() {
+            if flies {
                 bus.publish(id, &WorldToAgent::Observation(observations[id].clone())).await?;
             }
         }
@@ -439,8 +442,10 @@ async fn tick_loop(
             loop {
                 tokio::select! {
                     event = bus.events.recv() => {
-                        on_event(event, tick, bus, sim, clock, rejects)?;
-                        if answered_at.is_none() && clock.all_answered(tick, &expected(bus, sim)) {
+                        if on_event(event, tick, bus, sim, clock, rejects)? {
+                            expected = expected_now(bus, sim);
+                        }
+                        if answered_at.is_none() && clock.all_answered(tick, &expected) {
                             answered_at = Some(published.elapsed());
                         }
                     }
@@ -459,13 +464,17 @@ async fn tick_loop(
                 sim.abort(INTERRUPTED.into());
                 break;
             }
-            let pending = clock.pending(tick, &expected(bus, sim));
+            let pending = clock.pending(tick, &expected);
             if pending.is_empty() {
                 break;
             }
             waited = true;
             tokio::select! {
-                event = bus.events.recv() => on_event(event, tick, bus, sim, clock, rejects)?,
+                event = bus.events.recv() => {
+                    if on_event(event, tick, bus, sim, clock, rejects)? {
+                        expected = expected_now(bus, sim);
+                    }
+                }
                 _ = resend.tick() => {
                     for &i in &pending {
                         bus.publish(i, &WorldToAgent::Observation(observations[i].clone())).await?;
@@ -498,7 +507,7 @@ async fn tick_loop(
                     stats.clock_wait += waiting_since.elapsed();
                     ticker.reset();
                 }
-                if answered_at.is_none() && clock.all_answered(tick, &expected(bus, sim)) {
+                if answered_at.is_none() && clock.all_answered(tick, &expected) {
                     answered_at = Some(published.elapsed());
                 }
                 if let Some(rtt) = answered_at {
@@ -506,7 +515,7 @@ async fn tick_loop(
                 }
             }
         }
-        stats.late_commands += clock.late_at(tick, &expected(bus, sim));
+        stats.late_commands += clock.late_at(tick, &expected);
         let rows = sim.advance();
         files.trajectory.write(&rows)?;
         files.recorder.tick(&rows, sim)?;
@@ -532,7 +541,9 @@ async fn tick_loop(
 }
 
 /// One event from the bus during a tick: a command offered to the clock (and, if it
-/// applies, to the simulation), a rejection counted, or a liveliness change.
+/// applies, to the simulation), a rejection counted, or a liveliness change. Returns true
+/// when the event may have changed which UAVs an agent flies (a loss, a rejoin, a rejoined
+/// agent's first command taking back from the failsafe).
 fn on_event(
     event: Option<BusEvent>,
     tick: u64,
@@ -540,11 +551,12 @@ fn on_event(
     sim: &mut WorldSim,
     clock: &mut Clock,
     rejects: &mut Rejects,
-) -> Result<()> {
+) -> Result<bool> {
     match event {
         Some(BusEvent::Command(c)) => {
             let (i, command_tick) = (c.id as usize, c.tick);
-            match clock.offer(tick, i, command_tick, sim.awaits_agent(c.id)) {
+            let awaited = sim.awaits_agent(c.id);
+            match clock.offer(tick, i, command_tick, awaited) {
                 Offer::Apply => match sim.set_command(c) {
                     Ok(()) => clock.answered(tick, i, command_tick),
                     Err(reason) => {
@@ -558,12 +570,18 @@ fn on_event(
                 },
                 refused => rejects.count(refused.reason().expect("a refused offer has a reason")),
             }
+            Ok(awaited)
         }
-        Some(BusEvent::Rejected(reason)) => rejects.count(reason),
-        Some(BusEvent::Liveliness { id, alive }) => liveliness_changed(&bus.registry, sim, id, alive),
+        Some(BusEvent::Rejected(reason)) => {
+            rejects.count(reason);
+            Ok(false)
+        }
+        Some(BusEvent::Liveliness { id, alive }) => {
+            liveliness_changed(&bus.registry, sim, id, alive);
+            Ok(true)
+        }
         None => bail!("the bus tasks stopped"),
     }
-    Ok(())
 }
 
 /// Records a liveliness change during the run: a lost agent's UAV is taken over by the
