@@ -40,6 +40,10 @@ pub struct AgentArgs {
     /// Protocol version to announce (for testing version checks).
     #[arg(long, hide = true, default_value_t = PROTOCOL_VERSION)]
     pub protocol_version: u16,
+    /// Fault injection: at this tick, stop answering, withdraw the liveliness token and exit
+    /// with code 6, as a killed agent would (`launch run --lose-agent`).
+    #[arg(long, hide = true, value_name = "TICK")]
+    pub exit_at_tick: Option<u64>,
 }
 
 impl AgentArgs {
@@ -56,12 +60,13 @@ impl AgentArgs {
             id: self.id,
             join_timeout: Duration::from_secs_f64(self.join_timeout.max(0.1)),
             protocol: self.protocol_version,
+            exit_at_tick: self.exit_at_tick,
         }
     }
 }
 
 /// Runs the agent process and returns its exit code: 0 the run ended, 2 an error,
-/// 3 the world refused the join, 4 the world was lost, 5 interrupted.
+/// 3 the world refused the join, 4 the world was lost, 5 interrupted, 6 left at a tick as told.
 pub fn main_with(args: AgentArgs) -> i32 {
     swarm_common::bus::init_tracing();
     let runtime = match tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build() {
@@ -78,6 +83,7 @@ pub fn main_with(args: AgentArgs) -> i32 {
                 AgentExit::Refused(reason) => eprintln!("error: the world refused this agent: {reason}"),
                 AgentExit::WorldLost => eprintln!("error: the world disappeared; stopped commanding"),
                 AgentExit::Interrupted => eprintln!("interrupted"),
+                AgentExit::LeftAtTick(tick) => eprintln!("left the run at tick {tick}, as told (--exit-at-tick)"),
             }
             exit.code()
         }

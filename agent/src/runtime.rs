@@ -28,6 +28,9 @@ pub struct AgentOptions {
     pub join_timeout: Duration,
     /// The protocol version announced in the hello (only tests change it).
     pub protocol: u16,
+    /// Fault injection: at the first observation of this tick or later, stop answering,
+    /// withdraw the liveliness token and exit, as a killed agent would (`launch run --lose-agent`).
+    pub exit_at_tick: Option<u64>,
 }
 
 /// How an agent's run ended.
@@ -41,16 +44,20 @@ pub enum AgentExit {
     Refused(String),
     /// SIGINT/SIGTERM.
     Interrupted,
+    /// Left on purpose at this tick (`exit_at_tick`).
+    LeftAtTick(u64),
 }
 
 impl AgentExit {
-    /// 0 run ended, 3 join refused, 4 world lost, 5 interrupted (2 is an error).
+    /// 0 run ended, 3 join refused, 4 world lost, 5 interrupted, 6 left at a tick as told
+    /// (2 is an error).
     pub fn code(&self) -> i32 {
         match self {
             AgentExit::RunEnded(_) => 0,
             AgentExit::Refused(_) => 3,
             AgentExit::WorldLost => 4,
             AgentExit::Interrupted => 5,
+            AgentExit::LeftAtTick(_) => 6,
         }
     }
 }
@@ -135,9 +142,16 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
     let (exit_tx, mut exits) = mpsc::unbounded_channel::<AgentExit>();
     let publisher = commands.clone();
     let mut rejected = 0u64;
+    let (exit_at_tick, mut left) = (opts.exit_at_tick, false);
     let _observations = session
         .declare_subscriber(run.obs(id))
         .callback_mut(move |sample| match protocol::decode::<WorldToAgent>(&sample.payload().to_bytes()) {
+            Ok(WorldToAgent::Observation(_)) if left => {}
+            Ok(WorldToAgent::Observation(obs)) if exit_at_tick.is_some_and(|t| obs.tick >= t) => {
+                left = true;
+                warn!(uav = id, tick = obs.tick, "leaving without an answer, as told (--exit-at-tick)");
+                let _ = exit_tx.send(AgentExit::LeftAtTick(obs.tick));
+            }
             Ok(WorldToAgent::Observation(obs)) if obs.id == id => {
                 let command = onboard.lock().expect("onboard lock").on_observation(&obs);
                 if let Err(e) = publisher.put(protocol::encode(&AgentToWorld::Command(command))).wait() {
@@ -167,7 +181,7 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
         .await
         .map_err(anyhow::Error::from_boxed)?;
     // Declared last: when the world sees this token, the subscription above is in place.
-    let _alive = session.liveliness().declare_token(run.uav_alive(id)).await.map_err(anyhow::Error::from_boxed)?;
+    let alive = session.liveliness().declare_token(run.uav_alive(id)).await.map_err(anyhow::Error::from_boxed)?;
 
     let mut stop = std::pin::pin!(shutdown_signal());
     let exit = loop {
@@ -181,7 +195,10 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
             _ = &mut stop => break AgentExit::Interrupted,
         }
     };
-    if exit != AgentExit::WorldLost {
+    if let AgentExit::LeftAtTick(_) = exit {
+        // As a killed agent: no goodbye, the token withdrawn at once.
+        alive.undeclare().await.map_err(anyhow::Error::from_boxed)?;
+    } else if exit != AgentExit::WorldLost {
         let leave = AgentToWorld::Leave { id, reason: format!("{exit:?}") };
         let _ = commands.put(protocol::encode(&leave)).await;
     }

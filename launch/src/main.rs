@@ -12,6 +12,8 @@ mod batch;
 mod bench;
 mod children;
 mod credentials;
+mod faults;
+mod inproc;
 mod plot;
 mod report;
 mod router;

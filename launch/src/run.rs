@@ -18,7 +18,28 @@ use swarm_common::summary::{ClockKind, Status, Summary};
 use swarm_world::record::LiveAddr;
 
 use crate::children::{log_tail, Proc};
+use crate::faults::LoseAgent;
 use crate::report;
+
+/// What runs a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Engine {
+    /// A world process and one agent process per UAV over zenoh on loopback.
+    Bus,
+    /// The world's tick and every agent's onboard logic in this one process (lockstep): the
+    /// same files, byte for byte, timing fields aside.
+    Inproc,
+}
+
+impl Engine {
+    /// The value of `--engine` that selects it.
+    pub fn flag(self) -> &'static str {
+        match self {
+            Engine::Bus => "bus",
+            Engine::Inproc => "inproc",
+        }
+    }
+}
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
@@ -27,6 +48,14 @@ pub struct RunArgs {
     /// Output folder: summary.json, trajectory.csv, run.mcap and logs/.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
+    /// `bus`: a world and one agent process per UAV over zenoh; `inproc`: all in this process,
+    /// in lockstep, with the same results (docs/running.md, "Engines").
+    #[arg(long, value_enum, default_value_t = Engine::Bus)]
+    pub engine: Engine,
+    /// Fault injection: the agent flying UAV is lost at TICK, as if killed (it answers
+    /// nothing more and its liveliness ends; the world's failsafe takes over). Repeatable.
+    #[arg(long, value_name = "UAV@TICK")]
+    pub lose_agent: Vec<LoseAgent>,
     /// Tick on the wall clock instead of in lockstep.
     #[arg(long)]
     pub realtime: bool,
@@ -105,17 +134,117 @@ fn stop_all(children: &mut [Proc], grace: Duration) {
     }
 }
 
+impl RunArgs {
+    /// Refuses the options the in-process engine has no use for, naming them.
+    fn check_engine(&self) -> Result<()> {
+        if self.engine == Engine::Bus {
+            return Ok(());
+        }
+        let bus_only = [
+            ("--realtime", self.realtime),
+            ("--secure", self.secure),
+            ("--endpoint", self.endpoint.is_some()),
+            ("--zenoh-config", self.zenoh_config.is_some()),
+            ("--lease", self.lease.is_some()),
+        ];
+        let given: Vec<&str> = bus_only.iter().filter(|(_, on)| *on).map(|(name, _)| *name).collect();
+        if !given.is_empty() {
+            bail!(
+                "{} only apply to the bus engine: `--engine inproc` runs in lockstep in this process, with no zenoh \
+                 session; drop {} or use `--engine bus`",
+                given.join(", "),
+                if given.len() == 1 { "it" } else { "them" }
+            );
+        }
+        Ok(())
+    }
+}
+
 /// Runs the scenario; the exit code is 0 only when the run's status is success.
 pub fn run(args: RunArgs) -> Result<i32> {
     let launched_at = SystemTime::now().duration_since(UNIX_EPOCH)?.as_secs_f64();
     let started = Instant::now();
     // Every invalid value is refused here, before any process starts.
     let scenario = Scenario::load(&args.scenario)?;
+    args.check_engine()?;
+    for lose in &args.lose_agent {
+        lose.check(scenario.uav_count())?;
+    }
     if !args.quiet && !args.json {
         scenario.notes.iter().for_each(|note| eprintln!("note: {}: {note}", args.scenario.display()));
     }
-    let n = scenario.uav_count();
     swarm_world::output::prepare_dir(&args.out)?;
+    let run_id = match &args.run_id {
+        Some(r) => r.clone(),
+        None => {
+            RunId::new(&format!("run-{}-{}", std::process::id(), (launched_at * 1e3) as u64)).expect("valid run id")
+        }
+    };
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C handler")?;
+    }
+    let summary = match args.engine {
+        Engine::Bus => run_bus(&args, &scenario, run_id, launched_at, started, &interrupted)?,
+        Engine::Inproc => run_inproc(&args, &scenario, run_id, started, &interrupted)?,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else if args.quiet {
+        println!("{}: {}", summary.status, summary.reason);
+    } else {
+        print!("{}", report::render(&summary, started.elapsed().as_secs_f64()));
+    }
+    Ok(if summary.status == Status::Success { 0 } else { 1 })
+}
+
+/// The in-process engine, with the progress bar of a bus run.
+fn run_inproc(
+    args: &RunArgs,
+    scenario: &Scenario,
+    run_id: RunId,
+    started: Instant,
+    interrupted: &AtomicBool,
+) -> Result<Summary> {
+    let chatty = !args.quiet && !args.json;
+    if chatty {
+        eprintln!(
+            "running {} ({} UAVs, lockstep) in this process as run {run_id}",
+            args.scenario.display(),
+            scenario.uav_count()
+        );
+    }
+    let progress = Progress::new(chatty, scenario.sim.max_time);
+    let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let opts = crate::inproc::InprocOptions {
+        scenario_path: &args.scenario,
+        out: &args.out,
+        run_id,
+        record: swarm_world::record::RecordOptions { file: !args.no_record, live: args.live.clone() },
+        lose: &args.lose_agent,
+        launched_at: started,
+        tick_timeout: args.tick_timeout,
+        interrupted,
+        progress: &|t, arrived, uavs| progress.update(t, arrived, uavs),
+        live_view: &|url| eprintln!("live view on {url}: in Foxglove, open a connection → Foxglove WebSocket → {url}"),
+    };
+    let summary = runtime.block_on(crate::inproc::run(scenario, opts));
+    progress.finish();
+    summary
+}
+
+/// The bus engine: a world process, then one agent process per UAV once the world listens;
+/// returns the summary the world wrote (or one rebuilt from its files if it died mid-run).
+fn run_bus(
+    args: &RunArgs,
+    scenario: &Scenario,
+    run_id: RunId,
+    launched_at: f64,
+    started: Instant,
+    interrupted: &AtomicBool,
+) -> Result<Summary> {
+    let n = scenario.uav_count();
     let logs = args.out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
     // The world listens on the port it is given; with port 0 it binds a free one itself and
@@ -124,12 +253,6 @@ pub fn run(args: RunArgs) -> Result<i32> {
         Some(e) => Some(e.clone()),
         None if args.zenoh_config.is_some() => None,
         None => Some(WORLD_ENDPOINT.to_owned()),
-    };
-    let run_id = match &args.run_id {
-        Some(r) => r.clone(),
-        None => {
-            RunId::new(&format!("run-{}-{}", std::process::id(), (launched_at * 1e3) as u64)).expect("valid run id")
-        }
     };
     let secure_dir = args.secure.then(|| args.out.join("secure"));
     if let Some(dir) = &secure_dir {
@@ -142,12 +265,6 @@ pub fn run(args: RunArgs) -> Result<i32> {
     }
     if let Some(lease) = args.lease {
         common.extend(["--lease".into(), lease.as_secs_f64().to_string()]);
-    }
-
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupted.clone();
-        ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C handler")?;
     }
 
     let mut world_args: Vec<String> = vec![
@@ -238,6 +355,9 @@ pub fn run(args: RunArgs) -> Result<i32> {
         if let Some(dir) = &secure_dir {
             a.extend(["--secure".into(), dir.display().to_string()]);
         }
+        if let Some(lose) = args.lose_agent.iter().filter(|l| l.uav as usize == i).min_by_key(|l| l.tick) {
+            a.extend(["--exit-at-tick".into(), lose.tick.to_string()]);
+        }
         let agent = Proc::spawn(&format!("agent {i}"), &exe, &a, &logs.join(format!("agent-{i}.log")), false)?;
         agents.push(Some(agent));
     }
@@ -286,7 +406,13 @@ pub fn run(args: RunArgs) -> Result<i32> {
             }
             // Exit 0: the world told it the run ended. Otherwise, after the clock started, a
             // lost agent is the world's to handle.
-            if chatty && !status.success() {
+            let told = args.lose_agent.iter().find(|l| l.uav as usize == i).filter(|_| status.code() == Some(6));
+            if let (true, Some(lose)) = (chatty, told) {
+                eprintln!(
+                    "agent {i} left at tick {} as asked (--lose-agent {lose}): the world's failsafe takes over",
+                    lose.tick
+                );
+            } else if chatty && !status.success() {
                 eprintln!(
                     "agent {i} exited mid-run ({status}): the world's failsafe takes over UAV {i}; its log ends with: {}",
                     log_tail(&log).lines().last().unwrap_or("")
@@ -321,14 +447,7 @@ pub fn run(args: RunArgs) -> Result<i32> {
             log_tail(&logs.join("world.log"))
         ),
     };
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else if args.quiet {
-        println!("{}: {}", summary.status, summary.reason);
-    } else {
-        print!("{}", report::render(&summary, started.elapsed().as_secs_f64()));
-    }
-    Ok(if summary.status == Status::Success { 0 } else { 1 })
+    Ok(summary)
 }
 
 /// A progress bar on an interactive terminal, a plain line every few seconds otherwise.

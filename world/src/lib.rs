@@ -25,6 +25,7 @@ pub mod cli;
 pub mod clock;
 pub mod collision;
 pub mod dynamics;
+pub mod engine;
 pub mod failsafe;
 pub mod fleet;
 pub mod integrator;

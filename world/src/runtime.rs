@@ -6,7 +6,6 @@
 //! [`run_until`] reads as its phases: open the bus ([`Bus::open`]), admit one agent per UAV
 //! ([`admit`]), tick until an ending ([`tick_loop`]), tell the agents and write the files.
 
-use std::collections::BTreeMap;
 use std::future::Future;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -17,10 +16,10 @@ use swarm_common::bus::{self, BusOptions};
 use swarm_common::grid::Cell;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
-use swarm_common::protocol::{self, AgentConfig, AgentToWorld, Command, Hello, JoinReply, RunEnd, WorldToAgent};
+use swarm_common::protocol::{self, AgentConfig, Command, Hello, JoinReply, RunEnd, WorldToAgent};
 use swarm_common::report::WorldReport;
 use swarm_common::scenario::Scenario;
-use swarm_common::summary::{Percentiles, Status, Summary};
+use swarm_common::summary::{Status, Summary};
 use tokio::sync::{mpsc, watch};
 use tracing::{info, warn};
 use zenoh::liveliness::LivelinessToken;
@@ -28,10 +27,11 @@ use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 
+use crate::clock::Clock;
 pub use crate::clock::ClockMode;
-use crate::clock::{Clock, Offer};
-use crate::output::{self, TrajectoryWriter};
-use crate::record::{RecordOptions, Recorder};
+use crate::engine::{self, Arrival, Rejects, RunFiles, RunInfo, TickStats};
+use crate::output;
+use crate::record::RecordOptions;
 use crate::registry::Registry;
 use crate::sim::{self, WorldSim};
 
@@ -107,11 +107,8 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
         let _ = stop_tx.send(true);
     });
     let mut sim = WorldSim::new(&scenario);
-    let mut files = RunFiles {
-        trajectory: TrajectoryWriter::create(&opts.out)?,
-        recorder: Recorder::start(&scenario, &opts.out, &opts.record).await?,
-    };
-    if let Some(addr) = files.recorder.live_addr() {
+    let mut files = RunFiles::start(&scenario, &opts.out, &opts.record).await?;
+    if let Some(addr) = files.live_addr() {
         report(&opts, WorldReport::LiveView { url: format!("ws://{addr}") });
     }
     let startup_s = unix_now() - opts.launched_at.unwrap_or(process_start);
@@ -120,38 +117,10 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
     let stats = tick_loop(&mut bus, &mut sim, &mut clock, &mut files, &mut rejects, stop, &opts, &scenario).await?;
     let wall_time_s = first_tick.elapsed().as_secs_f64();
 
-    let ending = sim.ending().cloned().expect("the loop ends with an ending");
-    bus.tell_run_ended(&sim, ending.status, &clock).await;
-    files.trajectory.write(&sim.final_rows())?;
-    files.trajectory.finish()?;
-    files.recorder.finish().await?;
-    output::write_events(&opts.out, sim.events())?;
-    let summary = Summary {
-        status: ending.status,
-        scenario: scenario.name.clone(),
-        seed: scenario.seed,
-        sim_time_s: sim.time(),
-        wall_time_s,
-        startup_s,
-        ticks: sim.tick(),
-        collisions: sim.collisions().to_vec(),
-        min_separation_m: sim.min_separation(),
-        tick_rtt_us: Percentiles::of(&mut stats.rtts_us.clone()),
-        uavs: sim.uav_summaries(),
-        reason: ending.reason.clone(),
-        run_id: opts.run_id.to_string(),
-        clock: opts.clock.kind(),
-        late_commands: stats.late_commands,
-        requested_speed: match opts.clock {
-            ClockMode::Lockstep => None,
-            ClockMode::Realtime { speed } => Some(speed),
-        },
-        achieved_speed: if wall_time_s > 0.0 { sim.time() / wall_time_s } else { 0.0 },
-        clock_wait_s: stats.clock_wait.as_secs_f64(),
-        rejected_messages: rejects.counts,
-        faults: sim.faults(),
-    };
-    output::write_summary(&opts.out, &summary)?;
+    let status = sim.ending().map(|e| e.status).expect("the loop ends with an ending");
+    bus.tell_run_ended(&sim, status, &clock).await;
+    let info = RunInfo { run_id: opts.run_id.to_string(), clock: opts.clock, startup_s, wall_time_s };
+    let summary = engine::finish(files, &mut sim, &scenario, &opts.out, &stats, rejects, info).await?;
     info!(status = %summary.status, reason = %summary.reason, "run ended");
     // The run is over and its files are written: a session that cannot close cleanly (an
     // agent cut off from the network still holds a transport) is worth a warning, not a failure.
@@ -249,19 +218,13 @@ impl Bus {
             .declare_subscriber(run.cmd_all())
             .callback(move |sample| {
                 let key_id = cmd_run.uav_of_key(sample.key_expr().as_str());
-                let event = match (protocol::decode::<AgentToWorld>(&sample.payload().to_bytes()), key_id) {
-                    (Ok(AgentToWorld::Command(c)), Some(id)) if c.id == id && (id as usize) < n => {
-                        match crate::sim::check_command_within(&c, limits) {
-                            Ok(()) => BusEvent::Command(c),
-                            Err(reason) => BusEvent::Rejected(reason),
-                        }
-                    }
-                    (Ok(AgentToWorld::Command(_)), _) => BusEvent::Rejected("id_mismatch"),
-                    (Ok(AgentToWorld::Leave { id, reason }), _) => {
+                let event = match engine::arrival(&sample.payload().to_bytes(), key_id, n, limits) {
+                    Arrival::Command(c) => BusEvent::Command(c),
+                    Arrival::Rejected(reason) => BusEvent::Rejected(reason),
+                    Arrival::Leave { id, reason } => {
                         info!(uav = id, %reason, "agent left");
                         return;
                     }
-                    (Err(e), _) => BusEvent::Rejected(e.reason()),
                 };
                 let _ = cmd_events.send(event);
             })
@@ -328,23 +291,6 @@ impl Bus {
     }
 }
 
-/// Messages dropped, by reason: counted always, logged at a limited rate (the 1st, 2nd,
-/// 4th, 8th … of each reason).
-#[derive(Default)]
-struct Rejects {
-    counts: BTreeMap<String, u64>,
-}
-
-impl Rejects {
-    fn count(&mut self, reason: &str) {
-        let count = self.counts.entry(reason.to_owned()).or_insert(0);
-        *count += 1;
-        if count.is_power_of_two() {
-            warn!(reason, count = *count, "message dropped");
-        }
-    }
-}
-
 /// Waits until every UAV has a live agent (its subscriber is declared before its token),
 /// then admits no new agents, only rejoins.
 async fn admit(bus: &mut Bus, opts: &WorldOptions, rejects: &mut Rejects) -> Result<()> {
@@ -373,20 +319,6 @@ async fn admit(bus: &mut Bus, opts: &WorldOptions, rejects: &mut Rejects) -> Res
     info!("all {n} agents alive; starting the clock");
     bus.registry.lock().expect("registry lock").close();
     Ok(())
-}
-
-/// The files written tick by tick.
-struct RunFiles {
-    trajectory: TrajectoryWriter,
-    recorder: Recorder,
-}
-
-/// What the tick loop measured, for the summary.
-#[derive(Default)]
-struct TickStats {
-    rtts_us: Vec<f64>,
-    late_commands: u64,
-    clock_wait: Duration,
 }
 
 /// Ticks until the simulation reaches an ending (or `stop` is raised: aborted).
@@ -418,9 +350,7 @@ async fn tick_loop(
     };
     // Which UAVs have an agent whose commands fly them: worked out once a tick, and again only
     // after an event that can change it ([`on_event`] says so).
-    let expected_now = |bus: &Bus, sim: &WorldSim| -> Vec<bool> {
-        (0..n as UavId).map(|id| bus.is_alive(id) && !sim.in_failsafe(id) || sim.awaits_agent(id)).collect()
-    };
+    let expected_now = |bus: &Bus, sim: &WorldSim| engine::expected(sim, |id| bus.is_alive(id));
 
     while sim.ending().is_none() {
         if *stop.borrow() {
@@ -484,12 +414,8 @@ async fn tick_loop(
                     // Alive but silent (hung, stopped, or far too slow): not waited for until
                     // it answers in time again; its last command is held and its failsafe
                     // takes over after [failsafe] loss_timeout of sim time.
-                    stats.late_commands += pending.len() as u64;
-                    for &i in &pending {
-                        warn!(uav = i, tick, "no command within the tick deadline; not waiting for it");
-                        sim.agent_silent(i as UavId, opts.tick_timeout.as_secs_f64());
-                    }
-                    clock.deadline_missed(&pending);
+                    let deadline_s = opts.tick_timeout.as_secs_f64();
+                    stats.late_commands += engine::deadline_missed(&pending, tick, deadline_s, sim, clock);
                     break;
                 }
                 _ = stop.changed() => {}
@@ -517,8 +443,7 @@ async fn tick_loop(
         }
         stats.late_commands += clock.late_at(tick, &expected);
         let rows = sim.advance();
-        files.trajectory.write(&rows)?;
-        files.recorder.tick(&rows, sim)?;
+        files.tick(&rows, sim)?;
         {
             let mut resume = bus.resume_cells.lock().expect("resume lock");
             for (id, cell) in resume.iter_mut().enumerate() {
@@ -553,25 +478,7 @@ fn on_event(
     rejects: &mut Rejects,
 ) -> Result<bool> {
     match event {
-        Some(BusEvent::Command(c)) => {
-            let (i, command_tick) = (c.id as usize, c.tick);
-            let awaited = sim.awaits_agent(c.id);
-            match clock.offer(tick, i, command_tick, awaited) {
-                Offer::Apply => match sim.set_command(c) {
-                    Ok(()) => clock.answered(tick, i, command_tick),
-                    Err(reason) => {
-                        // A UAV the failsafe flies (or a faulted one) is not waited for; after
-                        // a command beyond the limits the clock waits for a valid one.
-                        if reason != sim::reject::BEYOND_LIMITS {
-                            clock.answered(tick, i, command_tick);
-                        }
-                        rejects.count(reason);
-                    }
-                },
-                refused => rejects.count(refused.reason().expect("a refused offer has a reason")),
-            }
-            Ok(awaited)
-        }
+        Some(BusEvent::Command(c)) => Ok(engine::take_command(c, tick, sim, clock, rejects)),
         Some(BusEvent::Rejected(reason)) => {
             rejects.count(reason);
             Ok(false)

@@ -367,6 +367,16 @@ impl WorldSim {
         &self.events
     }
 
+    /// Puts the events of the current time in UAV order (each UAV's own in the order they
+    /// happened). Within a tick, the agents' commands, losses and rejoins reach the world in
+    /// whatever order the bus delivers them; ordered, `events.csv` is the same bytes from run
+    /// to run and from one engine to the other. Called as a tick is integrated and at the end.
+    fn order_events(&mut self) {
+        let time = self.time();
+        let from = self.events.partition_point(|e| e.time_s < time);
+        self.events[from..].sort_by_key(|e| e.uav);
+    }
+
     /// The fault events (`summary.json` `faults`).
     pub fn faults(&self) -> Vec<EventRecord> {
         const FAULTS: [&str; 8] =
@@ -403,6 +413,7 @@ impl WorldSim {
     /// the tick just integrated (state at its start).
     pub fn advance(&mut self) -> Vec<TrajectoryRow> {
         let time = self.time();
+        self.order_events();
         // A live agent whose last command is older than the loss timeout (hung, cut off):
         // the failsafe takes over. (A tick's worth of slack: in real time the command of the
         // current tick may still be on its way.)
@@ -455,6 +466,7 @@ impl WorldSim {
     /// `sim_time_s` (and of an arrival on the last tick). Empty when the rows of this time
     /// were handed out already.
     pub fn final_rows(&mut self) -> Vec<TrajectoryRow> {
+        self.order_events();
         if self.rows_until == Some(self.tick) {
             return Vec::new();
         }

@@ -44,6 +44,7 @@ use clap::Args;
 use serde::Serialize;
 use swarm_common::params::PolicyKind;
 
+use crate::run::Engine;
 use args::SeedRange;
 use generate::{scenario_text, Source};
 use output::Keep;
@@ -77,6 +78,10 @@ pub struct BatchArgs {
     /// Runs at a time [default: the number of cores].
     #[arg(long, value_parser = parse_jobs)]
     pub jobs: Option<usize>,
+    /// What runs each scenario (`launch run --engine`): `bus` starts a world and one agent
+    /// process per UAV; `inproc` runs all in one process, with the same results, much faster.
+    #[arg(long, value_enum, default_value_t = Engine::Bus)]
+    pub engine: Engine,
     /// Output folder: runs/, batch.csv, results.csv, results.md, the success plot.
     #[arg(long)]
     pub out: PathBuf,
@@ -153,17 +158,25 @@ pub fn run(args: BatchArgs) -> Result<i32> {
     let chatty = !args.quiet && !args.json;
     if chatty {
         eprintln!(
-            "batch: {} runs ({} UAV count{} × {} seeds, {}), {workers} at a time, lockstep; results in {}",
+            "batch: {} runs ({} UAV count{} × {} seeds, {}), {workers} at a time, lockstep, {} engine; results in {}",
             jobs.len(),
             counts.len(),
             if counts.len() == 1 { "" } else { "s" },
             args.seeds.len(),
             source.describe(),
+            args.engine.flag(),
             args.out.display()
         );
     }
     let mut progress = progress::Progress::new(chatty, &jobs);
-    let runner = Runner { exe, out: &args.out, source: &source, keep: args.keep, interrupted: &interrupted };
+    let runner = Runner {
+        exe,
+        out: &args.out,
+        source: &source,
+        keep: args.keep,
+        engine: args.engine,
+        interrupted: &interrupted,
+    };
     let mut records = runner.run_all(&jobs, workers, &mut progress);
     records.sort_by_key(|r| (r.uavs, r.seed));
     progress.finish();

@@ -1,6 +1,6 @@
 //! Runs a batch's scenarios, `jobs` at a time, each as its own `launch run` process (which
 //! picks its own free loopback port and unique run id, so parallel runs do not meet on the
-//! bus). A run that fails becomes an error row; nothing a run does stops the batch.
+//! bus; with `--engine inproc` it opens no bus at all). A run that fails becomes an error row; nothing a run does stops the batch.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -17,6 +17,7 @@ use super::generate::{scenario_text, Source};
 use super::output::{slim, Keep, RUNS_DIR};
 use super::progress::Progress;
 use super::record::{flown_path_length, Outcome, RunRecord};
+use crate::run::Engine;
 use swarm_world::output::write_atomic;
 
 /// One run of the batch.
@@ -38,6 +39,7 @@ pub struct Runner<'a> {
     pub out: &'a Path,
     pub source: &'a Source,
     pub keep: Keep,
+    pub engine: Engine,
     pub interrupted: &'a AtomicBool,
 }
 
@@ -105,6 +107,7 @@ impl Runner<'_> {
             .arg("--out")
             .arg(&dir)
             .arg("--quiet")
+            .args(["--engine", self.engine.flag()])
             .stdin(Stdio::null())
             .stdout(Stdio::from(log.try_clone()?))
             .stderr(Stdio::from(log))

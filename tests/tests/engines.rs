@@ -1,0 +1,156 @@
+//! The two engines give the same run: `launch run --engine inproc` (the world's tick and every
+//! agent in one process) writes the `trajectory.csv`, `events.csv` and `summary.json` (timing
+//! fields aside) of `launch run --engine bus` (a world and one agent process per UAV over
+//! zenoh), byte for byte: for every scenario file, for random seeds through `launch batch`,
+//! and for an agent lost at a given tick.
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::{ensure, Context, Result};
+use serde_json::Value;
+use swarm_tests::{launch, repo, run_id};
+
+const TIMEOUT: Duration = Duration::from_secs(300);
+
+/// The keys of `summary.json` that measure the machine rather than the run.
+const TIMING: [&str; 6] = ["wall_time_s", "startup_s", "tick_rtt_us", "achieved_speed", "clock_wait_s", "run_id"];
+/// Rejections that only a transport produces: the answers to the world's resends of an
+/// observation that waited (the agent repeats its command for a repeated tick).
+const TRANSPORT_REJECTS: [&str; 2] = ["duplicate", "stale_tick"];
+
+fn run(scenario: &Path, out: &Path, engine: &str, extra: &[&str]) -> Result<()> {
+    let run = run_id(&format!("engines-{engine}"));
+    let mut args = vec![
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--engine",
+        engine,
+        "--run-id",
+        &run,
+        "--quiet",
+        "--no-record",
+    ];
+    args.extend_from_slice(extra);
+    let output = launch(&args, TIMEOUT)?;
+    // 0 success, 1 another ending: both wrote their files.
+    ensure!(
+        matches!(output.status.code(), Some(0 | 1)),
+        "launch run --engine {engine} {} failed ({}): {}{}",
+        scenario.display(),
+        output.status,
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    Ok(())
+}
+
+/// `summary.json` without its timing fields.
+fn comparable_summary(dir: &Path) -> Result<Value> {
+    let path = dir.join("summary.json");
+    let mut v: Value =
+        serde_json::from_str(&std::fs::read_to_string(&path)?).with_context(|| path.display().to_string())?;
+    let object = v.as_object_mut().context("summary.json is an object")?;
+    for key in TIMING {
+        ensure!(object.remove(key).is_some(), "{} has no {key}", path.display());
+    }
+    if let Some(Value::Object(rejects)) = object.get_mut("rejected_messages") {
+        TRANSPORT_REJECTS.iter().for_each(|k| drop(rejects.remove(*k)));
+    }
+    Ok(v)
+}
+
+/// The three files of `a` and `b` are the same bytes (the summary: its comparable part).
+fn assert_same_run(a: &Path, b: &Path) -> Result<()> {
+    for file in ["trajectory.csv", "events.csv"] {
+        let (x, y) = (std::fs::read(a.join(file))?, std::fs::read(b.join(file))?);
+        ensure!(x == y, "{file} differs: {} ({} bytes) and {} ({} bytes)", a.display(), x.len(), b.display(), y.len());
+    }
+    let (x, y) = (comparable_summary(a)?, comparable_summary(b)?);
+    ensure!(x == y, "summary.json differs beyond timing:\n{x:#}\n{y:#}");
+    Ok(())
+}
+
+#[test]
+fn every_scenario_file_runs_the_same_on_both_engines() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let mut files: Vec<_> =
+        std::fs::read_dir(repo().join("scenarios"))?.map(|e| e.map(|e| e.path())).collect::<std::io::Result<_>>()?;
+    files.retain(|p| p.extension().is_some_and(|e| e == "toml"));
+    files.sort();
+    ensure!(files.len() >= 5, "scenarios/ holds {files:?}");
+    for scenario in &files {
+        let name = scenario.file_stem().unwrap().to_string_lossy().into_owned();
+        let (bus, inproc) = (dir.path().join(format!("{name}-bus")), dir.path().join(format!("{name}-inproc")));
+        run(scenario, &bus, "bus", &[])?;
+        run(scenario, &inproc, "inproc", &[])?;
+        assert_same_run(&bus, &inproc).with_context(|| format!("scenarios/{name}.toml"))?;
+        eprintln!("scenarios/{name}.toml: the same on both engines");
+    }
+    Ok(())
+}
+
+#[test]
+fn random_seeds_run_the_same_on_both_engines_through_launch_batch() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let batch = |engine: &str| -> Result<std::path::PathBuf> {
+        let out = dir.path().join(engine);
+        let args = [
+            "batch",
+            "--seeds",
+            "0..3",
+            "--uavs",
+            "4,8",
+            "--room",
+            "8,8,4",
+            "--density",
+            "0.1",
+            "--keep",
+            "all",
+            "--jobs",
+            "2",
+            "--engine",
+            engine,
+            "--quiet",
+            "--out",
+        ];
+        let mut args: Vec<&str> = args.to_vec();
+        let out_text = out.to_str().unwrap().to_owned();
+        args.push(&out_text);
+        let output = launch(&args, TIMEOUT)?;
+        ensure!(
+            matches!(output.status.code(), Some(0 | 1)),
+            "launch batch --engine {engine} failed ({}): {}",
+            output.status,
+            String::from_utf8_lossy(&output.stderr)
+        );
+        Ok(out)
+    };
+    let (bus, inproc) = (batch("bus")?, batch("inproc")?);
+    let mut runs = 0;
+    for entry in std::fs::read_dir(bus.join("runs"))? {
+        let name = entry?.file_name();
+        assert_same_run(&bus.join("runs").join(&name), &inproc.join("runs").join(&name))
+            .with_context(|| format!("batch run {}", name.to_string_lossy()))?;
+        runs += 1;
+    }
+    assert_eq!(runs, 6, "3 seeds × 2 UAV counts");
+    Ok(())
+}
+
+#[test]
+fn an_agent_lost_at_a_given_tick_runs_the_same_on_both_engines() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let scenario = repo().join("scenarios/paper.toml");
+    let (bus, inproc) = (dir.path().join("bus"), dir.path().join("inproc"));
+    // A long tick deadline: the lost agent must be seen lost (its liveliness), never silent.
+    run(&scenario, &bus, "bus", &["--lose-agent", "1@400", "--tick-timeout", "30"])?;
+    run(&scenario, &inproc, "inproc", &["--lose-agent", "1@400", "--tick-timeout", "30"])?;
+    assert_same_run(&bus, &inproc)?;
+    let events = std::fs::read_to_string(inproc.join("events.csv"))?;
+    ensure!(events.contains("\n4,1,lost,"), "UAV 1 is lost at tick 400 (t = 4 s):\n{events}");
+    ensure!(events.contains(",1,failsafe,"), "and its failsafe takes over:\n{events}");
+    Ok(())
+}
