@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use swarm_common::grid::{Cell, Room};
 use swarm_common::protocol::{AgentConfig, Command, Observation};
 use swarm_common::state::RigidBodyState;
-use tracing::{debug, info};
+use tracing::{debug, info, info_span};
 
 use crate::controller::{Controller, Setpoint};
 use crate::coordination::{CoordEvent, CoordInput, Coordinator, NeighbourView};
@@ -66,6 +66,8 @@ impl Onboard {
         if let Some(last) = self.last.as_ref().filter(|c| c.tick == obs.tick) {
             return last.clone();
         }
+        // What this UAV logs while it answers is about this UAV at this tick.
+        let _span = info_span!("uav", id = obs.id, tick = obs.tick).entered();
         let state = RigidBodyState::from(&obs.state);
         self.map.observe(&obs.obstacles);
         let seen: Vec<(u32, Cell)> = obs.neighbours.iter().filter_map(|n| n.cell.map(|c| (n.id, c))).collect();
@@ -87,13 +89,11 @@ impl Onboard {
         });
         for event in &out.events {
             match event {
-                CoordEvent::Entered(_) | CoordEvent::Committed(_) | CoordEvent::Waited { .. } => {
-                    debug!(uav = obs.id, tick = obs.tick, ?event)
-                }
+                CoordEvent::Entered(_) | CoordEvent::Committed(_) | CoordEvent::Waited { .. } => debug!(?event),
                 CoordEvent::ArrivedAtGoal
                 | CoordEvent::TemporaryGoal { .. }
                 | CoordEvent::GoalRestored
-                | CoordEvent::Stuck(_) => info!(uav = obs.id, tick = obs.tick, ?event),
+                | CoordEvent::Stuck(_) => info!(?event),
             }
         }
         let setpoint = self.room.centre(out.setpoint);

@@ -9,10 +9,10 @@ use swarm_common::bus::{self, BusOptions, Secure};
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentConfig, AgentToWorld, Hello, JoinReply, WorldToAgent};
+use swarm_common::summary::Status;
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 use tracing::{info, warn};
-use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
@@ -37,7 +37,7 @@ pub struct AgentOptions {
 #[derive(Debug, Clone, PartialEq)]
 pub enum AgentExit {
     /// The world announced the end of the run with this status.
-    RunEnded(String),
+    RunEnded(Status),
     /// The world's liveliness token vanished.
     WorldLost,
     /// The world refused the join.
@@ -124,19 +124,9 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
     info!(uav = id, start = %config.start, goal = %config.goal, "joined run {run}");
     let onboard = Mutex::new(Onboard::new(config));
 
-    // Dropped rather than blocked when a link is congested: a subscriber elsewhere that
-    // stops reading (a stuck monitor, a debugger) loses its own samples and cannot stall
-    // this agent. A command lost on the way to the world is covered by the world's resend
-    // of the observation, which this agent answers with the same command.
-    let commands = Arc::new(
-        session
-            .declare_publisher(run.cmd(id))
-            .congestion_control(CongestionControl::Drop)
-            .priority(Priority::RealTime)
-            .express(true)
-            .await
-            .map_err(anyhow::Error::from_boxed)?,
-    );
+    // Dropped rather than blocked on a congested link ([`bus::tick_publisher`]): a command lost
+    // on the way is covered by the world's resend of the observation, answered the same again.
+    let commands = Arc::new(bus::tick_publisher(&session, run.cmd(id)).await?);
     // Observations are answered inside zenoh's delivery callback: no hop through a channel
     // and another thread, which is most of a tick's latency on a busy machine.
     let (exit_tx, mut exits) = mpsc::unbounded_channel::<AgentExit>();
@@ -183,7 +173,7 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
     // Declared last: when the world sees this token, the subscription above is in place.
     let alive = session.liveliness().declare_token(run.uav_alive(id)).await.map_err(anyhow::Error::from_boxed)?;
 
-    let mut stop = std::pin::pin!(shutdown_signal());
+    let mut stop = std::pin::pin!(bus::shutdown_signal());
     let exit = loop {
         tokio::select! {
             exit = exits.recv() => break exit.unwrap_or(AgentExit::WorldLost),
@@ -204,18 +194,4 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
     }
     session.close().await.map_err(anyhow::Error::from_boxed).context("closing the agent's session")?;
     Ok(exit)
-}
-
-async fn shutdown_signal() {
-    #[cfg(unix)]
-    {
-        let mut term =
-            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
-        tokio::select! {
-            _ = tokio::signal::ctrl_c() => {}
-            _ = term.recv() => {}
-        }
-    }
-    #[cfg(not(unix))]
-    let _ = tokio::signal::ctrl_c().await;
 }

@@ -7,7 +7,7 @@ use swarm_common::grid::Cell;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::AgentConfig;
 use swarm_common::scenario::Scenario;
-use swarm_common::summary::Status;
+use swarm_common::summary::{EventKind, Reject, Status};
 use swarm_world::sim::WorldSim;
 
 fn paper() -> Scenario {
@@ -45,7 +45,7 @@ fn run(s: &Scenario, victim: UavId, drop_tick: u64, lost: bool, rejoin_tick: Opt
 }
 
 fn events_of(sim: &WorldSim, id: UavId) -> Vec<String> {
-    sim.events().iter().filter(|e| e.uav == id).map(|e| e.event.clone()).collect()
+    sim.events().iter().filter(|e| e.uav == id).map(|e| e.event.to_string()).collect()
 }
 
 #[test]
@@ -69,13 +69,13 @@ fn a_lost_agent_is_held_then_landed_and_the_others_reach_their_goals() {
     let ev = events_of(&sim, 1);
     assert_eq!(&ev[..2], ["lost", "failsafe"], "{ev:?}");
     assert!(ev.iter().any(|e| e == "descend") && ev.last().unwrap() == "landed", "{ev:?}");
-    let lost = sim.events().iter().find(|e| e.uav == 1 && e.event == "lost").unwrap();
-    let fs = sim.events().iter().find(|e| e.uav == 1 && e.event == "failsafe").unwrap();
+    let lost = sim.events().iter().find(|e| e.uav == 1 && e.event == EventKind::Lost).unwrap();
+    let fs = sim.events().iter().find(|e| e.uav == 1 && e.event == EventKind::Failsafe).unwrap();
     assert_eq!(lost.time_s, fs.time_s, "a lost agent is taken over at once");
-    let descend = sim.events().iter().find(|e| e.uav == 1 && e.event == "descend").unwrap();
+    let descend = sim.events().iter().find(|e| e.uav == 1 && e.event == EventKind::Descend).unwrap();
     assert!(descend.time_s >= fs.time_s + s.failsafe.hold_time - 1e-9, "held for hold_time first");
     // It landed in the lowest free cell of its column: the floor, or on top of an obstacle.
-    let landed = sim.events().iter().rfind(|e| e.uav == 1 && e.event == "landed").unwrap();
+    let landed = sim.events().iter().rfind(|e| e.uav == 1 && e.event == EventKind::Landed).unwrap();
     let k: Vec<i32> = landed.detail.trim_matches(['[', ']']).split(',').map(|v| v.parse().unwrap()).collect();
     let cell = Cell::new(k[0], k[1], k[2]);
     assert!(cell.0[2] == 0 || s.obstacles.is_blocked(cell.step(2, -1)), "{landed:?}");
@@ -86,7 +86,7 @@ fn a_lost_agent_is_held_then_landed_and_the_others_reach_their_goals() {
 fn a_silent_agent_is_held_for_the_loss_timeout_then_the_failsafe_takes_over() {
     let s = paper();
     let sim = run(&s, 1, 1000, false, None);
-    let fs = sim.events().iter().find(|e| e.uav == 1 && e.event == "failsafe").expect("failsafe engaged");
+    let fs = sim.events().iter().find(|e| e.uav == 1 && e.event == EventKind::Failsafe).expect("failsafe engaged");
     // The last command answered tick 999 (t = 9.99 s); the failsafe takes over loss_timeout later.
     assert!((fs.time_s - (9.99 + s.failsafe.loss_timeout)).abs() < 1e-6, "{fs:?}");
     assert!(fs.detail.contains("no command for"), "{fs:?}");
@@ -117,11 +117,11 @@ fn commands_beyond_the_vehicle_limits_and_for_a_failsafe_uav_never_reach_the_pla
     let mut cmd = agent.on_observation(&obs[0]);
     let good = cmd.clone();
     cmd.thrust = 1e9;
-    assert_eq!(sim.set_command(cmd.clone()), Err("beyond_limits"));
+    assert_eq!(sim.set_command(cmd.clone()), Err(Reject::BeyondLimits));
     cmd.thrust = good.thrust;
     cmd.moment = [0.0, -1e7, 0.0];
-    assert_eq!(sim.set_command(cmd), Err("beyond_limits"));
+    assert_eq!(sim.set_command(cmd), Err(Reject::BeyondLimits));
     assert_eq!(sim.set_command(good.clone()), Ok(()));
     sim.agent_lost(0);
-    assert_eq!(sim.set_command(good), Err("failsafe_active"));
+    assert_eq!(sim.set_command(good), Err(Reject::FailsafeActive));
 }

@@ -184,6 +184,38 @@ pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Conf
     Ok(config)
 }
 
+/// A publisher for one UAV's messages of a tick (observations, commands): real-time priority,
+/// express (not batched), and dropped rather than blocked when a link is congested, so a
+/// subscriber that stops reading (a stuck monitor, a debugger on `swarm/<run>/**`) loses its
+/// own samples and cannot stall the clock. A lost observation is published again while its
+/// tick waits, and the agent answers a repeated tick with the same command, so lockstep stays
+/// reproducible.
+pub async fn tick_publisher(session: &zenoh::Session, key: String) -> Result<zenoh::pubsub::Publisher<'static>> {
+    session
+        .declare_publisher(key)
+        .congestion_control(zenoh::qos::CongestionControl::Drop)
+        .priority(zenoh::qos::Priority::RealTime)
+        .express(true)
+        .await
+        .map_err(anyhow::Error::from_boxed)
+}
+
+/// Completes on SIGINT or SIGTERM: the shutdown signal the world and agent processes hand to
+/// their run loops.
+pub async fn shutdown_signal() {
+    #[cfg(unix)]
+    {
+        let mut term =
+            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = term.recv() => {}
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = tokio::signal::ctrl_c().await;
+}
+
 /// Opens a session, with the endpoint in the error when it fails.
 pub async fn open(config: Config, what: &str) -> Result<zenoh::Session> {
     zenoh::open(config)

@@ -11,16 +11,18 @@
 //! - [`params`]: typed `[vehicle]`, `[controller]`, `[sim]`, `[sensing]`, `[policy]` tables.
 //!   Every default lives here, once.
 //! - [`intent`]: what a UAV broadcasts to its neighbours (claims, priority, mode).
-//! - [`protocol`]: the versioned wire messages and key expressions.
-//! - [`report`]: the JSON lines a world prints on stdout for its launcher (where it
-//!   listens, clock started, progress).
+//! - [`protocol`]: the versioned wire messages and key expressions, and the world's reports
+//!   to its launcher ([`protocol::report`]: where it listens, clock started, progress).
 //! - [`state`]: the rigid-body state and the thrust/moment command.
 //! - [`summary`]: `summary.json`, as the world writes it and `launch` and tests read it.
+//! - [`run_folder`]: the run folder's file names and formats (docs/files.md §2): the writers
+//!   of `trajectory.csv`, `events.csv`, `summary.json` and `scenario.toml`, and their readers.
 //! - [`secure`] (feature `bus`): secure mode's per-run credentials and access control.
 //! - [`scenario`]: the TOML scenario file (docs/files.md §1), its validation and the seeded draw.
 //!
 //! Nothing in this crate does I/O except [`scenario::Scenario::load`], which reads a file,
-//! and the `bus` and `secure` modules, which only the process crates enable.
+//! [`run_folder`], which writes and reads a run's files, and the `bus` and `secure` modules,
+//! which only the process crates enable.
 
 #[cfg(feature = "bus")]
 pub mod bus;
@@ -31,7 +33,7 @@ pub mod grid;
 pub mod intent;
 pub mod params;
 pub mod protocol;
-pub mod report;
+pub mod run_folder;
 pub mod scenario;
 #[cfg(feature = "bus")]
 pub mod secure;

@@ -7,84 +7,163 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::grid::Cell;
+use crate::intent::StuckReason;
 
-/// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Status {
-    Success,
-    Deadlock,
-    Collision,
-    Timeout,
-    Aborted,
-}
-
-impl Status {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Status::Success => "success",
-            Status::Deadlock => "deadlock",
-            Status::Collision => "collision",
-            Status::Timeout => "timeout",
-            Status::Aborted => "aborted",
+/// An enum whose values are written as fixed words in the run's files: serialised as those
+/// words, displayed as them, parsed from them ([`std::str::FromStr`], naming the accepted
+/// words on a mismatch), and listed in [`Self::ALL`] in declaration order (which is also
+/// their `Ord`).
+macro_rules! words {
+    ($(#[$meta:meta])* pub enum $name:ident { $($(#[$vmeta:meta])* $variant:ident = $word:literal,)+ }) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+        pub enum $name {
+            $($(#[$vmeta])* #[serde(rename = $word)] $variant,)+
         }
-    }
-}
 
-impl std::fmt::Display for Status {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
+        impl $name {
+            /// Every value, in declaration order.
+            pub const ALL: &'static [$name] = &[$($name::$variant),+];
 
-/// Which clock ran the world (`summary.json` `clock`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ClockKind {
-    Lockstep,
-    Realtime,
-}
-
-impl ClockKind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ClockKind::Lockstep => "lockstep",
-            ClockKind::Realtime => "realtime",
+            /// The word the files use.
+            pub fn as_str(self) -> &'static str {
+                match self {
+                    $($name::$variant => $word,)+
+                }
+            }
         }
-    }
-}
 
-impl std::fmt::Display for ClockKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-/// What a UAV hit (`summary.json` `collisions[].kind`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum CollisionKind {
-    /// Another UAV.
-    Uav,
-    /// An obstacle cell.
-    Obstacle,
-    /// A wall, the floor or the ceiling.
-    Boundary,
-}
-
-impl CollisionKind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            CollisionKind::Uav => "uav",
-            CollisionKind::Obstacle => "obstacle",
-            CollisionKind::Boundary => "boundary",
+        impl std::fmt::Display for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.as_str())
+            }
         }
+
+        impl std::str::FromStr for $name {
+            type Err = String;
+
+            fn from_str(s: &str) -> Result<Self, String> {
+                match s {
+                    $($word => Ok($name::$variant),)+
+                    _ => Err(format!(
+                        "`{s}` is not a {}: one of {}",
+                        stringify!($name),
+                        Self::ALL.iter().map(|v| v.as_str()).collect::<Vec<_>>().join(", ")
+                    )),
+                }
+            }
+        }
+    };
+}
+
+words! {
+    /// How a run ended (`summary.json` `status`).
+    pub enum Status {
+        Success = "success",
+        Deadlock = "deadlock",
+        Collision = "collision",
+        Timeout = "timeout",
+        Aborted = "aborted",
     }
 }
 
-impl std::fmt::Display for CollisionKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
+words! {
+    /// Which clock ran the world (`summary.json` `clock`).
+    pub enum ClockKind {
+        Lockstep = "lockstep",
+        Realtime = "realtime",
+    }
+}
+
+words! {
+    /// What a UAV hit (`summary.json` `collisions[].kind`).
+    pub enum CollisionKind {
+        /// Another UAV.
+        Uav = "uav",
+        /// An obstacle cell.
+        Obstacle = "obstacle",
+        /// A wall, the floor or the ceiling.
+        Boundary = "boundary",
+    }
+}
+
+words! {
+    /// What happened to a UAV (`events.csv` `event`, `summary.json` `faults[].event`).
+    pub enum EventKind {
+        /// Its agent reported one more wait (the detail is the total).
+        Wait = "wait",
+        /// Its agent chose a temporary goal (docs/coordination.md).
+        TemporaryGoal = "temporary_goal",
+        /// Its agent went back to its own goal.
+        GoalRestored = "goal_restored",
+        /// Its agent reports it can make no progress.
+        Stuck = "stuck",
+        /// It settled on its goal, upright and hovering.
+        Arrived = "arrived",
+        /// Its agent's liveliness token vanished.
+        Lost = "lost",
+        /// Its agent missed the tick deadline.
+        Silent = "silent",
+        /// The world's failsafe took over.
+        Failsafe = "failsafe",
+        /// The failsafe moved it one cell down.
+        Descend = "descend",
+        /// The failsafe put it on the lowest free cell of its column.
+        Landed = "landed",
+        /// A new agent joined for it.
+        Rejoined = "rejoined",
+        /// The rejoined agent flies it again.
+        Released = "released",
+        /// Its state diverged: frozen.
+        Faulted = "faulted",
+    }
+}
+
+impl EventKind {
+    /// The events that say something went wrong with an agent or a vehicle
+    /// (`summary.json` `faults`); the others are coordination.
+    pub fn is_fault(self) -> bool {
+        !matches!(
+            self,
+            EventKind::Wait
+                | EventKind::TemporaryGoal
+                | EventKind::GoalRestored
+                | EventKind::Stuck
+                | EventKind::Arrived
+        )
+    }
+}
+
+words! {
+    /// Why a message was dropped (`summary.json` `rejected_messages`, keyed by these words in
+    /// alphabetical order, which is the declaration order).
+    pub enum Reject {
+        /// Thrust or moment more than 10× what the rotors can produce.
+        BeyondLimits = "beyond_limits",
+        /// A command for a tick its agent already answered.
+        Duplicate = "duplicate",
+        /// A command for a UAV the failsafe flies, from an agent that did not rejoin.
+        FailsafeActive = "failsafe_active",
+        /// A command for a UAV whose state diverged.
+        Faulted = "faulted",
+        /// A command for a tick the world has not published.
+        FutureTick = "future_tick",
+        /// The payload's UAV differs from its key's, or no such UAV.
+        IdMismatch = "id_mismatch",
+        /// Not a message of the protocol.
+        Malformed = "malformed",
+        /// NaN or infinite thrust, moment or set-point.
+        NonFinite = "non_finite",
+        /// Larger than the protocol's limit.
+        Oversized = "oversized",
+        /// For a tick older than the one being integrated.
+        StaleTick = "stale_tick",
+        /// Bytes after the message.
+        Trailing = "trailing",
+        /// Cut short.
+        Truncated = "truncated",
+        /// Another protocol version.
+        Version = "version",
     }
 }
 
@@ -124,7 +203,7 @@ pub struct Summary {
     #[serde(default)]
     pub clock_wait_s: f64,
     /// Messages dropped, by reason.
-    pub rejected_messages: BTreeMap<String, u64>,
+    pub rejected_messages: BTreeMap<Reject, u64>,
     /// What went wrong with agents and vehicles, in order: `lost` (liveliness token gone),
     /// `silent` (no command within the lockstep deadline), `failsafe` (the world's failsafe
     /// took over), `descend`, `landed`, `rejoined`, `released` (a rejoined agent flies again),
@@ -139,7 +218,7 @@ pub struct Summary {
 pub struct EventRecord {
     pub time_s: f64,
     pub uav: u32,
-    pub event: String,
+    pub event: EventKind,
     pub detail: String,
 }
 
@@ -156,7 +235,7 @@ pub struct UavSummary {
     /// The cells it occupied, in order, start first.
     pub path: Vec<Cell>,
     /// Why it reports it can make no progress, if it does at the end of the run.
-    pub stuck: Option<String>,
+    pub stuck: Option<StuckReason>,
     /// Control ticks in which at least one rotor saturated (clamped at 0 or at its limit).
     pub saturated_ticks: u64,
     /// Control ticks in which at least one rotor pushed backwards (negative thrust): only
@@ -217,5 +296,49 @@ mod tests {
     #[test]
     fn status_serialises_as_the_spec_words() {
         assert_eq!(serde_json::to_string(&Status::Deadlock).unwrap(), "\"deadlock\"");
+    }
+
+    /// Every word enum: serialised, displayed and parsed as its word, and back.
+    fn round_trips<T>(all: &[T])
+    where
+        T: Copy + PartialEq + std::fmt::Debug + std::fmt::Display + std::str::FromStr<Err = String>,
+        T: Serialize + serde::de::DeserializeOwned,
+    {
+        for &v in all {
+            let word = v.to_string();
+            assert_eq!(serde_json::to_string(&v).unwrap(), format!("\"{word}\""));
+            assert_eq!(serde_json::from_str::<T>(&format!("\"{word}\"")).unwrap(), v);
+            assert_eq!(word.parse::<T>(), Ok(v));
+        }
+    }
+
+    #[test]
+    fn outcomes_are_written_as_their_words() {
+        round_trips(Status::ALL);
+        round_trips(ClockKind::ALL);
+        round_trips(CollisionKind::ALL);
+        round_trips(EventKind::ALL);
+        round_trips(Reject::ALL);
+        let err = "landing".parse::<EventKind>().unwrap_err();
+        assert!(err.contains("`landing` is not a EventKind") && err.contains("descend, landed"), "{err}");
+        let faults: Vec<&str> = EventKind::ALL.iter().filter(|e| e.is_fault()).map(|e| e.as_str()).collect();
+        assert_eq!(faults, ["lost", "silent", "failsafe", "descend", "landed", "rejoined", "released", "faulted"]);
+    }
+
+    #[test]
+    fn rejected_messages_keep_their_alphabetical_keys() {
+        let words: Vec<&str> = Reject::ALL.iter().map(|r| r.as_str()).collect();
+        let mut sorted = words.clone();
+        sorted.sort_unstable();
+        assert_eq!(words, sorted, "declaration order is the order summary.json lists them in");
+        let counts: BTreeMap<Reject, u64> = [(Reject::StaleTick, 2), (Reject::Duplicate, 3)].into();
+        let text = serde_json::to_string(&counts).unwrap();
+        assert_eq!(text, r#"{"duplicate":3,"stale_tick":2}"#);
+        assert_eq!(serde_json::from_str::<BTreeMap<Reject, u64>>(&text).unwrap(), counts);
+    }
+
+    #[test]
+    fn a_stuck_reason_is_written_as_before() {
+        assert_eq!(serde_json::to_string(&StuckReason::NoPath).unwrap(), "\"NoPath\"");
     }
 }

@@ -23,6 +23,7 @@ use swarm_common::protocol::{
 };
 use swarm_common::scenario::Scenario;
 use swarm_common::state::RigidBodyState;
+use swarm_common::summary::Status;
 
 fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("seeds");
@@ -100,8 +101,8 @@ fn main() {
     let observations = [
         ("observation", WorldToAgent::Observation(observation)),
         ("observation-empty", WorldToAgent::Observation(lonely)),
-        ("end-success", WorldToAgent::End(RunEnd { tick: 8873, status: "success".into() })),
-        ("end-aborted", WorldToAgent::End(RunEnd { tick: u64::MAX, status: "aborted".into() })),
+        ("end-success", WorldToAgent::End(RunEnd { tick: 8873, status: Status::Success })),
+        ("end-aborted", WorldToAgent::End(RunEnd { tick: u64::MAX, status: Status::Aborted })),
     ];
     write_messages(&root.join("decode_world_to_agent"), &observations);
 

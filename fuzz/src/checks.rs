@@ -53,7 +53,7 @@ pub fn message<T: Serialize + DeserializeOwned + Debug>(data: &[u8]) -> Option<T
         Ok(_) => assert!(!matches!(decoded, Err(DecodeError::Version { .. } | DecodeError::Oversized { .. }))),
     }
     if let Err(e) = &decoded {
-        assert!(!e.to_string().is_empty() && !e.reason().is_empty());
+        assert!(!e.to_string().is_empty() && !e.reason().as_str().is_empty());
     }
     let value = decoded.ok()?;
 

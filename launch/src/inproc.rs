@@ -24,11 +24,11 @@ use swarm_agent::onboard::Onboard;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentConfig, AgentToWorld, JoinReply, WorldToAgent};
+use swarm_common::run_folder;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::Summary;
 use swarm_world::clock::{Clock, ClockMode};
 use swarm_world::engine::{self, Arrival, Rejects, RunFiles, RunInfo, TickStats};
-use swarm_world::output;
 use swarm_world::record::RecordOptions;
 use swarm_world::sim::{self, WorldSim};
 
@@ -72,7 +72,7 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
     }
     let text = std::fs::read_to_string(opts.scenario_path)
         .with_context(|| format!("reading scenario {}", opts.scenario_path.display()))?;
-    output::write_scenario(opts.out, &text)?;
+    run_folder::write_scenario(opts.out, &text)?;
 
     let mut agents: Vec<Option<Onboard>> =
         (0..n as UavId).map(|id| joined(scenario, id).map(|c| Some(Onboard::new(c)))).collect::<Result<_>>()?;
@@ -105,9 +105,9 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         for &id in &lost {
             agents[id as usize] = None;
         }
-        for (id, &flies) in expected.iter().enumerate() {
+        for (id, (observation, &flies)) in observations.into_iter().zip(&expected).enumerate() {
             let Some(agent) = agents[id].as_mut().filter(|_| flies) else { continue };
-            let message = protocol::encode(&WorldToAgent::Observation(observations[id].clone()));
+            let message = protocol::encode(&WorldToAgent::Observation(observation));
             let command = match protocol::decode::<WorldToAgent>(&message) {
                 Ok(WorldToAgent::Observation(obs)) if obs.id == id as UavId => agent.on_observation(&obs),
                 other => bail!("UAV {id}: the observation does not come back as sent: {other:?}"),

@@ -38,7 +38,8 @@ pub fn render(s: &Summary, launch_wall_s: f64) -> String {
         );
     }
     if !s.rejected_messages.is_empty() {
-        let _ = writeln!(out, "rejected messages: {:?}", s.rejected_messages);
+        let counts: Vec<String> = s.rejected_messages.iter().map(|(reason, n)| format!("{reason} {n}")).collect();
+        let _ = writeln!(out, "rejected messages: {}", counts.join(", "));
     }
     let _ = writeln!(out, "\n  UAV  reached  arrival [s]  moves  waits  temp goals  start → goal");
     for u in &s.uavs {
@@ -53,7 +54,7 @@ pub fn render(s: &Summary, launch_wall_s: f64) -> String {
             u.temporary_goals,
             u.start,
             u.goal,
-            u.stuck.as_ref().map_or(String::new(), |r| format!("  (stuck: {r})"))
+            u.stuck.as_ref().map_or(String::new(), |r| format!("  (stuck: {r:?})"))
         );
     }
     out

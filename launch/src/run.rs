@@ -11,7 +11,8 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use swarm_common::protocol::keys::RunId;
-use swarm_common::report::WorldReport;
+use swarm_common::protocol::report::WorldReport;
+use swarm_common::run_folder;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{ClockKind, Status, Summary};
 
@@ -173,7 +174,7 @@ pub fn run(args: RunArgs) -> Result<i32> {
     if !args.quiet && !args.json {
         scenario.notes.iter().for_each(|note| eprintln!("note: {}: {note}", args.scenario.display()));
     }
-    swarm_world::output::prepare_dir(&args.out)?;
+    run_folder::prepare_dir(&args.out)?;
     let run_id = match &args.run_id {
         Some(r) => r.clone(),
         None => {
@@ -427,10 +428,7 @@ fn run_bus(
     let mut agents: Vec<Proc> = agents.into_iter().flatten().collect();
     stop_all(&mut agents, AGENT_GRACE);
 
-    let summary_path = args.out.join("summary.json");
-    let summary: Option<Summary> =
-        std::fs::read_to_string(&summary_path).ok().and_then(|text| serde_json::from_str(&text).ok());
-    let summary = match summary.filter(|s| s.run_id == run_id.as_str()) {
+    let summary = match run_folder::read_summary(&args.out).ok().filter(|s| s.run_id == run_id.as_str()) {
         Some(s) => s,
         // The world died after its clock started: keep what it wrote.
         None if crate::salvage::partial_trajectory(&args.out).exists() => {

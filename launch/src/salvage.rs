@@ -8,15 +8,15 @@ use std::fs;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use nalgebra::Vector3;
 use swarm_common::grid::Cell;
 use swarm_common::protocol::keys::RunId;
+use swarm_common::run_folder::{self, TrajectoryReader, TRAJECTORY_FILE, TRAJECTORY_PARTIAL_FILE};
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{ClockKind, Percentiles, Status, Summary, UavSummary};
 
 /// The partial trajectory the world writes while it runs.
 pub fn partial_trajectory(out: &Path) -> std::path::PathBuf {
-    out.join("trajectory.csv.partial")
+    out.join(TRAJECTORY_PARTIAL_FILE)
 }
 
 /// Keeps the complete ticks of the partial trajectory and writes an aborted summary.
@@ -32,7 +32,8 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
     lines.iter().for_each(|l| kept.push_str(l));
     let tmp = out.join("trajectory.csv.salvaged");
     fs::write(&tmp, &kept).with_context(|| format!("writing {}", tmp.display()))?;
-    fs::rename(&tmp, out.join("trajectory.csv")).context("renaming the salvaged trajectory into place")?;
+    let target = out.join(TRAJECTORY_FILE);
+    fs::rename(&tmp, &target).context("renaming the salvaged trajectory into place")?;
     fs::remove_file(&partial).ok();
 
     let room = scenario.room;
@@ -56,22 +57,21 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
             faulted: None,
         })
         .collect();
-    for line in &lines {
-        let v: Vec<f64> = line.trim_end().split(',').filter_map(|c| c.parse().ok()).collect();
-        if v.len() != 27 {
-            continue;
-        }
-        let Some(u) = uavs.get_mut(v[1] as usize) else { continue };
-        let x = Vector3::new(v[2], v[3], v[4]);
-        let Some(cell): Option<Cell> = room.cell_containing(&x) else { continue };
-        let settled = room.settled_cell(&x, &Vector3::new(v[5], v[6], v[7]), scenario.sim.arrive_tol) == Some(cell);
+    // The kept rows, read back as `launch plot` and tests read them; a row the world did not
+    // finish writing is skipped.
+    let rows = if ticks == 0 { None } else { Some(TrajectoryReader::from_reader(&target, kept.as_bytes())?) };
+    for row in rows.into_iter().flatten().filter_map(|row| row.ok()) {
+        let Some(u) = uavs.get_mut(row.id as usize) else { continue };
+        let s = &row.state;
+        let Some(cell): Option<Cell> = room.cell_containing(&s.x) else { continue };
+        let settled = room.settled_cell(&s.x, &s.v, scenario.sim.arrive_tol) == Some(cell);
         if settled && u.path.last() != Some(&cell) {
             u.path.push(cell);
             u.moves += 1;
         }
-        if settled && cell == u.goal && !u.reached && v[16] > 0.985 {
+        if settled && cell == u.goal && !u.reached && s.r[(2, 2)] > 0.985 {
             u.reached = true;
-            u.arrival_time_s = Some(v[0]);
+            u.arrival_time_s = Some(row.time);
         }
     }
     let summary = Summary {
@@ -96,6 +96,6 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
         rejected_messages: BTreeMap::new(),
         faults: Vec::new(),
     };
-    swarm_world::output::write_summary(out, &summary)?;
+    run_folder::write_summary(out, &summary)?;
     Ok(summary)
 }

@@ -3,6 +3,8 @@
 
 use std::process::Command;
 
+use swarm_common::run_folder::SUMMARY_FILE;
+
 fn launch(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_launch")).args(args).output().expect("run launch")
 }
@@ -23,12 +25,12 @@ fn an_invalid_scenario_names_the_key_and_leaves_the_output_folder_intact() {
     std::fs::write(&scenario, "[room]\nsize = [4, 4, 4]\n[[uav]]\nstart = [0, 0, 0]\ngoal = [9, 0, 0]\n").unwrap();
     let out_dir = dir.path().join("out");
     std::fs::create_dir(&out_dir).unwrap();
-    std::fs::write(out_dir.join("summary.json"), "previous").unwrap();
+    std::fs::write(out_dir.join(SUMMARY_FILE), "previous").unwrap();
     let out = launch(&["run", scenario.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("uav[0].goal"), "{err}");
-    assert_eq!(std::fs::read_to_string(out_dir.join("summary.json")).unwrap(), "previous");
+    assert_eq!(std::fs::read_to_string(out_dir.join(SUMMARY_FILE)).unwrap(), "previous");
 }
 
 #[test]

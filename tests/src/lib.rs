@@ -9,7 +9,8 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use swarm_common::report::WorldReport;
+use swarm_common::protocol::report::WorldReport;
+use swarm_common::run_folder::{self, TrajectoryRow, TRAJECTORY_FILE, TRAJECTORY_PARTIAL_FILE};
 use swarm_common::summary::Summary;
 
 /// The repository root.
@@ -207,7 +208,7 @@ pub fn launch(args: &[&str], timeout: Duration) -> Result<Output> {
 /// `trajectory.csv.partial` just before the first tick); fails after `timeout`.
 pub fn wait_for_clock(out: &Path, timeout: Duration) {
     let deadline = Instant::now() + timeout;
-    while !out.join("trajectory.csv.partial").exists() {
+    while !out.join(TRAJECTORY_PARTIAL_FILE).exists() {
         assert!(Instant::now() < deadline, "the world at {} never started its clock", out.display());
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -218,7 +219,7 @@ pub fn wait_for_clock(out: &Path, timeout: Duration) {
 /// the writer's buffered chunks, so it may be further on); fails after `timeout`.
 pub fn wait_for_ticks(out: &Path, uavs: usize, ticks: usize, timeout: Duration) -> Result<()> {
     let deadline = Instant::now() + timeout;
-    let partial = out.join("trajectory.csv.partial");
+    let partial = out.join(TRAJECTORY_PARTIAL_FILE);
     loop {
         let text = std::fs::read(&partial).unwrap_or_default();
         // Complete rows end with their newline; the first line is the header.
@@ -238,58 +239,12 @@ pub fn wait_for_ticks(out: &Path, uavs: usize, ticks: usize, timeout: Duration) 
 
 /// Reads `<dir>/summary.json`.
 pub fn summary(dir: &Path) -> Result<Summary> {
-    let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+    Ok(run_folder::read_summary(dir)?)
 }
 
-/// One parsed row of `trajectory.csv`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Row {
-    pub t: f64,
-    pub id: u32,
-    pub x: [f64; 3],
-    pub v: [f64; 3],
-    pub r: [f64; 9],
-    pub w: [f64; 3],
-    pub f: f64,
-    pub m: [f64; 3],
-    pub xd: [f64; 3],
-}
-
-/// Reads `<dir>/trajectory.csv`, checking the header and every row's width.
-pub fn trajectory(dir: &Path) -> Result<Vec<Row>> {
-    let path = dir.join("trajectory.csv");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let mut lines = text.lines();
-    let header = lines.next().context("empty trajectory")?;
-    anyhow::ensure!(
-        header == "t,id,x,y,z,vx,vy,vz,r11,r12,r13,r21,r22,r23,r31,r32,r33,wx,wy,wz,f,m1,m2,m3,xd,yd,zd",
-        "unexpected header {header}"
-    );
-    lines
-        .enumerate()
-        .map(|(i, line)| {
-            let v: Vec<f64> = line
-                .split(',')
-                .map(|c| c.parse::<f64>())
-                .collect::<std::result::Result<_, _>>()
-                .with_context(|| format!("row {} of {}: {line}", i + 2, path.display()))?;
-            anyhow::ensure!(v.len() == 27, "row {} has {} columns", i + 2, v.len());
-            let a3 = |k: usize| [v[k], v[k + 1], v[k + 2]];
-            Ok(Row {
-                t: v[0],
-                id: v[1] as u32,
-                x: a3(2),
-                v: a3(5),
-                r: std::array::from_fn(|k| v[8 + k]),
-                w: a3(17),
-                f: v[20],
-                m: a3(21),
-                xd: a3(24),
-            })
-        })
-        .collect()
+/// Reads `<dir>/trajectory.csv`, checking the header and every row.
+pub fn trajectory(dir: &Path) -> Result<Vec<TrajectoryRow>> {
+    Ok(run_folder::read_trajectory(&dir.join(TRAJECTORY_FILE))?)
 }
 
 /// Processes whose command line mentions `needle` (a run id or an output folder): a test
@@ -349,17 +304,17 @@ pub fn agent_process(run: &str, endpoint: &str, extra: &[&str]) -> Result<Guard>
 pub fn ends_where_the_summary_says(
     s: &Summary,
     scenario: &swarm_common::scenario::Scenario,
-    rows: &[Row],
+    rows: &[TrajectoryRow],
 ) -> Result<()> {
     for u in &s.uavs {
         let last = rows.iter().rfind(|r| r.id == u.id).context("rows of every UAV")?;
-        let off = (nalgebra::Vector3::from(last.x) - scenario.room.centre(u.goal)).norm();
+        let off = (last.state.x - scenario.room.centre(u.goal)).norm();
         anyhow::ensure!(
-            (last.t - s.sim_time_s).abs() < 1e-9,
+            (last.time - s.sim_time_s).abs() < 1e-9,
             "{}: UAV {} ends at {}, the run at {}",
             s.scenario,
             u.id,
-            last.t,
+            last.time,
             s.sim_time_s
         );
         anyhow::ensure!(

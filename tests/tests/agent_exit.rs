@@ -6,7 +6,7 @@
 use std::time::Duration;
 
 use anyhow::Result;
-use swarm_common::report::WorldReport;
+use swarm_common::protocol::report::WorldReport;
 use swarm_common::summary::Status;
 use swarm_tests::{agent_process, run_id, scenario, summary, wait_for_ticks, world_process, Guard};
 

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use swarm_common::run_folder::{SCENARIO_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
 use swarm_common::scenario::Scenario;
 use swarm_tests::{launch, processes_mentioning, scenario, summary, Guard};
 
@@ -89,7 +90,7 @@ fn a_small_batch_writes_one_row_per_run_and_per_uav_count() -> Result<()> {
     for r in &runs {
         let folder = out.join(&r["folder"]);
         // The folder holds what is needed to replay the run: its scenario, with this seed and count.
-        let scenario = Scenario::load(&folder.join("scenario.toml"))?;
+        let scenario = Scenario::load(&folder.join(SCENARIO_FILE))?;
         assert_eq!(
             (scenario.uav_count().to_string(), scenario.seed.to_string()),
             (r["uavs"].clone(), r["seed"].clone())
@@ -107,9 +108,9 @@ fn a_small_batch_writes_one_row_per_run_and_per_uav_count() -> Result<()> {
             // cells it flies at least 0.9 m; and it flies no detours.
             let (flown, grid) = (num(r, "sum_path_length_m"), num(r, "sum_grid_path_m"));
             assert!(flown >= 0.9 * grid && flown <= 1.5 * grid + 1.0, "{r:?}");
-            assert!(!folder.join("trajectory.csv").exists(), "a successful run drops its trajectory");
+            assert!(!folder.join(TRAJECTORY_FILE).exists(), "a successful run drops its trajectory");
         } else {
-            assert!(folder.join("trajectory.csv").exists(), "a failed run keeps its trajectory: {r:?}");
+            assert!(folder.join(TRAJECTORY_FILE).exists(), "a failed run keeps its trajectory: {r:?}");
         }
     }
 
@@ -161,10 +162,10 @@ fn failed_runs_keep_their_folders_and_bad_input_leaves_every_file_intact() -> Re
         assert_eq!(r["status"], "timeout", "{r:?}");
         assert_eq!(r["makespan_s"], "", "no makespan without every arrival");
         let folder = out.join(&r["folder"]);
-        for kept in ["scenario.toml", "summary.json", "trajectory.csv", "logs/world.log", "launch.log"] {
+        for kept in [SCENARIO_FILE, SUMMARY_FILE, TRAJECTORY_FILE, "logs/world.log", "launch.log"] {
             assert!(folder.join(kept).exists(), "{} keeps {kept}", folder.display());
         }
-        let replay = Scenario::load(&folder.join("scenario.toml"))?;
+        let replay = Scenario::load(&folder.join(SCENARIO_FILE))?;
         assert_eq!((replay.sim.max_time, replay.obstacle_boxes.len()), (1.0, 2), "the base's room and parameters");
     }
     let results = csv(&out.join("results.csv"))?;

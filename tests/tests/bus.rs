@@ -3,6 +3,7 @@
 use std::time::Duration;
 
 use anyhow::{Context, Result};
+use swarm_common::run_folder::{SUMMARY_FILE, TRAJECTORY_FILE};
 use swarm_common::summary::Status;
 use swarm_tests::{agent_process, launch, processes_mentioning, run_id, scenario, summary, world_process, Guard};
 use zenoh::Wait;
@@ -44,7 +45,7 @@ fn an_agent_of_another_protocol_version_is_refused_with_a_message_that_says_so()
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
     assert!(err.contains("protocol version 99"), "{err}");
-    assert!(!dir.path().join("summary.json").exists(), "no run started");
+    assert!(!dir.path().join(SUMMARY_FILE).exists(), "no run started");
     Ok(())
 }
 
@@ -90,7 +91,7 @@ fn two_runs_on_one_zenoh_network_do_not_disturb_each_other() -> Result<()> {
     assert_eq!(oa.status.code(), Some(0), "{}", String::from_utf8_lossy(&oa.stderr));
     assert_eq!(ob.status.code(), Some(0), "{}", String::from_utf8_lossy(&ob.stderr));
     for (solo, shared) in [(&solo_a, &out_a), (&solo_b, &out_b)] {
-        let same = std::fs::read(solo.join("trajectory.csv"))? == std::fs::read(shared.join("trajectory.csv"))?;
+        let same = std::fs::read(solo.join(TRAJECTORY_FILE))? == std::fs::read(shared.join(TRAJECTORY_FILE))?;
         assert!(same, "{} differs from the run alone", shared.display());
     }
     drop(agents);

@@ -13,6 +13,7 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, ensure, Context, Result};
+use swarm_common::run_folder::{SCENARIO_FILE, SUMMARY_FILE, TRAJECTORY_FILE, TRAJECTORY_PARTIAL_FILE};
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Status, Summary};
 use swarm_tests::{launch, repo, run_id, scenario, summary, wait_for_clock, Guard};
@@ -309,7 +310,7 @@ fn finish(stack: &Stack, up: Guard) -> Result<i32> {
 fn wait_for_sim_time(out: &Path, t: f64, timeout: Duration) -> Result<()> {
     let deadline = Instant::now() + timeout;
     loop {
-        let text = std::fs::read_to_string(out.join("trajectory.csv.partial")).unwrap_or_default();
+        let text = std::fs::read_to_string(out.join(TRAJECTORY_PARTIAL_FILE)).unwrap_or_default();
         let last = text.lines().rev().nth(1).and_then(|l| l.split(',').next()?.parse::<f64>().ok());
         if last.is_some_and(|now| now >= t) {
             return Ok(());
@@ -336,8 +337,8 @@ fn same_files_as_on_loopback(stack: &Stack, dir: &Path) -> Result<(Duration, Sum
     let out = launch(&["run", paper, "--out", loopback.to_str().unwrap(), "--quiet"], RUN_TIMEOUT)?;
     let wall = started.elapsed();
     ensure!(out.status.success(), "launch run on loopback failed: {}", String::from_utf8_lossy(&out.stderr));
-    let a = std::fs::read(stack.out.join("trajectory.csv"))?;
-    let b = std::fs::read(loopback.join("trajectory.csv"))?;
+    let a = std::fs::read(stack.out.join(TRAJECTORY_FILE))?;
+    let b = std::fs::read(loopback.join(TRAJECTORY_FILE))?;
     if a != b {
         let (la, lb) = (String::from_utf8_lossy(&a), String::from_utf8_lossy(&b));
         let first = la.lines().zip(lb.lines()).position(|(x, y)| x != y);
@@ -383,10 +384,10 @@ fn the_paper_scenario_in_compose_succeeds_and_writes_the_same_trajectory_as_on_l
     assert_eq!(s.run_id, stack.run);
     assert_eq!(s.clock, swarm_common::summary::ClockKind::Lockstep);
     assert!(s.uavs.iter().all(|u| u.reached));
-    for file in ["summary.json", "trajectory.csv", "scenario.toml"] {
+    for file in [SUMMARY_FILE, TRAJECTORY_FILE, SCENARIO_FILE] {
         owned_by(&stack.out.join(file), stack.uid())?;
     }
-    assert!(!stack.out.join("trajectory.csv.partial").exists());
+    assert!(!stack.out.join(TRAJECTORY_PARTIAL_FILE).exists());
 
     let (loopback_wall, l, bytes) = same_files_as_on_loopback(&stack, dir.path())?;
     eprintln!(

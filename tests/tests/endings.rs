@@ -6,6 +6,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::Result;
+use swarm_common::intent::StuckReason;
 use swarm_common::summary::{Status, Summary};
 use swarm_tests::{launch, summary};
 
@@ -71,7 +72,7 @@ fn a_stalemate_against_the_wall_ends_the_run_as_a_deadlock() -> Result<()> {
     assert!(s.collisions.is_empty(), "{:?}", s.collisions);
     for u in &s.uavs {
         assert!(!u.reached, "UAV {} reached its goal", u.id);
-        assert_eq!(u.stuck.as_deref(), Some("TemporaryGoalOutOfRoom"), "UAV {}", u.id);
+        assert_eq!(u.stuck, Some(StuckReason::TemporaryGoalOutOfRoom), "UAV {}", u.id);
         assert!(u.waits > 2, "UAV {} waited {} turns, not more than max_wait", u.id, u.waits);
         assert_eq!(u.temporary_goals, 0, "UAV {}: goal + e1 is outside the room", u.id);
     }

@@ -9,6 +9,7 @@ use std::time::Duration;
 
 use anyhow::{ensure, Context, Result};
 use serde_json::Value;
+use swarm_common::run_folder::{EVENTS_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
 use swarm_tests::{launch, repo, run_id};
 
 const TIMEOUT: Duration = Duration::from_secs(300);
@@ -49,7 +50,7 @@ fn run(scenario: &Path, out: &Path, engine: &str, extra: &[&str]) -> Result<()> 
 
 /// `summary.json` without its timing fields.
 fn comparable_summary(dir: &Path) -> Result<Value> {
-    let path = dir.join("summary.json");
+    let path = dir.join(SUMMARY_FILE);
     let mut v: Value =
         serde_json::from_str(&std::fs::read_to_string(&path)?).with_context(|| path.display().to_string())?;
     let object = v.as_object_mut().context("summary.json is an object")?;
@@ -64,7 +65,7 @@ fn comparable_summary(dir: &Path) -> Result<Value> {
 
 /// The three files of `a` and `b` are the same bytes (the summary: its comparable part).
 fn assert_same_run(a: &Path, b: &Path) -> Result<()> {
-    for file in ["trajectory.csv", "events.csv"] {
+    for file in [TRAJECTORY_FILE, EVENTS_FILE] {
         let (x, y) = (std::fs::read(a.join(file))?, std::fs::read(b.join(file))?);
         ensure!(x == y, "{file} differs: {} ({} bytes) and {} ({} bytes)", a.display(), x.len(), b.display(), y.len());
     }
@@ -149,7 +150,7 @@ fn an_agent_lost_at_a_given_tick_runs_the_same_on_both_engines() -> Result<()> {
     run(&scenario, &bus, "bus", &["--lose-agent", "1@400", "--tick-timeout", "30"])?;
     run(&scenario, &inproc, "inproc", &["--lose-agent", "1@400", "--tick-timeout", "30"])?;
     assert_same_run(&bus, &inproc)?;
-    let events = std::fs::read_to_string(inproc.join("events.csv"))?;
+    let events = std::fs::read_to_string(inproc.join(EVENTS_FILE))?;
     ensure!(events.contains("\n4,1,lost,"), "UAV 1 is lost at tick 400 (t = 4 s):\n{events}");
     ensure!(events.contains(",1,failsafe,"), "and its failsafe takes over:\n{events}");
     Ok(())

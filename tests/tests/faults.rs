@@ -7,7 +7,8 @@ use std::time::Duration;
 
 use anyhow::Result;
 use swarm_common::protocol::{self, AgentToWorld, Command, WorldToAgent};
-use swarm_common::summary::{Status, Summary};
+use swarm_common::run_folder::{self, TrajectoryRow, EVENTS_FILE, TRAJECTORY_FILE};
+use swarm_common::summary::{EventKind, Reject, Status, Summary};
 use swarm_tests::{
     agent_process, run_id, scenario, summary, trajectory, wait_for_clock, wait_for_ticks, world_process, Guard,
 };
@@ -32,27 +33,14 @@ fn files_are_complete(out: &Path, s: &Summary) -> Result<()> {
     let uavs = s.uavs.len();
     assert_eq!(rows.len() as u64, (s.ticks + 1) * uavs as u64, "one row per UAV per tick, and one at the end");
     assert!(
-        rows[rows.len() - uavs..].iter().all(|r| (r.t - s.sim_time_s).abs() < 1e-9),
+        rows[rows.len() - uavs..].iter().all(|r| (r.time - s.sim_time_s).abs() < 1e-9),
         "the last rows are the state at the end"
     );
-    let finite = |r: &swarm_tests::Row| {
-        [r.t, r.f]
-            .iter()
-            .chain(&r.x)
-            .chain(&r.v)
-            .chain(&r.r)
-            .chain(&r.w)
-            .chain(&r.m)
-            .chain(&r.xd)
-            .all(|v| v.is_finite())
+    let finite = |r: &TrajectoryRow| {
+        r.time.is_finite() && r.state.is_finite() && r.applied.is_finite() && r.setpoint.iter().all(|v| v.is_finite())
     };
     assert!(rows.iter().all(finite), "finite rows");
-    let events = std::fs::read_to_string(out.join("events.csv"))?;
-    assert_eq!(events.lines().next(), Some("t,id,event,detail"));
-    for line in events.lines().skip(1) {
-        let cols: Vec<&str> = line.splitn(4, ',').collect();
-        assert!(cols.len() == 4 && cols[0].parse::<f64>().is_ok() && cols[1].parse::<u32>().is_ok(), "{line}");
-    }
+    run_folder::read_events(&out.join(EVENTS_FILE))?;
     Ok(())
 }
 
@@ -105,8 +93,8 @@ fn a_hung_agent_is_held_for_the_loss_timeout_then_the_failsafe_takes_over() -> R
     others_arrived(&s, 1);
     let events = fault_events(&s, 1);
     assert_eq!(&events[..2], ["silent", "failsafe"], "{:?}", s.faults);
-    let silent = s.faults.iter().find(|e| e.uav == 1 && e.event == "silent").unwrap();
-    let failsafe = s.faults.iter().find(|e| e.uav == 1 && e.event == "failsafe").unwrap();
+    let silent = s.faults.iter().find(|e| e.uav == 1 && e.event == EventKind::Silent).unwrap();
+    let failsafe = s.faults.iter().find(|e| e.uav == 1 && e.event == EventKind::Failsafe).unwrap();
     // The last command held for the loss timeout (1 s of sim time by default) first.
     let held = failsafe.time_s - silent.time_s;
     assert!((0.98..=1.0 + 1e-9).contains(&held), "held the last command {held} s: {:?}", s.faults);
@@ -243,20 +231,19 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
     assert_eq!(out.status.code(), Some(0), "{}: {}", s.reason, String::from_utf8_lossy(&out.stderr));
     assert_eq!(s.status, Status::Success);
     let r = &s.rejected_messages;
-    for reason in
-        ["malformed", "truncated", "oversized", "version", "id_mismatch", "stale_tick", "future_tick", "non_finite"]
-    {
-        assert!(r.get(reason).copied().unwrap_or(0) >= 5, "{reason} not counted 5 times: {r:?} ({sent} sent)");
+    let count = |k: Reject| r.get(&k).copied().unwrap_or(0);
+    use Reject::*;
+    for reason in [Malformed, Truncated, Oversized, Version, IdMismatch, StaleTick, FutureTick, NonFinite] {
+        assert!(count(reason) >= 5, "{reason} not counted 5 times: {r:?} ({sent} sent)");
     }
-    assert!(r.get("beyond_limits").copied().unwrap_or(0) >= 1, "{r:?}");
+    assert!(count(BeyondLimits) >= 1, "{r:?}");
     // A replay that arrives before its tick is integrated is a duplicate, after it a stale tick.
-    let count = |k: &str| r.get(k).copied().unwrap_or(0);
     // (Replays sent after the run ended are not counted, so this asks only for some.)
-    assert!(replays > 0 && count("duplicate") + count("stale_tick") > 5, "{replays} replays: {r:?}");
+    assert!(replays > 0 && count(Duplicate) + count(StaleTick) > 5, "{replays} replays: {r:?}");
     assert_eq!(s.late_commands, 0);
     assert_eq!(
-        std::fs::read(dir.path().join("trajectory.csv"))?,
-        std::fs::read(clean.path().join("trajectory.csv"))?,
+        std::fs::read(dir.path().join(TRAJECTORY_FILE))?,
+        std::fs::read(clean.path().join(TRAJECTORY_FILE))?,
         "garbage on the bus changed the run"
     );
     Ok(())
@@ -286,9 +273,9 @@ fn an_exploding_state_faults_that_uav_and_the_rest_of_the_run_goes_on() -> Resul
     assert!(s.uavs[0].faulted.as_deref().is_some_and(|f| f.contains("exploded")), "{:?}", s.uavs[0]);
     assert!(s.uavs[1].reached && s.collisions.is_empty(), "{}", s.reason);
     assert!(fault_events(&s, 0).contains(&"faulted"), "{:?}", s.faults);
-    assert!(s.rejected_messages.get("beyond_limits").copied().unwrap_or(0) >= 1, "{:?}", s.rejected_messages);
+    assert!(s.rejected_messages.get(&Reject::BeyondLimits).copied().unwrap_or(0) >= 1, "{:?}", s.rejected_messages);
     // Frozen: every row of UAV 0 after the fault is the same state.
     let rows: Vec<_> = trajectory(&out)?.into_iter().filter(|r| r.id == 0).skip(1).collect();
-    assert!(rows.windows(2).all(|w| w[0].x == w[1].x && w[0].w == w[1].w), "UAV 0 is not frozen");
+    assert!(rows.windows(2).all(|w| w[0].state == w[1].state), "UAV 0 is not frozen");
     files_are_complete(&out, &s)
 }

@@ -32,7 +32,7 @@ fn interrupt_mid_run(signal: i32) -> Result<()> {
         "the trajectory is complete up to the abort, and ends with the state at the abort"
     );
     // (summary.json is read by serde_json, whose float parser may be an ulp off.)
-    let ends = rows.iter().rev().take(s.uavs.len()).all(|r| (r.t - s.sim_time_s).abs() < 1e-9);
+    let ends = rows.iter().rev().take(s.uavs.len()).all(|r| (r.time - s.sim_time_s).abs() < 1e-9);
     assert!(ends, "the last rows are at sim_time_s = {}: {:?}", s.sim_time_s, rows.last());
     assert!(s.ticks > 0);
     assert!(processes_mentioning(&run_id).is_empty(), "a child outlived launch");

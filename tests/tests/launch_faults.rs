@@ -8,6 +8,7 @@ use std::sync::Mutex;
 use std::time::{Duration, SystemTime};
 
 use anyhow::{Context, Result};
+use swarm_common::run_folder::{SUMMARY_FILE, TRAJECTORY_FILE};
 use swarm_common::summary::{Status, Summary};
 use swarm_tests::{processes_mentioning, run_id, scenario, summary, wait_for_ticks, Guard};
 use zenoh::Wait;
@@ -98,7 +99,7 @@ fn launch_run_survives_a_stopped_agent_and_ends_promptly_after_the_world() -> Re
     assert_eq!(s.uavs[1].failsafe.as_deref(), Some("landed"), "{:?}", s.faults);
     // The world wrote its summary as it finished; launch does not wait for the stopped agent
     // (it used to keep launch alive 6 s longer).
-    let written = std::fs::metadata(f.dir.path().join("summary.json"))?.modified()?;
+    let written = std::fs::metadata(f.dir.path().join(SUMMARY_FILE))?.modified()?;
     let after_world = f.ended.duration_since(written).unwrap_or_default();
     assert!(after_world < Duration::from_secs(2), "launch ended {after_world:?} after the world's summary");
     Ok(())
@@ -155,7 +156,7 @@ fn clean_paper_trajectory(extra: &[&str]) -> Result<Vec<u8>> {
     let out = launch_run(&scenario("paper.toml"), dir.path(), &run_id("stuck-clean"), extra)?
         .wait(Duration::from_secs(120))?;
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    Ok(std::fs::read(dir.path().join("trajectory.csv"))?)
+    Ok(std::fs::read(dir.path().join(TRAJECTORY_FILE))?)
 }
 
 #[test]
@@ -177,7 +178,7 @@ fn a_subscriber_that_never_returns_cannot_stall_a_default_mode_run() -> Result<(
     assert_eq!(s.status, Status::Success, "{}", s.reason);
     assert!(s.faults.is_empty(), "{:?}", s.faults);
     assert_eq!(s.late_commands, 0);
-    assert!(std::fs::read(dir.path().join("trajectory.csv"))? == clean, "the stuck subscriber changed the run");
+    assert!(std::fs::read(dir.path().join(TRAJECTORY_FILE))? == clean, "the stuck subscriber changed the run");
     Ok(())
 }
 
@@ -193,7 +194,7 @@ fn a_subscriber_without_credentials_cannot_reach_a_secure_run_which_stays_unchan
     let out = launch.wait(Duration::from_secs(120))?;
     let s = summary(dir.path())?;
     assert_eq!(out.status.code(), Some(0), "{}: {}", s.reason, stderr(&out));
-    assert!(std::fs::read(dir.path().join("trajectory.csv"))? == clean, "a secure run differs from a plain one");
+    assert!(std::fs::read(dir.path().join(TRAJECTORY_FILE))? == clean, "a secure run differs from a plain one");
     Ok(())
 }
 

@@ -11,6 +11,7 @@ use anyhow::{bail, ensure, Context, Result};
 use foxglove::messages::{PoseInFrame, SceneUpdate};
 use foxglove::Decode;
 use serde_json::{json, Value};
+use swarm_common::run_folder::RECORDING_FILE;
 use swarm_common::summary::Status;
 use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, Guard};
 use tungstenite::client::IntoClientRequest;
@@ -176,12 +177,12 @@ fn the_live_view_advertises_the_channels_and_streams_the_trajectory() -> Result<
         assert_eq!(pose.frame_id, "world");
         let row = rows
             .iter()
-            .find(|r| r.id == 0 && (r.t * 1e9).round() as u64 == *log_time)
+            .find(|r| r.id == 0 && (r.time * 1e9).round() as u64 == *log_time)
             .with_context(|| format!("no trajectory row of UAV 0 at {log_time} ns"))?;
         let p = pose.pose.unwrap().position.unwrap();
-        assert_eq!([p.x, p.y, p.z], row.x);
+        assert_eq!(nalgebra::Vector3::new(p.x, p.y, p.z), row.state.x);
     }
-    assert!(out.join("run.mcap").exists(), "an interrupted run still closes its recording");
+    assert!(out.join(RECORDING_FILE).exists(), "an interrupted run still closes its recording");
     assert!(processes_mentioning(&run_id).is_empty(), "a child outlived launch");
     Ok(())
 }

@@ -3,12 +3,19 @@
 use std::time::Duration;
 
 use anyhow::Result;
+use sha2::{Digest, Sha256};
 use swarm_common::grid::{Cell, Room};
+use swarm_common::run_folder::TRAJECTORY_FILE;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::Status;
 use swarm_tests::{launch, processes_mentioning, run_id, scenario, summary, trajectory};
 
 const TIMEOUT: Duration = Duration::from_secs(180);
+
+/// The SHA-256 of the paper scenario's `trajectory.csv` in lockstep. Restructuring the code
+/// must not change a byte of it; a change of the model or of the file format changes it on
+/// purpose, and then this digest with it.
+const PAPER_TRAJECTORY_SHA256: &str = "aedf205c7b207f1e1e0edb4464c295463bdd09d7ce4e272082dd624f3a928907";
 
 fn run_paper(out: &std::path::Path, run: &str, extra: &[&str]) -> Result<std::process::Output> {
     let paper = scenario("paper.toml");
@@ -60,14 +67,14 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
         let mine: Vec<_> = rows.iter().filter(|r| r.id == u.id).collect();
         let mut settled: Vec<Cell> = Vec::new();
         for r in &mine {
-            let x = nalgebra::Vector3::from(r.x);
+            let x = r.state.x;
             let cell = room.cell_containing(&x).expect("inside the room");
-            let speed = nalgebra::Vector3::from(r.v).norm();
+            let speed = r.state.v.norm();
             if (x - room.centre(cell)).norm() < scen.sim.arrive_tol && speed < 0.1 && settled.last() != Some(&cell) {
                 settled.push(cell);
             }
             assert!(u.path.contains(&cell), "UAV {} flew through {cell}, which is not on its path", u.id);
-            let xd = nalgebra::Vector3::from(r.xd);
+            let xd = r.setpoint;
             assert!(
                 u.path.iter().any(|c| (room.centre(*c) - xd).norm() < 1e-12),
                 "set-point {xd:?} is not a path cell centre"
@@ -82,8 +89,10 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
     let out = run_paper(&b, &run_b, &[])?;
     assert!(out.status.success());
     assert_eq!(summary(&b)?.late_commands, 0);
-    let (ta, tb) = (std::fs::read(a.join("trajectory.csv"))?, std::fs::read(b.join("trajectory.csv"))?);
+    let (ta, tb) = (std::fs::read(a.join(TRAJECTORY_FILE))?, std::fs::read(b.join(TRAJECTORY_FILE))?);
     assert!(ta == tb, "two lockstep runs of the same scenario differ");
+    let digest = format!("{:x}", Sha256::digest(&ta));
+    assert_eq!(digest, PAPER_TRAJECTORY_SHA256, "the paper run's trajectory.csv is no longer the same bytes");
     assert!(
         processes_mentioning(a.to_str().unwrap()).is_empty() && processes_mentioning(b.to_str().unwrap()).is_empty()
     );

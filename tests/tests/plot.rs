@@ -7,6 +7,7 @@ use std::process::Output;
 use std::time::Duration;
 
 use anyhow::{ensure, Context, Result};
+use swarm_common::run_folder::{self, EVENTS_FILE, SCENARIO_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
 use swarm_tests::{launch, run_id, scenario};
 
 const RUN_TIMEOUT: Duration = Duration::from_secs(180);
@@ -159,8 +160,7 @@ fn paper_figures_are_real_images_and_bad_input_leaves_them_intact() -> Result<()
     assert_eq!(written.len(), 8, "the eight figure files and nothing else: {:?}", written.keys());
 
     // Every wait of events.csv is marked on the timeline (one more circle is the legend's).
-    let events = std::fs::read_to_string(out.join("events.csv"))?;
-    let waits = events.lines().filter(|l| l.split(',').nth(2) == Some("wait")).count();
+    let waits = run_folder::read_events(&out.join(EVENTS_FILE))?.iter().filter(|e| e.event == "wait").count();
     let timeline = std::fs::read_to_string(figures.join("timeline.svg"))?;
     assert!(timeline.matches("<circle").count() > waits, "{waits} waits, not all marked");
 
@@ -173,16 +173,16 @@ fn paper_figures_are_real_images_and_bad_input_leaves_them_intact() -> Result<()
     assert_refused(&bad, &["UAV 1 has steps 1 to", "--step 1000"]);
     assert_eq!(snapshot(&figures)?, written);
 
-    let under_a_file = out.join("summary.json").join("figures");
+    let under_a_file = out.join(SUMMARY_FILE).join("figures");
     let bad = plot(&[s(&out), "--figures", s(&under_a_file)])?;
     assert_refused(&bad, &["cannot create the figures folder", "--figures"]);
 
     // A broken trajectory next to the same figures folder.
     let broken = tmp.path().join("broken");
-    copy_run(&out, &broken, &["summary.json", "scenario.toml", "events.csv"])?;
-    let trajectory = std::fs::read_to_string(out.join("trajectory.csv"))?;
+    copy_run(&out, &broken, &[SUMMARY_FILE, SCENARIO_FILE, EVENTS_FILE])?;
+    let trajectory = std::fs::read_to_string(out.join(TRAJECTORY_FILE))?;
     let cut: String = trajectory.lines().take(20).map(|l| format!("{l}\n")).collect::<String>() + "0.2,0,oops\n";
-    std::fs::write(broken.join("trajectory.csv"), cut)?;
+    std::fs::write(broken.join(TRAJECTORY_FILE), cut)?;
     let bad = plot(&[s(&broken), "--figures", s(&figures)])?;
     assert_refused(&bad, &["trajectory.csv", "line 21"]);
     assert_eq!(snapshot(&figures)?, written, "a broken run folder changed the figures");
@@ -198,7 +198,7 @@ fn paper_figures_are_real_images_and_bad_input_leaves_them_intact() -> Result<()
 
     // Without events.csv the timeline is drawn without markers, and the output says why.
     let old = tmp.path().join("no-events");
-    copy_run(&out, &old, &["summary.json", "scenario.toml", "trajectory.csv"])?;
+    copy_run(&out, &old, &[SUMMARY_FILE, SCENARIO_FILE, TRAJECTORY_FILE])?;
     let noted = plot(&[s(&old)])?;
     assert!(noted.status.success(), "{}", text(&noted));
     assert!(String::from_utf8_lossy(&noted.stderr).contains("no events.csv"), "{}", text(&noted));

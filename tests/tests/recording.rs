@@ -12,9 +12,10 @@ use foxglove::messages::{FrameTransforms, PoseInFrame, Quaternion, SceneUpdate};
 use foxglove::Decode;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use swarm_common::grid::Cell;
+use swarm_common::run_folder::{TrajectoryRow, RECORDING_FILE, TRAJECTORY_FILE};
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Status, Summary};
-use swarm_tests::{launch, scenario, summary, trajectory, Row};
+use swarm_tests::{launch, scenario, summary, trajectory};
 
 fn run(file: &Path, out: &Path, extra: &[&str]) -> Result<Summary> {
     let mut args = vec!["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()];
@@ -63,13 +64,18 @@ fn rotation(q: &Quaternion) -> Matrix3<f64> {
 
 /// The position and attitude of a recorded pose equal the trajectory row: the position bit
 /// for bit, the attitude to rounding (a quaternion holds it, not the matrix).
-fn assert_pose_is_row(position: &foxglove::messages::Vector3, orientation: &Quaternion, row: &Row, what: &str) {
-    assert_eq!([position.x, position.y, position.z], row.x, "{what}: position at t = {}", row.t);
+fn assert_pose_is_row(
+    position: &foxglove::messages::Vector3,
+    orientation: &Quaternion,
+    row: &TrajectoryRow,
+    what: &str,
+) {
+    let at = row.time;
+    assert_eq!(Vector3::new(position.x, position.y, position.z), row.state.x, "{what}: position at t = {at}");
     let norm = (orientation.w.powi(2) + orientation.x.powi(2) + orientation.y.powi(2) + orientation.z.powi(2)).sqrt();
     assert!((norm - 1.0).abs() < 1e-12, "{what}: |q| = {norm}");
-    let r = Matrix3::from_row_slice(&row.r);
-    let err = (rotation(orientation) - r).abs().max();
-    assert!(err < 1e-12, "{what}: attitude at t = {} differs from r11..r33 by {err}", row.t);
+    let err = (rotation(orientation) - row.state.r).abs().max();
+    assert!(err < 1e-12, "{what}: attitude at t = {at} differs from r11..r33 by {err}");
 }
 
 #[test]
@@ -82,7 +88,7 @@ fn run_mcap_holds_the_scene_and_every_pose_of_the_trajectory() -> Result<()> {
     let n = scenario.uav_count();
     let rows = trajectory(&out)?;
     assert!(!out.join("run.mcap.partial").exists(), "the partial file was renamed");
-    let bytes = std::fs::read(out.join("run.mcap")).context("reading run.mcap")?;
+    let bytes = std::fs::read(out.join(RECORDING_FILE)).context("reading run.mcap")?;
 
     // Channels and schemas, from the summary section.
     let summary = mcap::Summary::read(&bytes)?.context("run.mcap has a summary section")?;
@@ -115,7 +121,7 @@ fn run_mcap_holds_the_scene_and_every_pose_of_the_trajectory() -> Result<()> {
     }
     let ticks = s.ticks;
     assert_eq!(rows.len() as u64, (ticks + 1) * n as u64);
-    let at_the_end = rows[rows.len() - n..].iter().all(|r| (r.t - s.sim_time_s).abs() < 1e-9);
+    let at_the_end = rows[rows.len() - n..].iter().all(|r| (r.time - s.sim_time_s).abs() < 1e-9);
     assert!(at_the_end, "the final rows are at sim_time_s (to serde_json's parsing)");
     assert_eq!(counts["/tf"], ticks);
     assert_eq!(counts["/room"], 1);
@@ -130,8 +136,8 @@ fn run_mcap_holds_the_scene_and_every_pose_of_the_trajectory() -> Result<()> {
     assert_eq!(stats.message_count, messages.len() as u64);
 
     // Every pose, transform and metric against trajectory.csv, in order, at the row's time.
-    let by_uav: Vec<Vec<&Row>> = (0..n as u32).map(|k| rows.iter().filter(|r| r.id == k).collect()).collect();
-    let tick_times: Vec<f64> = by_uav[0].iter().map(|r| r.t).collect();
+    let by_uav: Vec<Vec<&TrajectoryRow>> = (0..n as u32).map(|k| rows.iter().filter(|r| r.id == k).collect()).collect();
+    let tick_times: Vec<f64> = by_uav[0].iter().map(|r| r.time).collect();
     let mut next = vec![0usize; n];
     let mut next_tf = 0usize;
     let mut next_metrics = vec![0usize; n];
@@ -144,7 +150,7 @@ fn run_mcap_holds_the_scene_and_every_pose_of_the_trajectory() -> Result<()> {
             let row = by_uav[k][next[k]];
             next[k] += 1;
             let pose = PoseInFrame::decode(m.data.as_slice())?;
-            assert_eq!(m.log_time, nanos(row.t), "log time is sim time");
+            assert_eq!(m.log_time, nanos(row.time), "log time is sim time");
             let ts = pose.timestamp.unwrap();
             assert_eq!(ts.total_nanos(), m.log_time);
             assert_eq!(pose.frame_id, "world");
@@ -164,13 +170,14 @@ fn run_mcap_holds_the_scene_and_every_pose_of_the_trajectory() -> Result<()> {
             let k: usize = k.parse()?;
             let row = by_uav[k][next_metrics[k]];
             next_metrics[k] += 1;
-            assert_eq!(m.log_time, nanos(row.t));
+            assert_eq!(m.log_time, nanos(row.time));
             let v: serde_json::Value = serde_json::from_slice(&m.data)?;
             let text = std::str::from_utf8(&m.data)?;
             let get = |key: &str| json_number(text, key);
-            let e = (Vector3::from(row.x) - Vector3::from(row.xd)).norm();
+            let e = (row.state.x - row.setpoint).norm();
             assert!((get("position_error")? - e).abs() < 1e-12, "{v} vs |x - xd| = {e}");
-            assert_eq!([get("thrust")?, get("m1")?, get("m2")?, get("m3")?], [row.f, row.m[0], row.m[1], row.m[2]]);
+            let (f, m) = (row.applied.thrust, row.applied.moment);
+            assert_eq!([get("thrust")?, get("m1")?, get("m2")?, get("m3")?], [f, m.x, m.y, m.z]);
             let psi = get("attitude_error")?;
             assert!((-1e-12..=2.0).contains(&psi), "Ψ ∈ [0, 2] up to rounding: {v}");
             if next_metrics[k] == ticks as usize {
@@ -231,7 +238,7 @@ fn the_temporary_goal_and_the_plans_are_drawn() -> Result<()> {
     let out = dir.path().join("out");
     let file = scenario("goal_swap.toml");
     let s = run(&file, &out, &[])?;
-    let bytes = std::fs::read(out.join("run.mcap"))?;
+    let bytes = std::fs::read(out.join(RECORDING_FILE))?;
     let scenes: Vec<(u64, SceneUpdate)> = read_messages(&bytes)?
         .into_iter()
         .filter(|m| m.topic == "/uavs")
@@ -270,7 +277,7 @@ fn no_record_leaves_no_recording() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let out = dir.path().join("out");
     run(&scenario("goal_swap.toml"), &out, &["--no-record"])?;
-    assert!(out.join("trajectory.csv").exists());
-    assert!(!out.join("run.mcap").exists() && !out.join("run.mcap.partial").exists());
+    assert!(out.join(TRAJECTORY_FILE).exists());
+    assert!(!out.join(RECORDING_FILE).exists() && !out.join("run.mcap.partial").exists());
     Ok(())
 }

@@ -4,6 +4,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::Result;
+use swarm_common::run_folder::TrajectoryRow;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Status, Summary};
 use swarm_tests::{launch, scenario, summary, trajectory};
@@ -47,7 +48,7 @@ fn crossing_paths_and_a_narrow_gap_are_flown_without_a_conflict() -> Result<()> 
     Ok(())
 }
 
-fn ends_where_the_summary_says(name: &str, s: &Summary, rows: &[swarm_tests::Row]) -> Result<()> {
+fn ends_where_the_summary_says(name: &str, s: &Summary, rows: &[TrajectoryRow]) -> Result<()> {
     swarm_tests::ends_where_the_summary_says(s, &Scenario::load(&scenario(name))?, rows)
 }
 
@@ -59,17 +60,18 @@ fn lee_2010_recovery_from_upside_down_from_a_scenario_file() -> Result<()> {
     assert_eq!(s.uavs[0].saturated_ticks, 0, "reversible rotors without a limit never saturate");
     let rows = trajectory(dir.path())?;
     let first = rows.first().unwrap();
-    assert!(first.r[8] < -0.99, "starts upside down: r33 = {}", first.r[8]);
+    let r33 = first.state.r[(2, 2)];
+    assert!(r33 < -0.99, "starts upside down: r33 = {r33}");
     // Ψ = ½ tr(I − Rcᵀ R) with Rc = I at hover (b1d = e1): ½ (3 − tr R).
-    let psi = |r: &[f64; 9]| 0.5 * (3.0 - r[0] - r[4] - r[8]);
-    let recovered = rows.iter().find(|r| psi(&r.r) < 0.01).expect("the attitude recovers");
-    assert!(recovered.t < 5.0, "Ψ < 0.01 after {} s", recovered.t);
+    let psi = |r: &nalgebra::Matrix3<f64>| 0.5 * (3.0 - r[(0, 0)] - r[(1, 1)] - r[(2, 2)]);
+    let recovered = rows.iter().find(|r| psi(&r.state.r) < 0.01).expect("the attitude recovers");
+    assert!(recovered.time < 5.0, "Ψ < 0.01 after {} s", recovered.time);
     assert!(s.uavs[0].arrival_time_s.unwrap() < 10.0, "back at x_d within 10 s");
     ends_where_the_summary_says("lee_recovery.toml", &s, &rows)?;
     eprintln!(
         "Lee (ii) over the bus: Ψ < 0.01 at {:.2} s, arrived (hover within 5 cm) at {:.2} s, {} ticks with a \
          reversed rotor",
-        recovered.t, s.sim_time_s, s.uavs[0].reversed_ticks
+        recovered.time, s.sim_time_s, s.uavs[0].reversed_ticks
     );
     Ok(())
 }

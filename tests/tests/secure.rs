@@ -15,7 +15,8 @@ use swarm_common::grid::Cell;
 use swarm_common::intent::{Intent, Mode, UavId};
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentToWorld, Command, Hello, JoinReply, PROTOCOL_VERSION};
-use swarm_common::summary::Status;
+use swarm_common::run_folder::{SUMMARY_FILE, TRAJECTORY_FILE};
+use swarm_common::summary::{Reject, Status};
 use swarm_tests::{launch, processes_mentioning, run_id, scenario, summary, world_process, Guard};
 use zenoh::Wait;
 
@@ -27,7 +28,7 @@ const GUESSED_TICKS: u64 = 3000;
 fn reference(scenario_file: &Path, out: &Path) -> Result<Vec<u8>> {
     let o = launch(&["run", scenario_file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"], TIMEOUT)?;
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
-    Ok(std::fs::read(out.join("trajectory.csv"))?)
+    Ok(std::fs::read(out.join(TRAJECTORY_FILE))?)
 }
 
 fn credentials(scenario_file: &Path, run: &str, dir: &Path) -> Result<()> {
@@ -213,10 +214,10 @@ fn a_rogue_with_agent_2s_credentials_can_neither_command_nor_watch_other_uavs_an
     // On a loaded machine an agent's answer to a re-sent observation arrives late and is
     // counted as stale_tick or duplicate; the rogue's forged ticks ahead of the clock and its
     // garbage would be counted as future_tick and malformed.
-    let foreign: Vec<&String> =
-        s.rejected_messages.keys().filter(|r| !["stale_tick", "duplicate"].contains(&r.as_str())).collect();
+    let foreign: Vec<&Reject> =
+        s.rejected_messages.keys().filter(|r| ![Reject::StaleTick, Reject::Duplicate].contains(r)).collect();
     assert!(foreign.is_empty(), "the rogue's messages reached the world: {:?}", s.rejected_messages);
-    assert!(std::fs::read(out.join("trajectory.csv"))? == expected, "the rogue changed the trajectory");
+    assert!(std::fs::read(out.join(TRAJECTORY_FILE))? == expected, "the rogue changed the trajectory");
     assert!(puts > GUESSED_TICKS, "the rogue flooded UAV 3's command key ({puts} puts)");
     assert_eq!(obs_seen.load(Ordering::Relaxed), 0, "agent 2's login received UAV 1's observations");
     assert_eq!(all_seen.load(Ordering::Relaxed), 0, "agent 2's login received something on swarm/{run}/**");
@@ -249,7 +250,7 @@ fn the_same_probes_get_through_where_the_credentials_allow_them() -> Result<()> 
     assert!(o.status.code().is_some(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&out)?;
     assert!(obs_seen.load(Ordering::Relaxed) > 0, "agent 1's login saw none of UAV 1's observations");
-    let garbage = s.rejected_messages.get("malformed").copied().unwrap_or(0);
+    let garbage = s.rejected_messages.get(&Reject::Malformed).copied().unwrap_or(0);
     assert!(garbage > 0, "agent 3's login's garbage never reached the world: {:?}", s.rejected_messages);
     Ok(())
 }
@@ -304,7 +305,7 @@ fn a_wrong_password_or_no_login_cannot_open_a_session_and_the_agent_names_its_cr
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("did not accept the login of agent 1") && err.contains("agent-1.json5"), "{err}");
-    assert!(!out.join("summary.json").exists(), "no run started");
+    assert!(!out.join(SUMMARY_FILE).exists(), "no run started");
     Ok(())
 }
 
@@ -319,7 +320,7 @@ fn launch_run_secure_writes_private_credentials_and_the_same_trajectory() -> Res
         launch(&["run", goal_swap.to_str().unwrap(), "--out", out.to_str().unwrap(), "--secure", "--quiet"], TIMEOUT)?;
     assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert_eq!(summary(&out)?.status, Status::Success);
-    assert!(std::fs::read(out.join("trajectory.csv"))? == expected, "secure mode changed the trajectory");
+    assert!(std::fs::read(out.join(TRAJECTORY_FILE))? == expected, "secure mode changed the trajectory");
     let creds = out.join("secure");
     let mut files: Vec<String> = Vec::new();
     for entry in std::fs::read_dir(&creds)? {

@@ -4,6 +4,7 @@
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
+use swarm_common::run_folder::TRAJECTORY_PARTIAL_FILE;
 use swarm_common::summary::Status;
 use swarm_tests::{processes_mentioning, run_id, scenario, summary, trajectory, wait_for_ticks, Guard};
 
@@ -48,7 +49,7 @@ fn a_killed_world_stops_every_agent_and_launch_still_leaves_the_files() -> Resul
     let rows = trajectory(&out)?;
     assert!(s.ticks > 0);
     assert_eq!(rows.len() as u64, s.ticks * 5, "only complete ticks are kept");
-    assert!(!out.join("trajectory.csv.partial").exists());
+    assert!(!out.join(TRAJECTORY_PARTIAL_FILE).exists());
     eprintln!("agents stopped {agents_gone:?} after the world was killed; {} complete ticks kept", s.ticks);
     Ok(())
 }

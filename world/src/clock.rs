@@ -17,6 +17,8 @@
 //! for again once it answers in time. Lost agents (liveliness) and UAVs the failsafe flies
 //! are not *expected*: the caller says which are.
 
+use swarm_common::summary::Reject;
+
 /// Which clock runs the world.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ClockMode {
@@ -53,12 +55,12 @@ pub enum Offer {
 
 impl Offer {
     /// The reason counted in `summary.json` `rejected_messages` for a refused offer.
-    pub fn reason(self) -> Option<&'static str> {
+    pub fn reason(self) -> Option<Reject> {
         match self {
             Offer::Apply => None,
-            Offer::Duplicate => Some(crate::sim::reject::DUPLICATE),
-            Offer::Stale => Some("stale_tick"),
-            Offer::Future => Some("future_tick"),
+            Offer::Duplicate => Some(Reject::Duplicate),
+            Offer::Stale => Some(Reject::StaleTick),
+            Offer::Future => Some(Reject::FutureTick),
         }
     }
 }
@@ -168,7 +170,7 @@ mod tests {
         c.answered(5, 0, 5);
         assert_eq!(c.offer(5, 0, 5, false), Offer::Duplicate);
         assert_eq!(c.offer(5, 1, 5, false), Offer::Apply, "another agent's answer is its own");
-        assert_eq!(Offer::Duplicate.reason(), Some("duplicate"));
+        assert_eq!(Offer::Duplicate.reason(), Some(Reject::Duplicate));
     }
 
     #[test]

@@ -57,11 +57,16 @@ pub enum Collision {
 pub fn detect(positions: &[Vector3<f64>], radius: f64, obstacles: &Occupancy) -> Vec<Collision> {
     let reach = 2.0 * radius;
     let mut pairs = Vec::new();
-    NeighbourGrid::new(positions, reach).for_each_pair_within(reach, |a, b, distance| {
+    let push = |a, b, distance| {
         if distance < reach {
             pairs.push((a, b, distance));
         }
-    });
+    };
+    if positions.len() <= FEW {
+        for_each_pair(positions, push);
+    } else {
+        NeighbourGrid::new(positions, reach).for_each_pair_within(reach, push);
+    }
     pairs.sort_unstable_by_key(|&(a, b, _)| (a, b));
     let mut found: Vec<Collision> =
         pairs.into_iter().map(|(a, b, distance)| Collision::Uavs { a, b, distance }).collect();
@@ -80,6 +85,21 @@ pub fn detect(positions: &[Vector3<f64>], radius: f64, obstacles: &Occupancy) ->
         }
     }
     found
+}
+
+/// Up to this many UAVs, looking at every pair is faster than building a [`NeighbourGrid`]
+/// (it is run after every physics sub-step). Both give the same distances, bit for bit.
+const FEW: usize = 16;
+
+/// Calls `visit(a, b, distance)` for every pair a < b of finite points, as
+/// [`NeighbourGrid::for_each_pair_within`] computes the distance.
+fn for_each_pair(positions: &[Vector3<f64>], mut visit: impl FnMut(usize, usize, f64)) {
+    let finite = |p: &Vector3<f64>| p.iter().all(|c| c.is_finite());
+    for (a, pa) in positions.iter().enumerate().filter(|(_, p)| finite(p)) {
+        for (b, pb) in positions.iter().enumerate().skip(a + 1).filter(|(_, p)| finite(p)) {
+            visit(a, b, (pa - pb).norm());
+        }
+    }
 }
 
 /// Pushes UAV `uav`'s contacts with obstacle boxes, looking only at the cells the sphere's
@@ -116,6 +136,11 @@ fn obstacle_contacts(uav: usize, p: &Vector3<f64>, radius: f64, obstacles: &Occu
 /// them until a pair lies within one bucket: the closest pair found then is the closest of all,
 /// since any closer pair would be within a bucket too.
 pub fn min_separation(positions: &[Vector3<f64>]) -> Option<f64> {
+    if positions.len() <= FEW {
+        let mut closest = None;
+        for_each_pair(positions, |_, _, d| closest = Some(closest.map_or(d, |c: f64| c.min(d))));
+        return closest;
+    }
     let finite: Vec<&Vector3<f64>> = positions.iter().filter(|p| p.iter().all(|c| c.is_finite())).collect();
     if finite.len() < 2 {
         return None;

@@ -12,12 +12,12 @@ use std::time::Duration;
 use anyhow::Result;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::{self, AgentToWorld, Command};
+use swarm_common::run_folder::{self, TrajectoryWriter};
 use swarm_common::scenario::Scenario;
-use swarm_common::summary::{Percentiles, Summary};
+use swarm_common::summary::{Percentiles, Reject, Summary};
 use tracing::warn;
 
 use crate::clock::{Clock, ClockMode, Offer};
-use crate::output::{self, TrajectoryWriter};
 use crate::record::{LiveAddr, RecordOptions, Recorder};
 use crate::sim::{self, TrajectoryRow, WorldSim};
 
@@ -25,15 +25,15 @@ use crate::sim::{self, TrajectoryRow, WorldSim};
 /// at a limited rate (the 1st, 2nd, 4th, 8th … of each reason).
 #[derive(Debug, Default)]
 pub struct Rejects {
-    pub counts: BTreeMap<String, u64>,
+    pub counts: BTreeMap<Reject, u64>,
 }
 
 impl Rejects {
-    pub fn count(&mut self, reason: &str) {
-        let count = self.counts.entry(reason.to_owned()).or_insert(0);
+    pub fn count(&mut self, reason: Reject) {
+        let count = self.counts.entry(reason).or_insert(0);
         *count += 1;
         if count.is_power_of_two() {
-            warn!(reason, count = *count, "message dropped");
+            warn!(%reason, count = *count, "message dropped");
         }
     }
 }
@@ -44,7 +44,7 @@ pub enum Arrival {
     /// A finite command within the vehicle's limits, from the UAV whose key it came on.
     Command(Command),
     /// Dropped, for this reason (`summary.json` `rejected_messages`).
-    Rejected(&'static str),
+    Rejected(Reject),
     /// The agent says goodbye.
     Leave { id: UavId, reason: String },
 }
@@ -60,7 +60,7 @@ pub fn arrival(bytes: &[u8], key_id: Option<UavId>, uavs: usize, limits: (f64, f
                 Err(reason) => Arrival::Rejected(reason),
             }
         }
-        (Ok(AgentToWorld::Command(_)), _) => Arrival::Rejected("id_mismatch"),
+        (Ok(AgentToWorld::Command(_)), _) => Arrival::Rejected(Reject::IdMismatch),
         (Ok(AgentToWorld::Leave { id, reason }), _) => Arrival::Leave { id, reason },
         (Err(e), _) => Arrival::Rejected(e.reason()),
     }
@@ -79,7 +79,7 @@ pub fn take_command(c: Command, tick: u64, sim: &mut WorldSim, clock: &mut Clock
             Err(reason) => {
                 // A UAV the failsafe flies (or a faulted one) is not waited for; after a command
                 // beyond the limits the clock waits for a valid one.
-                if reason != sim::reject::BEYOND_LIMITS {
+                if reason != Reject::BeyondLimits {
                     clock.answered(tick, i, command_tick);
                 }
                 rejects.count(reason);
@@ -169,7 +169,7 @@ pub async fn finish(
     files.trajectory.write(&last)?;
     files.trajectory.finish()?;
     files.recorder.finish().await?;
-    output::write_events(out, sim.events())?;
+    run_folder::write_events(out, sim.events())?;
     let wall_time_s = info.wall_time_s;
     let summary = Summary {
         status: ending.status,
@@ -196,6 +196,6 @@ pub async fn finish(
         rejected_messages: rejects.counts,
         faults: sim.faults(),
     };
-    output::write_summary(out, &summary)?;
+    run_folder::write_summary(out, &summary)?;
     Ok(summary)
 }

@@ -17,7 +17,6 @@
 //! Process shell:
 //! - [`registry`]: which agent flies which UAV (join handshake, liveliness).
 //! - [`runtime`]: the zenoh session and the tick loop that runs the clock on the wall clock.
-//! - [`output`]: `trajectory.csv` and `summary.json`.
 //! - [`record`]: `run.mcap` for Foxglove, and the live view over Foxglove's WebSocket protocol.
 //! - [`cli`]: the process's arguments; `src/main.rs` is only `main`.
 
@@ -30,7 +29,6 @@ pub mod failsafe;
 pub mod fleet;
 pub mod integrator;
 pub mod mixer;
-pub mod output;
 pub mod record;
 pub mod registry;
 pub mod runtime;

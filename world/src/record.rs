@@ -46,7 +46,7 @@ use crate::sim::{TrajectoryRow, WorldSim};
 use scene::Scene;
 
 /// The recording's file name in the output folder.
-pub const RECORDING_FILE: &str = "run.mcap";
+pub use swarm_common::run_folder::RECORDING_FILE;
 
 /// The `/uavs` scene is refreshed at most this often, in simulated time [ns].
 const SCENE_PERIOD_NS: u64 = 100_000_000;

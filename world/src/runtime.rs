@@ -16,21 +16,20 @@ use swarm_common::bus::{self, BusOptions};
 use swarm_common::grid::Cell;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
+use swarm_common::protocol::report::WorldReport;
 use swarm_common::protocol::{self, AgentConfig, Command, Hello, JoinReply, RunEnd, WorldToAgent};
-use swarm_common::report::WorldReport;
+use swarm_common::run_folder;
 use swarm_common::scenario::Scenario;
-use swarm_common::summary::{Status, Summary};
+use swarm_common::summary::{Reject, Status, Summary};
 use tokio::sync::{mpsc, watch};
 use tracing::{info, warn};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
-use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 
 use crate::clock::Clock;
 pub use crate::clock::ClockMode;
 use crate::engine::{self, Arrival, Rejects, RunFiles, RunInfo, TickStats};
-use crate::output;
 use crate::record::RecordOptions;
 use crate::registry::Registry;
 use crate::sim::{self, WorldSim};
@@ -57,7 +56,7 @@ pub struct WorldOptions {
 /// An event from the bus, funnelled into the clock loop.
 enum BusEvent {
     Command(Command),
-    Rejected(&'static str),
+    Rejected(Reject),
     Liveliness { id: UavId, alive: bool },
 }
 
@@ -74,7 +73,7 @@ fn unix_now() -> f64 {
 
 /// Runs one world to the end of its scenario, stopping early on SIGINT/SIGTERM.
 pub async fn run(opts: WorldOptions) -> Result<Summary> {
-    run_until(opts, shutdown_signal()).await
+    run_until(opts, bus::shutdown_signal()).await
 }
 
 /// Runs one world to the end of its scenario, or until `shutdown` completes (the run then
@@ -87,10 +86,10 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
     if let Some(bus::Secure::World(dir)) = &opts.bus.secure {
         swarm_common::secure::load_manifest(dir)?.check(dir, &opts.run_id, scenario.uav_count())?;
     }
-    output::prepare_dir(&opts.out)?;
+    run_folder::prepare_dir(&opts.out)?;
     let text = std::fs::read_to_string(&opts.scenario)
         .with_context(|| format!("reading scenario {}", opts.scenario.display()))?;
-    output::write_scenario(&opts.out, &text)?;
+    run_folder::write_scenario(&opts.out, &text)?;
 
     let mut bus = Bus::open(&opts, &scenario).await?;
     let endpoints = bus.listening().await;
@@ -231,22 +230,11 @@ impl Bus {
             .await
             .map_err(anyhow::Error::from_boxed)?;
 
-        // Dropped rather than blocked when a link is congested: a subscriber that stops
-        // reading (a stuck monitor, a debugger on `swarm/<run>/**`) loses its own samples and
-        // cannot stall the clock. An observation dropped on an agent's link is published
-        // again while its tick waits ([`RESEND`]), and the agent answers a repeated tick with
-        // the same command, so lockstep stays reproducible.
+        // Dropped rather than blocked on a congested link ([`bus::tick_publisher`]): a lost
+        // observation is published again while its tick waits ([`RESEND`]).
         let mut publishers = Vec::with_capacity(n);
         for id in 0..n as UavId {
-            publishers.push(
-                session
-                    .declare_publisher(run.obs(id))
-                    .congestion_control(CongestionControl::Drop)
-                    .priority(Priority::RealTime)
-                    .express(true)
-                    .await
-                    .map_err(anyhow::Error::from_boxed)?,
-            );
+            publishers.push(bus::tick_publisher(&session, run.obs(id)).await?);
         }
         Ok(Self { session, run, registry, events, publishers, resume_cells, _alive: alive, _commands: commands })
     }
@@ -267,7 +255,7 @@ impl Bus {
     /// Tells every agent the run ended, then gives the agents still answering a moment to
     /// leave, so that their goodbyes find a subscriber. Silent agents are not waited for.
     async fn tell_run_ended(&mut self, sim: &WorldSim, status: Status, clock: &Clock) {
-        let end = WorldToAgent::End(RunEnd { tick: sim.tick(), status: status.as_str().into() });
+        let end = WorldToAgent::End(RunEnd { tick: sim.tick(), status });
         for id in 0..self.publishers.len() {
             if let Err(e) = self.publish(id, &end).await {
                 warn!(uav = id, "could not tell the agent the run ended: {e}");
@@ -510,21 +498,6 @@ fn liveliness_changed(registry: &Mutex<Registry>, sim: &mut WorldSim, id: UavId,
         }
         _ => {}
     }
-}
-
-async fn shutdown_signal() {
-    let ctrl_c = tokio::signal::ctrl_c();
-    #[cfg(unix)]
-    {
-        let mut term =
-            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
-        tokio::select! {
-            _ = ctrl_c => {}
-            _ = term.recv() => {}
-        }
-    }
-    #[cfg(not(unix))]
-    let _ = ctrl_c.await;
 }
 
 /// Exit code of the world process for a finished run: 0 on success, 1 otherwise.

@@ -7,13 +7,13 @@
 use nalgebra::Vector3;
 use swarm_common::controller::Controller;
 use swarm_common::grid::{Cell, Occupancy, Room};
-use swarm_common::intent::{Intent, Mode, UavId};
+use swarm_common::intent::{Intent, Mode, StuckReason, UavId};
 use swarm_common::params::{FailsafeParams, SimParams};
 use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{Command, Neighbour, Observation};
 use swarm_common::scenario::Scenario;
 use swarm_common::state::{RigidBodyState, Wrench};
-use swarm_common::summary::{CollisionKind, CollisionRecord, EventRecord, Status, UavSummary};
+use swarm_common::summary::{CollisionKind, CollisionRecord, EventKind, EventRecord, Reject, Status, UavSummary};
 
 use crate::collision::{self, Collision};
 use crate::failsafe::{self, Failsafe, Phase, Transition};
@@ -26,34 +26,24 @@ const ARRIVAL_MIN_UPRIGHT: f64 = 0.985;
 /// At arrival, the body must turn slower than this [rad/s].
 const ARRIVAL_MAX_RATE: f64 = 0.1;
 
-/// One row of `trajectory.csv`: a UAV's state at a tick, what its rotors produced over the
-/// following interval, and its set-point. The last row of each UAV ([`WorldSim::final_rows`])
-/// is its state when the run ended, with the wrench and set-point of the interval before, as held.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TrajectoryRow {
-    pub time: f64,
-    pub id: UavId,
-    pub state: RigidBodyState,
-    pub applied: Wrench,
-    pub setpoint: Vector3<f64>,
-}
+pub use swarm_common::run_folder::TrajectoryRow;
 
 /// Checks what the plant must never receive: a command whose thrust, moment or set-point is
 /// NaN or infinite is refused (the rotors' saturation stays the only physical limit).
-pub fn check_command(command: &Command) -> Result<(), &'static str> {
+pub fn check_command(command: &Command) -> Result<(), Reject> {
     let finite = command.wrench().is_finite() && command.setpoint.iter().all(|v| v.is_finite());
     if finite {
         Ok(())
     } else {
-        Err("non_finite")
+        Err(Reject::NonFinite)
     }
 }
 
 /// [`check_command`], and the vehicle's limits ([`command_limits`]).
-pub fn check_command_within(command: &Command, (max_thrust, max_moment): (f64, f64)) -> Result<(), &'static str> {
+pub fn check_command_within(command: &Command, (max_thrust, max_moment): (f64, f64)) -> Result<(), Reject> {
     check_command(command)?;
     if command.thrust.abs() > max_thrust || command.moment.iter().any(|m| m.abs() > max_moment) {
-        return Err(reject::BEYOND_LIMITS);
+        return Err(Reject::BeyondLimits);
     }
     Ok(())
 }
@@ -74,16 +64,6 @@ pub const COMMAND_LIMIT_FACTOR: f64 = 10.0;
 const EXPLODED_SPEED: f64 = 1e3;
 const EXPLODED_RATE: f64 = 1e4;
 
-/// The reasons a command is refused, as counted in `summary.json` `rejected_messages`.
-pub mod reject {
-    pub const NON_FINITE: &str = "non_finite";
-    pub const BEYOND_LIMITS: &str = "beyond_limits";
-    /// The world's failsafe flies this UAV; only an agent that joins again takes back.
-    pub const FAILSAFE_ACTIVE: &str = "failsafe_active";
-    pub const FAULTED: &str = "faulted";
-    pub const DUPLICATE: &str = "duplicate";
-}
-
 /// Why a run ended, as decided by the simulation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ending {
@@ -101,7 +81,7 @@ struct UavBook {
     arrival_time: Option<f64>,
     command: Option<Command>,
     intent: Option<(Intent, u64)>,
-    stuck: Option<String>,
+    stuck: Option<StuckReason>,
     saturated_ticks: u64,
     reversed_ticks: u64,
     /// What the rotors produced over the last integrated tick (zero before the first).
@@ -262,25 +242,30 @@ impl WorldSim {
     /// finite ([`check_command`]). Refused, with the reason to count: a command beyond the
     /// vehicle's limits, one for a faulted UAV, and one for a UAV the failsafe flies unless a
     /// new agent has joined for it (its first command takes back).
-    pub fn set_command(&mut self, command: Command) -> Result<(), &'static str> {
+    pub fn set_command(&mut self, command: Command) -> Result<(), Reject> {
         if command.thrust.abs() > self.command_limits.0
             || command.moment.iter().any(|m| m.abs() > self.command_limits.1)
         {
-            return Err(reject::BEYOND_LIMITS);
+            return Err(Reject::BeyondLimits);
         }
         let time = self.time();
         let period = self.sim.tick_period();
         let book = &mut self.books[command.id as usize];
         if book.faulted.is_some() {
-            return Err(reject::FAULTED);
+            return Err(Reject::Faulted);
         }
         if book.failsafe.is_some() {
             if !book.rejoined {
-                return Err(reject::FAILSAFE_ACTIVE);
+                return Err(Reject::FailsafeActive);
             }
             book.failsafe = None;
             book.rejoined = false;
-            self.events.push(event(time, command.id, "released", "a rejoined agent flies the UAV again".into()));
+            self.events.push(event(
+                time,
+                command.id,
+                EventKind::Released,
+                "a rejoined agent flies the UAV again".into(),
+            ));
         }
         let book = &mut self.books[command.id as usize];
         let (waits, temps) = book.command.as_ref().map_or((0, 0), |c| (c.waits, c.temporary_goals));
@@ -293,20 +278,20 @@ impl WorldSim {
         let previous_goal = book.command.as_ref().map_or(book.goal, |c| c.goal);
         let mut new_events = Vec::new();
         if command.waits > waits {
-            new_events.push(("wait", format!("{} in all", book.waits_before + command.waits)));
+            new_events.push((EventKind::Wait, format!("{} in all", book.waits_before + command.waits)));
         }
         if command.temporary_goals > temps {
-            new_events.push(("temporary_goal", cell_text(command.goal)));
+            new_events.push((EventKind::TemporaryGoal, cell_text(command.goal)));
         } else if command.goal == book.goal && previous_goal != book.goal {
-            new_events.push(("goal_restored", cell_text(command.goal)));
+            new_events.push((EventKind::GoalRestored, cell_text(command.goal)));
         }
         if let Mode::Stuck(reason) = command.intent.mode {
             if book.stuck.is_none() {
-                new_events.push(("stuck", format!("{reason:?}")));
+                new_events.push((EventKind::Stuck, format!("{reason:?}")));
             }
         }
         book.stuck = match command.intent.mode {
-            Mode::Stuck(reason) => Some(format!("{reason:?}")),
+            Mode::Stuck(reason) => Some(reason),
             Mode::Holding | Mode::Moving | Mode::Arrived => None,
         };
         book.intent = Some((command.intent, command.tick));
@@ -323,7 +308,7 @@ impl WorldSim {
     /// at once.
     pub fn agent_lost(&mut self, id: UavId) {
         let time = self.time();
-        self.events.push(event(time, id, "lost", "liveliness token vanished".into()));
+        self.events.push(event(time, id, EventKind::Lost, "liveliness token vanished".into()));
         self.books[id as usize].rejoined = false;
         self.engage_failsafe(id as usize, "agent lost (liveliness)".into());
     }
@@ -332,7 +317,12 @@ impl WorldSim {
     /// holds its last command, and the failsafe takes over after `[failsafe] loss_timeout`.
     pub fn agent_silent(&mut self, id: UavId, deadline_s: f64) {
         let time = self.time();
-        self.events.push(event(time, id, "silent", format!("no command within the {deadline_s:.1} s tick deadline")));
+        self.events.push(event(
+            time,
+            id,
+            EventKind::Silent,
+            format!("no command within the {deadline_s:.1} s tick deadline"),
+        ));
     }
 
     /// A new agent joined for `id` (after a loss); its first command takes over from the
@@ -341,7 +331,12 @@ impl WorldSim {
         let time = self.time();
         let book = &mut self.books[id as usize];
         book.rejoined = true;
-        self.events.push(event(time, id, "rejoined", format!("starts from {}", cell_text(self.resume_cell(id)))));
+        self.events.push(event(
+            time,
+            id,
+            EventKind::Rejoined,
+            format!("starts from {}", cell_text(self.resume_cell(id))),
+        ));
     }
 
     /// The cell a (re)joining agent starts from: where the failsafe flies to, or the start
@@ -379,9 +374,7 @@ impl WorldSim {
 
     /// The fault events (`summary.json` `faults`).
     pub fn faults(&self) -> Vec<EventRecord> {
-        const FAULTS: [&str; 8] =
-            ["lost", "silent", "failsafe", "descend", "landed", "rejoined", "released", "faulted"];
-        self.events.iter().filter(|e| FAULTS.contains(&e.event.as_str())).cloned().collect()
+        self.events.iter().filter(|e| e.event.is_fault()).cloned().collect()
     }
 
     fn engage_failsafe(&mut self, i: usize, reason: String) {
@@ -399,7 +392,12 @@ impl WorldSim {
         let fs = Failsafe::engage(time, cell, book.occupied, rank, reason.clone()).with_heading(self.heading);
         book.intent = Some((fs.intent(), self.tick));
         book.failsafe = Some(fs);
-        self.events.push(event(time, i as UavId, "failsafe", format!("{reason}; holds at {}", cell_text(cell))));
+        self.events.push(event(
+            time,
+            i as UavId,
+            EventKind::Failsafe,
+            format!("{reason}; holds at {}", cell_text(cell)),
+        ));
     }
 
     /// The last command held for a UAV.
@@ -538,8 +536,8 @@ impl WorldSim {
         }
         for (i, t) in transitions {
             let (kind, cell) = match t {
-                Transition::Descending(c) => ("descend", c),
-                Transition::Landed(c) => ("landed", c),
+                Transition::Descending(c) => (EventKind::Descend, c),
+                Transition::Landed(c) => (EventKind::Landed, c),
             };
             self.events.push(event(time, i as UavId, kind, cell_text(cell)));
         }
@@ -567,7 +565,7 @@ impl WorldSim {
                 let book = &mut self.books[i];
                 book.failsafe = None;
                 book.faulted = Some(format!("{why} at t = {time:.3} s; frozen at its last finite state"));
-                self.events.push(event(time, i as UavId, "faulted", why));
+                self.events.push(event(time, i as UavId, EventKind::Faulted, why));
             }
         }
     }
@@ -637,7 +635,7 @@ impl WorldSim {
             }
         }
         for (i, cell) in arrivals {
-            self.events.push(event(time, i as UavId, "arrived", cell_text(cell)));
+            self.events.push(event(time, i as UavId, EventKind::Arrived, cell_text(cell)));
         }
     }
 
@@ -697,7 +695,7 @@ impl WorldSim {
         {
             let who: Vec<String> = unfinished
                 .iter()
-                .map(|&i| format!("UAV {i} ({})", self.books[i].stuck.as_deref().unwrap_or("stuck")))
+                .map(|&i| format!("UAV {i} ({})", self.books[i].stuck.map_or("stuck".to_owned(), |r| format!("{r:?}"))))
                 .collect();
             Some((Status::Deadlock, format!("every UAV still flying reports it is stuck: {}", who.join(", "))))
         } else if time - self.last_progress_time >= self.sim.deadlock_time {
@@ -749,7 +747,7 @@ impl WorldSim {
                 waits: b.waits_before + b.command.as_ref().map_or(0, |c| c.waits),
                 temporary_goals: b.temporary_goals_before + b.command.as_ref().map_or(0, |c| c.temporary_goals),
                 path: b.path.clone(),
-                stuck: b.stuck.clone(),
+                stuck: b.stuck,
                 saturated_ticks: b.saturated_ticks,
                 reversed_ticks: b.reversed_ticks,
                 failsafe: b.failsafe.as_ref().map(|f| f.phase.name().to_owned()),
@@ -759,8 +757,8 @@ impl WorldSim {
     }
 }
 
-fn event(time_s: f64, uav: UavId, kind: &str, detail: String) -> EventRecord {
-    EventRecord { time_s, uav, event: kind.to_owned(), detail }
+fn event(time_s: f64, uav: UavId, kind: EventKind, detail: String) -> EventRecord {
+    EventRecord { time_s, uav, event: kind, detail }
 }
 
 /// A cell as `[i,j,k]`.
@@ -863,8 +861,8 @@ mod tests {
     #[test]
     fn non_finite_commands_are_refused() {
         assert_eq!(check_command(&command(42.0, [0.5; 3])), Ok(()));
-        assert_eq!(check_command(&command(f64::NAN, [0.5; 3])), Err("non_finite"));
-        assert_eq!(check_command(&command(f64::INFINITY, [0.5; 3])), Err("non_finite"));
-        assert_eq!(check_command(&command(42.0, [0.5, f64::NAN, 0.5])), Err("non_finite"));
+        assert_eq!(check_command(&command(f64::NAN, [0.5; 3])), Err(Reject::NonFinite));
+        assert_eq!(check_command(&command(f64::INFINITY, [0.5; 3])), Err(Reject::NonFinite));
+        assert_eq!(check_command(&command(42.0, [0.5, f64::NAN, 0.5])), Err(Reject::NonFinite));
     }
 }

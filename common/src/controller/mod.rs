@@ -47,8 +47,6 @@ mod setpoint;
 mod unit_vector;
 
 #[cfg(test)]
-mod plant;
-#[cfg(test)]
 mod tests;
 
 pub use setpoint::Setpoint;

@@ -78,7 +78,7 @@ mod tests {
         let zero = "0000000000000000";
         let half = "000000000000e03f";
         let expected = [
-            "03", // envelope version
+            "04", // envelope version
             "00",
             "03",
             "01",
@@ -110,8 +110,8 @@ mod tests {
             ..Intent { rank: 0, occupied: Cell::new(0, 0, 0), target: None, proposal: None, mode: Mode::Holding }
         };
         // envelope, rank 0, occupied [0,0,0], no target, no proposal, Stuck (3) of TemporaryGoalOutOfRoom (1)
-        assert_eq!(hex(&encode(&stuck)), ["03", "00", "000000", "00", "00", "03", "01"].concat());
+        assert_eq!(hex(&encode(&stuck)), ["04", "00", "000000", "00", "00", "03", "01"].concat());
         let leave = AgentToWorld::Leave { id: 1, reason: "bye".into() };
-        assert_eq!(hex(&encode(&leave)), "03010103627965");
+        assert_eq!(hex(&encode(&leave)), "04010103627965");
     }
 }

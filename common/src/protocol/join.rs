@@ -80,11 +80,11 @@ mod tests {
         let bytes = encode(&Hello { protocol: 1, requested: Some(3) });
         assert_eq!(
             hex(&bytes),
-            "0301" /* envelope v3, protocol 1 */
+            "0401" /* envelope v4, protocol 1 */
                 .to_owned()
                 + "0103"
         );
-        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "030100");
+        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "040100");
     }
 
     #[test]
@@ -108,7 +108,7 @@ mod tests {
         assert_eq!(
             hex(&bytes),
             concat!(
-                "03", // envelope version
+                "04", // envelope version
                 "00", // Welcome
                 "02",
                 "02",               // id, rank
@@ -142,6 +142,6 @@ mod tests {
             )
         );
         let refused = JoinReply::Refused { reason: "no".into() };
-        assert_eq!(hex(&encode(&refused)), "0301026e6f");
+        assert_eq!(hex(&encode(&refused)), "0401026e6f");
     }
 }

@@ -1,7 +1,8 @@
 //! The wire protocol between the world and its agents (postcard over zenoh).
 //!
 //! One type per direction ([`world_to_agent`], [`agent_to_world`]) plus the join handshake
-//! ([`join`]), and the key expressions they travel on ([`keys`]). Every message is wrapped
+//! ([`join`]), and the key expressions they travel on ([`keys`]). [`report`] is the third
+//! channel: the JSON lines a world prints for the process that started it (`--progress`). Every message is wrapped
 //! in an [`Envelope`] that carries [`PROTOCOL_VERSION`]: a peer that speaks another version
 //! is refused at join time and its data messages are dropped with a reason.
 //!
@@ -11,16 +12,19 @@
 pub mod agent_to_world;
 pub mod join;
 pub mod keys;
+pub mod report;
 pub mod world_to_agent;
 
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
+
+use crate::summary::Reject;
 
 pub use agent_to_world::{AgentToWorld, Command};
 pub use join::{AgentConfig, Hello, JoinReply};
 pub use world_to_agent::{Neighbour, Observation, RunEnd, WorldToAgent};
 
 /// Version of the wire protocol. Bump it with every change of a message's encoding.
-pub const PROTOCOL_VERSION: u16 = 3;
+pub const PROTOCOL_VERSION: u16 = 4;
 
 /// The largest message either side accepts [bytes]. An observation of a UAV that senses
 /// the whole default sphere (≈ 120 cells) and a dozen neighbours is about 1 KiB.
@@ -51,14 +55,14 @@ pub enum DecodeError {
 }
 
 impl DecodeError {
-    /// A short stable label, for counters in the run summary.
-    pub fn reason(&self) -> &'static str {
+    /// The reason counted in the run summary.
+    pub fn reason(&self) -> Reject {
         match self {
-            DecodeError::Oversized { .. } => "oversized",
-            DecodeError::Version { .. } => "version",
-            DecodeError::Truncated => "truncated",
-            DecodeError::Malformed(_) => "malformed",
-            DecodeError::Trailing(_) => "trailing",
+            DecodeError::Oversized { .. } => Reject::Oversized,
+            DecodeError::Version { .. } => Reject::Version,
+            DecodeError::Truncated => Reject::Truncated,
+            DecodeError::Malformed(_) => Reject::Malformed,
+            DecodeError::Trailing(_) => Reject::Trailing,
         }
     }
 }

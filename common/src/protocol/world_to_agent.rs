@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::grid::Cell;
 use crate::intent::{Intent, UavId};
 use crate::state::RigidBodyState;
+use crate::summary::Status;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum WorldToAgent {
@@ -46,9 +47,8 @@ pub struct Neighbour {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunEnd {
     pub tick: u64,
-    /// The status of `summary.json` (docs/files.md §3): "success", "deadlock", "collision",
-    /// "timeout" or "aborted".
-    pub status: String,
+    /// The status `summary.json` will have (docs/files.md §3).
+    pub status: Status,
 }
 
 /// A rigid-body state in plain arrays (R row-major).
@@ -131,7 +131,7 @@ mod tests {
         let one = "000000000000f03f";
         let zero = "0000000000000000";
         let expected = [
-            "03",               // envelope version
+            "04",               // envelope version
             "00",               // Observation
             "01",               // id
             "ac02",             // tick 300
@@ -177,12 +177,10 @@ mod tests {
         ]
         .concat();
         assert_eq!(hex(&bytes), expected);
-        let end = WorldToAgent::End(RunEnd { tick: 5, status: "success".into() });
-        assert_eq!(
-            hex(&encode(&end)),
-            "03010507" /* End, tick 5, 7 bytes */
-                .to_owned()
-                + "73756363657373"
-        );
+        let end = WorldToAgent::End(RunEnd { tick: 5, status: Status::Success });
+        assert_eq!(hex(&encode(&end)), "04010500" /* End, tick 5, Success is variant 0 */);
+        let end = WorldToAgent::End(RunEnd { tick: 300, status: Status::Aborted });
+        assert_eq!(hex(&encode(&end)), "0401ac0204" /* End, tick 300, Aborted is variant 4 */);
+        assert_eq!(decode::<WorldToAgent>(&encode(&end)), Ok(end));
     }
 }

@@ -43,6 +43,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde::Serialize;
 use swarm_common::params::PolicyKind;
+use swarm_common::run_folder::write_atomic;
 
 use crate::run::Engine;
 use args::SeedRange;
@@ -50,7 +51,6 @@ use generate::{scenario_text, Source};
 use output::Keep;
 use record::{Outcome, RunRecord};
 use runner::{Job, Runner};
-use swarm_world::output::write_atomic;
 use table::Group;
 
 #[derive(Debug, Args)]

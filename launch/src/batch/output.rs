@@ -5,6 +5,7 @@ use std::fs;
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
+use swarm_common::run_folder::{RECORDING_FILE, TRAJECTORY_FILE};
 
 /// The folder of all runs, inside `--out`.
 pub const RUNS_DIR: &str = "runs";
@@ -83,7 +84,7 @@ pub enum Keep {
 
 /// The bulky files of a run's folder: the paper scenario (seed 7) writes 23 MB of
 /// trajectory.csv and 24 MB of run.mcap, and about 2 kB of logs.
-const BULKY_FILES: [&str; 2] = ["trajectory.csv", "run.mcap"];
+const BULKY_FILES: [&str; 2] = [TRAJECTORY_FILE, RECORDING_FILE];
 
 /// Drops the bulky files of a successful run's folder: its trajectory and its recording.
 pub fn slim(run_dir: &Path) -> Result<()> {

@@ -1,11 +1,11 @@
 //! One row of `batch.csv`: what one run of a batch gave, read from its `summary.json` and
 //! `trajectory.csv`.
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::Serialize;
+use swarm_common::run_folder::TrajectoryReader;
 use swarm_common::summary::{Status, Summary};
 
 /// How a run ended: a status of the run itself, or no run at all.
@@ -109,28 +109,20 @@ impl RunRecord {
 }
 
 /// Sum over UAVs of the length of the polyline through their positions in `trajectory.csv`
-/// (columns t, id, x, y, z first, docs/files.md §4).
+/// (docs/files.md §4).
 pub fn flown_path_length(trajectory: &Path) -> Result<f64> {
-    let file = std::fs::File::open(trajectory).with_context(|| format!("opening {}", trajectory.display()))?;
     let mut last: Vec<Option<[f64; 3]>> = Vec::new();
     let mut total = 0.0;
-    for (n, line) in BufReader::new(file).lines().enumerate().skip(1) {
-        let line = line.with_context(|| format!("reading {}", trajectory.display()))?;
-        let mut fields = line.split(',').skip(1);
-        let mut next = || -> Result<f64> {
-            let f =
-                fields.next().with_context(|| format!("{} line {}: too few columns", trajectory.display(), n + 1))?;
-            f.parse().with_context(|| format!("{} line {}: `{f}` is not a number", trajectory.display(), n + 1))
-        };
-        let id = next()? as usize;
-        let x = [next()?, next()?, next()?];
+    for row in TrajectoryReader::open(trajectory)? {
+        let row = row?;
+        let (id, x) = (row.id as usize, row.state.x);
         if last.len() <= id {
             last.resize(id + 1, None);
         }
         if let Some(p) = last[id] {
             total += ((x[0] - p[0]).powi(2) + (x[1] - p[1]).powi(2) + (x[2] - p[2]).powi(2)).sqrt();
         }
-        last[id] = Some(x);
+        last[id] = Some([x[0], x[1], x[2]]);
     }
     Ok(total)
 }
@@ -138,14 +130,15 @@ pub fn flown_path_length(trajectory: &Path) -> Result<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarm_common::run_folder::{TRAJECTORY_FILE, TRAJECTORY_HEADER};
 
     #[test]
     fn flown_length_follows_each_uav_separately() {
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("trajectory.csv");
+        let path = dir.path().join(TRAJECTORY_FILE);
         let rest = ",0,0,0,1,0,0,0,1,0,0,0,1,0,0,0,0,0,0,0,0,0,0";
         let rows = [
-            "t,id,x,y,z,...".to_owned(),
+            TRAJECTORY_HEADER.to_owned(),
             format!("0,0,0,0,0{rest}"),
             format!("0,1,5,5,5{rest}"),
             format!("0.01,0,3,4,0{rest}"),
@@ -154,7 +147,8 @@ mod tests {
         ];
         std::fs::write(&path, rows.join("\n")).unwrap();
         assert_eq!(flown_path_length(&path).unwrap(), 5.0 + 1.0 + 1.0);
-        std::fs::write(&path, "header\n0,0,1\n").unwrap();
-        assert!(flown_path_length(&path).unwrap_err().to_string().contains("too few columns"));
+        std::fs::write(&path, format!("{TRAJECTORY_HEADER}\n0,0,1\n")).unwrap();
+        let err = flown_path_length(&path).unwrap_err().to_string();
+        assert!(err.contains("line 2: 3 fields"), "{err}");
     }
 }

@@ -10,15 +10,14 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use swarm_common::run_folder::{self, write_atomic, SCENARIO_FILE, TRAJECTORY_FILE};
 use swarm_common::scenario::Scenario;
-use swarm_common::summary::Summary;
 
 use super::generate::{scenario_text, Source};
 use super::output::{slim, Keep, RUNS_DIR};
 use super::progress::Progress;
 use super::record::{flown_path_length, Outcome, RunRecord};
 use crate::run::Engine;
-use swarm_world::output::write_atomic;
 
 /// One run of the batch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -92,7 +91,7 @@ impl Runner<'_> {
     fn try_run(&self, job: Job, folder: &str) -> Result<RunRecord> {
         let dir = self.out.join(folder);
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let scenario = dir.join("scenario.toml");
+        let scenario = dir.join(SCENARIO_FILE);
         let text = scenario_text(self.source, job.uavs, job.seed)?;
         let cell = Scenario::from_toml_str(&text)?.room.cell;
         write_atomic(&scenario, text.as_bytes())?;
@@ -130,16 +129,13 @@ impl Runner<'_> {
         };
         let wall = started.elapsed().as_secs_f64();
         let interrupted = self.interrupted.load(Ordering::SeqCst);
-        let summary: Option<Summary> = std::fs::read_to_string(dir.join("summary.json"))
-            .ok()
-            .and_then(|text| serde_json::from_str(&text).ok())
-            .filter(|_| matches!(status.code(), Some(0 | 1)));
+        let summary = run_folder::read_summary(&dir).ok().filter(|_| matches!(status.code(), Some(0 | 1)));
         let Some(summary) = summary else {
             let outcome = if interrupted { Outcome::Interrupted } else { Outcome::Error };
             let reason = format!("launch run failed ({status}): {}", error_line(&log_path));
             return Ok(RunRecord::failed(job.uavs, job.seed, outcome, reason, wall, folder.to_owned()));
         };
-        let flown = flown_path_length(&dir.join("trajectory.csv")).ok();
+        let flown = flown_path_length(&dir.join(TRAJECTORY_FILE)).ok();
         let mut record = RunRecord::from_summary(&summary, cell, flown, wall, folder.to_owned());
         if interrupted && !record.succeeded() {
             record.status = Outcome::Interrupted;

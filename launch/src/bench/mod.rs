@@ -24,6 +24,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
+use swarm_common::run_folder;
 use swarm_common::summary::Summary;
 
 pub use echo::{echo, EchoArgs};
@@ -57,7 +58,7 @@ pub fn run(args: BenchArgs) -> Result<i32> {
         "paper scenario {} not found: run from the workspace root or pass --paper <scenario.toml>",
         args.paper.display()
     );
-    swarm_world::output::prepare_dir(&args.out)?;
+    run_folder::prepare_dir(&args.out)?;
     let exe = std::env::current_exe().context("locating the launch executable")?;
     let mut fleets = Vec::with_capacity(args.agents.len());
     for &n in &args.agents {
@@ -104,16 +105,14 @@ fn run_paper(exe: &Path, scenario: &Path, out: &Path) -> Result<Summary> {
     let dir = out.join("paper");
     let args: Vec<String> =
         vec!["run".into(), scenario.display().to_string(), "--quiet".into(), "--out".into(), dir.display().to_string()];
-    let summary_path = dir.join("summary.json");
-    let _ = std::fs::remove_file(&summary_path);
+    let _ = std::fs::remove_file(dir.join(run_folder::SUMMARY_FILE));
     let log = out.join("paper.log");
     let mut child = Proc::spawn("paper run", exe, &args, &log, false)?;
     let status = match child.wait_timeout(Duration::from_secs(120))? {
         Some(status) => status,
         None => bail!("the paper run did not finish within 120 s; its log ends:\n{}", log_tail(&log)),
     };
-    let summary = std::fs::read_to_string(&summary_path).ok().and_then(|t| serde_json::from_str(&t).ok());
-    match summary {
+    match run_folder::read_summary(&dir).ok() {
         Some(summary) if status.code() != Some(2) => Ok(summary),
         _ => bail!("the paper run failed ({status}) without a summary; its log ends:\n{}", log_tail(&log)),
     }

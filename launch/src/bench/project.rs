@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use swarm_common::params::SimParams;
+use swarm_common::run_folder;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::Summary;
 
@@ -42,14 +43,13 @@ pub fn scenario_toml(uavs: usize, ticks: u64) -> String {
 pub fn run(exe: &Path, n: usize, ticks: u64, dir: &Path) -> Result<ProjectRun> {
     let logs = dir.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
-    let scenario_path = dir.join("scenario.toml");
+    let scenario_path = dir.join(run_folder::SCENARIO_FILE);
     std::fs::write(&scenario_path, scenario_toml(n, ticks))
         .with_context(|| format!("writing {}", scenario_path.display()))?;
     // Refuses a fleet the room cannot hold before any process starts.
     Scenario::load(&scenario_path)?;
-    let summary_path = dir.join("summary.json");
     // A summary left by an earlier bench must not pass for this run's.
-    let _ = std::fs::remove_file(&summary_path);
+    let _ = std::fs::remove_file(dir.join(run_folder::SUMMARY_FILE));
     let endpoint = free_loopback_endpoint()?;
     let run_id = format!("bench-{}-{n}", std::process::id());
     let common = ["--run".to_owned(), run_id, "--endpoint".to_owned(), endpoint];
@@ -84,9 +84,7 @@ pub fn run(exe: &Path, n: usize, ticks: u64, dir: &Path) -> Result<ProjectRun> {
     };
     let _ = progress.join();
     // The world first: when it fails, the agents fail because of it.
-    let summary: Option<Summary> =
-        std::fs::read_to_string(&summary_path).ok().and_then(|text| serde_json::from_str(&text).ok());
-    let Some(summary) = summary.filter(|_| world_status.code() != Some(2)) else {
+    let Some(summary) = run_folder::read_summary(dir).ok().filter(|_| world_status.code() != Some(2)) else {
         bail!("the world failed ({world_status}) without a summary; its log ends:\n{}", log_tail(&world_log));
     };
     let mut agent_rss_mib = Vec::with_capacity(n);

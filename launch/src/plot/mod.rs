@@ -10,6 +10,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use swarm_common::run_folder::EVENTS_FILE;
 
 mod batch;
 mod paths3d;
@@ -22,7 +23,7 @@ pub use batch::{success_vs_uavs, SuccessPoint};
 
 use paths3d::PathsFigure;
 use render::Staged;
-use run_folder::{RunFolder, EVENTS};
+use run_folder::RunFolder;
 use step::StepFigure;
 use timeline::TimelineFigure;
 
@@ -61,7 +62,7 @@ pub fn run(args: PlotArgs) -> Result<i32> {
     let step = StepFigure::new(&run, uav, k)?;
     let note = match &run.events {
         Some(_) => None,
-        None => Some(format!("no {EVENTS} in the run folder: waits and temporary goals are not marked")),
+        None => Some(format!("no {EVENTS_FILE} in the run folder: waits and temporary goals are not marked")),
     };
     if let Some(n) = &note {
         eprintln!("note: {n} (runs before events were recorded have none)");

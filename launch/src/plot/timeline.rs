@@ -4,9 +4,10 @@
 use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use swarm_common::run_folder::EventRow;
 
 use super::render::{font, plot_err, tick_label, uav_colour, Figure};
-use super::run_folder::{Event, RunFolder, Sample};
+use super::run_folder::{RunFolder, Sample};
 
 /// Lines are thinned to one point per this much simulated time [s].
 const THIN_S: f64 = 0.05;
@@ -72,7 +73,7 @@ impl TimelineFigure {
         }
         let mut warnings = Vec::new();
         let mut marks = Vec::new();
-        for Event { t, id, event, detail } in run.events.iter().flatten() {
+        for EventRow { time: t, id, event, detail } in run.events.iter().flatten() {
             let Some(line) = lines.iter().find(|(u, _)| u == id).map(|(_, l)| l) else {
                 warnings.push(format!(
                     "events.csv: event `{event}` at t = {t} s is for UAV {id}, which is not in this run"

@@ -1,9 +1,11 @@
-//! The controller's tests: closed-loop flights on the test plant ([`super::plant`]), the
-//! analytic feed-forward against finite differences, and degenerate inputs.
+//! The controller's tests that need no plant: the hover command, the feed-forward switched off,
+//! and degenerate inputs. Everything flown in closed loop (step responses, Lee 2010's two cases,
+//! rotor saturation, the analytic feed-forward against finite differences along a flight) runs on
+//! the world's plant, in `world/tests/controller.rs`.
 
-mod closed_loop;
 mod degenerate;
 mod feed_forward;
+mod hover;
 
 use std::f64::consts::PI;
 

@@ -1,7 +1,7 @@
 //! The lines a world started with `--progress` prints on stdout, one JSON object a line,
 //! for the program that started it (`launch run`, the tests): where it listens and how far
 //! the run has got. This module owns the format: the world writes with [`WorldReport::line`]
-//! and readers parse with [`WorldReport::parse`].
+//! and readers parse with [`WorldReport::parse`]; a golden test pins each line's text.
 
 use serde::{Deserialize, Serialize};
 
