@@ -21,7 +21,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::intent::UavId;
 use crate::state::{RigidBodyState, Wrench};
-use crate::summary::{EventRecord, Summary};
+use crate::summary::{EventKind, EventRecord, Summary};
 
 /// The scenario copy: the scenario file as read, byte for byte.
 pub const SCENARIO_FILE: &str = "scenario.toml";
@@ -339,8 +339,8 @@ pub struct EventRow {
     /// Simulated time of the tick at which the world noted the event [s].
     pub time: f64,
     pub id: UavId,
-    /// The event's name (`wait`, `arrived`, `lost`, …: docs/files.md §5).
-    pub event: String,
+    /// What happened (`wait`, `arrived`, `lost`, …: docs/files.md §5).
+    pub event: EventKind,
     pub detail: String,
 }
 
@@ -390,8 +390,9 @@ pub fn read_events_from(path: &Path, reader: impl Read) -> Result<Vec<EventRow>>
         }
         let time = record[0].parse().map_err(|_| bad(format!("column `t`: `{}` is not a time", &record[0])))?;
         let id = record[1].parse().map_err(|_| bad(format!("column `id`: `{}` is not a UAV id", &record[1])))?;
+        let event = record[2].parse().map_err(|e| bad(format!("column `event`: {e}")))?;
         let detail = record.iter().skip(3).collect::<Vec<_>>().join(",");
-        events.push(EventRow { time, id, event: record[2].to_owned(), detail });
+        events.push(EventRow { time, id, event, detail });
     }
     Ok(events)
 }
@@ -549,7 +550,7 @@ mod tests {
         let back = read_events(&dir.path().join(EVENTS_FILE)).unwrap();
         assert_eq!(back.len(), events.len());
         for (e, b) in events.iter().zip(&back) {
-            assert_eq!((b.time, b.id, b.event.clone()), (e.time_s, e.uav, e.event.to_string()));
+            assert_eq!((b.time, b.id, b.event), (e.time_s, e.uav, e.event));
         }
         let details: Vec<&str> = back.iter().map(|b| b.detail.as_str()).collect();
         assert_eq!(details, ["[3,4,5]", "agent \"lost\", holding at [1,2,3]", "", "NoPath", "two lines"]);
@@ -565,6 +566,8 @@ mod tests {
         assert_eq!(err.to_string(), "events.csv line 1: the header is `a,b`, expected `t,id,event,detail`");
         let err = read_events_from(path, "t,id,event,detail\n1,2\n".as_bytes()).unwrap_err();
         assert_eq!(err.to_string(), "events.csv line 2: 2 fields, expected 4");
+        let err = read_events_from(path, "t,id,event,detail\n1,2,landing,x\n".as_bytes()).unwrap_err();
+        assert!(err.to_string().starts_with("events.csv line 2: column `event`: `landing` is none of wait,"), "{err}");
     }
 
     #[test]

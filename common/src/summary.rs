@@ -46,8 +46,7 @@ macro_rules! words {
                 match s {
                     $($word => Ok($name::$variant),)+
                     _ => Err(format!(
-                        "`{s}` is not a {}: one of {}",
-                        stringify!($name),
+                        "`{s}` is none of {}",
                         Self::ALL.iter().map(|v| v.as_str()).collect::<Vec<_>>().join(", ")
                     )),
                 }
@@ -320,7 +319,7 @@ mod tests {
         round_trips(EventKind::ALL);
         round_trips(Reject::ALL);
         let err = "landing".parse::<EventKind>().unwrap_err();
-        assert!(err.contains("`landing` is not a EventKind") && err.contains("descend, landed"), "{err}");
+        assert!(err.starts_with("`landing` is none of wait, ") && err.contains("descend, landed"), "{err}");
         let faults: Vec<&str> = EventKind::ALL.iter().filter(|e| e.is_fault()).map(|e| e.as_str()).collect();
         assert_eq!(faults, ["lost", "silent", "failsafe", "descend", "landed", "rejoined", "released", "faulted"]);
     }

@@ -1,6 +1,5 @@
-//! `launch`: runs scenarios. `launch run <scenario.toml>` starts one world process and one
-//! agent process per UAV on loopback, shows progress and prints a summary; `launch world`
-//! and `launch agent` run a single process of either kind (for runs across machines).
+//! `launch`: the command line. What each command does is in the library (`src/lib.rs` has the
+//! layout); this file only parses the arguments and maps results to exit codes.
 
 use std::process::ExitCode;
 
@@ -8,23 +7,13 @@ use clap::{Parser, Subcommand};
 use swarm_agent::cli::AgentArgs;
 use swarm_world::cli::WorldArgs;
 
-mod batch;
-mod bench;
-mod children;
-mod credentials;
-mod faults;
-mod inproc;
-mod plot;
-mod report;
-mod router;
-mod run;
-mod salvage;
+use swarm_launch::{batch, bench, credentials, plot, router, run};
 
 #[derive(Parser)]
 #[command(
     name = "launch",
     version,
-    about = "Runs decentralised multi-UAV scenarios: one world process, one process per UAV"
+    about = "Runs decentralised multi-UAV scenarios: one world process and one process per UAV, or all in one"
 )]
 struct Cli {
     #[command(subcommand)]

@@ -160,7 +160,10 @@ fn paper_figures_are_real_images_and_bad_input_leaves_them_intact() -> Result<()
     assert_eq!(written.len(), 8, "the eight figure files and nothing else: {:?}", written.keys());
 
     // Every wait of events.csv is marked on the timeline (one more circle is the legend's).
-    let waits = run_folder::read_events(&out.join(EVENTS_FILE))?.iter().filter(|e| e.event == "wait").count();
+    let waits = run_folder::read_events(&out.join(EVENTS_FILE))?
+        .iter()
+        .filter(|e| e.event == swarm_common::summary::EventKind::Wait)
+        .count();
     let timeline = std::fs::read_to_string(figures.join("timeline.svg"))?;
     assert!(timeline.matches("<circle").count() > waits, "{waits} waits, not all marked");
 

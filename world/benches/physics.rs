@@ -11,11 +11,11 @@ use swarm_common::grid::{Occupancy, Room};
 use swarm_common::params::{SensingParams, SimParams, VehicleParams};
 use swarm_common::state::{RigidBodyState, Wrench};
 use swarm_common::GRAVITY;
-use swarm_world::collision::{detect, min_separation};
-use swarm_world::dynamics::BodyParams;
-use swarm_world::fleet::Fleet;
-use swarm_world::integrator::step;
-use swarm_world::sensing::{ObstacleColumns, Sensing};
+use swarm_world::physics::collision::{detect, min_separation};
+use swarm_world::physics::dynamics::BodyParams;
+use swarm_world::physics::fleet::Fleet;
+use swarm_world::physics::integrator::step;
+use swarm_world::sim::sensing::{ObstacleColumns, Sensing};
 
 /// SplitMix64: a reproducible stream of uniform numbers in [0, 1) without a rand dependency.
 struct Uniform(u64);

@@ -2,35 +2,29 @@
 //! each UAV can sense.
 //!
 //! # Layout
-//! Sans-io core (plain functions of their inputs; no bus, no clock):
-//! - [`mixer`]: (f, M) ↔ four rotor thrusts, with per-rotor saturation.
-//! - [`dynamics`]: the rigid-body equations of docs/model.md §2 (z up).
-//! - [`integrator`]: a Lie-group integrator that keeps R on SO(3) by construction.
-//! - [`fleet`]: many UAVs stepped together under zero-order-hold commands.
-//! - [`collision`]: UAV spheres against each other, obstacle cells and the room's walls.
-//! - [`sensing`]: what each UAV observes within its range, through a spatial index.
+//! Sans-io cores (plain functions of their inputs; no bus, no clock):
+//! - [`physics`]: the mixer, the rigid-body dynamics, the Lie-group integrator, the fleet
+//!   stepped under zero-order hold, collisions, and the spatial hash they search.
+//! - [`sim`]: the world tick by tick: sensing, observations out, commands in, physics, the
+//!   failsafe, per-UAV books, end conditions.
 //! - [`clock`]: the lockstep and real-time clocks' rules: which commands apply, whom a
 //!   tick waits for, what a missed deadline does.
-//! - [`sim`]: the world tick by tick: observations out, commands in, physics, bookkeeping,
-//!   end conditions.
+//! - [`engine`]: what both engines (the bus world and `launch run --engine inproc`) do the same
+//!   way: take a command, write the run's files, build the summary.
 //!
 //! Process shell:
-//! - [`registry`]: which agent flies which UAV (join handshake, liveliness).
-//! - [`runtime`]: the zenoh session and the tick loop that runs the clock on the wall clock.
+//! - [`runtime`]: the zenoh session, the join handshake and liveliness ([`runtime::registry`]),
+//!   and the tick loop that runs the clock on the wall clock.
 //! - [`record`]: `run.mcap` for Foxglove, and the live view over Foxglove's WebSocket protocol.
 //! - [`cli`]: the process's arguments; `src/main.rs` is only `main`.
+//!
+//! The run folder's files (`trajectory.csv`, `events.csv`, `summary.json`) are owned by
+//! `swarm_common::run_folder`.
 
 pub mod cli;
 pub mod clock;
-pub mod collision;
-pub mod dynamics;
 pub mod engine;
-pub mod failsafe;
-pub mod fleet;
-pub mod integrator;
-pub mod mixer;
+pub mod physics;
 pub mod record;
-pub mod registry;
 pub mod runtime;
-pub mod sensing;
 pub mod sim;

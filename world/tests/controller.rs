@@ -21,8 +21,8 @@ use swarm_common::geometry::{attitude_error, hat, so3_exp, vee};
 use swarm_common::params::{ControllerGains, SimParams, VehicleParams};
 use swarm_common::state::{RigidBodyState, Wrench};
 use swarm_common::GRAVITY;
-use swarm_world::fleet::Fleet;
-use swarm_world::mixer::Actuation;
+use swarm_world::physics::fleet::Fleet;
+use swarm_world::physics::mixer::Actuation;
 
 // ---------------------------------------------------------------------------------------------
 // The plant and the loop

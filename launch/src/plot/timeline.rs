@@ -5,6 +5,7 @@ use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use swarm_common::run_folder::EventRow;
+use swarm_common::summary::EventKind;
 
 use super::render::{font, plot_err, tick_label, uav_colour, Figure};
 use super::run_folder::{RunFolder, Sample};
@@ -25,12 +26,12 @@ enum Mark {
 }
 
 impl Mark {
-    fn of(event: &str) -> Mark {
+    fn of(event: EventKind) -> Mark {
         match event {
-            "wait" => Mark::Wait,
-            "temporary_goal" => Mark::TemporaryGoal,
-            "goal_restored" => Mark::GoalRestored,
-            "arrived" => Mark::Arrived,
+            EventKind::Wait => Mark::Wait,
+            EventKind::TemporaryGoal => Mark::TemporaryGoal,
+            EventKind::GoalRestored => Mark::GoalRestored,
+            EventKind::Arrived => Mark::Arrived,
             _ => Mark::Other,
         }
     }
@@ -80,8 +81,8 @@ impl TimelineFigure {
                 ));
                 continue;
             };
-            let name = if detail.is_empty() { event.clone() } else { format!("{event} {detail}") };
-            marks.push((*id, *t, distance_at(line, *t), Mark::of(event), name));
+            let name = if detail.is_empty() { event.to_string() } else { format!("{event} {detail}") };
+            marks.push((*id, *t, distance_at(line, *t), Mark::of(*event), name));
         }
         let title = format!("Distance to goal — {} ({})", run.summary.scenario, run.summary.status.as_str());
         (TimelineFigure { title, lines, marks, note, t_end, d_max }, warnings)
@@ -205,7 +206,7 @@ mod tests {
         assert_eq!(distance_at(&line, 0.5), 3.0);
         assert_eq!(distance_at(&line, -1.0), 4.0);
         assert_eq!(distance_at(&line, 5.0), 0.0);
-        assert_eq!(Mark::of("temporary_goal"), Mark::TemporaryGoal);
-        assert_eq!(Mark::of("lost"), Mark::Other);
+        assert_eq!(Mark::of(EventKind::TemporaryGoal), Mark::TemporaryGoal);
+        assert_eq!(Mark::of(EventKind::Lost), Mark::Other);
     }
 }

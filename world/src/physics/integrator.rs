@@ -19,7 +19,7 @@ use nalgebra::Vector3;
 use swarm_common::geometry::so3_exp;
 use swarm_common::state::{RigidBodyState, Wrench};
 
-use crate::dynamics::{angular_acceleration, linear_acceleration, BodyParams};
+use crate::physics::dynamics::{angular_acceleration, linear_acceleration, BodyParams};
 
 /// Advances `state` by `dt` [s] under `wrench` (thrust [N], body moment [N·m]) held constant
 /// over the step. Fourth-order accurate; R stays on SO(3) to rounding. Allocation-free.

@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use swarm_common::grid::{Cell, Occupancy};
 
-use crate::sensing::NeighbourGrid;
+use crate::physics::neighbour_grid::NeighbourGrid;
 
 /// One of the room's six bounding planes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]

@@ -6,6 +6,8 @@
 //! [`run_until`] reads as its phases: open the bus ([`Bus::open`]), admit one agent per UAV
 //! ([`admit`]), tick until an ending ([`tick_loop`]), tell the agents and write the files.
 
+pub mod registry;
+
 use std::future::Future;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -31,7 +33,7 @@ use crate::clock::Clock;
 pub use crate::clock::ClockMode;
 use crate::engine::{self, Arrival, Rejects, RunFiles, RunInfo, TickStats};
 use crate::record::RecordOptions;
-use crate::registry::Registry;
+use crate::runtime::registry::Registry;
 use crate::sim::{self, WorldSim};
 
 #[derive(Debug, Clone)]
@@ -169,19 +171,21 @@ impl Bus {
             while let Ok(query) = queryable.recv_async().await {
                 let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
                 let reply = match protocol::decode::<Hello>(&bytes) {
-                    Ok(hello) => match crate::registry::check_join_key(&join_run, query.key_expr().as_str(), &hello)
-                        .and_then(|()| join_registry.lock().expect("registry lock").join(&hello, Instant::now()))
-                    {
-                        Ok(id) => {
-                            info!(uav = id, "agent joined");
-                            let start = join_resume.lock().expect("resume lock")[id as usize];
-                            JoinReply::Welcome(AgentConfig::for_uav(&join_scenario, id, start))
+                    Ok(hello) => {
+                        match crate::runtime::registry::check_join_key(&join_run, query.key_expr().as_str(), &hello)
+                            .and_then(|()| join_registry.lock().expect("registry lock").join(&hello, Instant::now()))
+                        {
+                            Ok(id) => {
+                                info!(uav = id, "agent joined");
+                                let start = join_resume.lock().expect("resume lock")[id as usize];
+                                JoinReply::Welcome(AgentConfig::for_uav(&join_scenario, id, start))
+                            }
+                            Err(reason) => {
+                                warn!(%reason, "join refused");
+                                JoinReply::Refused { reason }
+                            }
                         }
-                        Err(reason) => {
-                            warn!(%reason, "join refused");
-                            JoinReply::Refused { reason }
-                        }
-                    },
+                    }
                     Err(e) => {
                         let _ = join_events.send(BusEvent::Rejected(e.reason()));
                         JoinReply::Refused { reason: format!("join request refused: {e}") }

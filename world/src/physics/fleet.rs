@@ -5,9 +5,9 @@
 use swarm_common::params::VehicleParams;
 use swarm_common::state::{RigidBodyState, Wrench};
 
-use crate::dynamics::BodyParams;
-use crate::integrator::step;
-use crate::mixer::{Actuation, Mixer};
+use crate::physics::dynamics::BodyParams;
+use crate::physics::integrator::step;
+use crate::physics::mixer::{Actuation, Mixer};
 
 /// One vehicle's fixed parts: its rotors and its mass properties.
 #[derive(Debug, Clone, PartialEq)]

@@ -3,100 +3,42 @@
 //! zero-order hold, detects collisions and cell entries, and decides when the run ends.
 //! The process shell ([`crate::runtime`]) only moves messages in and out of it, so a
 //! lockstep run is reproducible bit for bit, and a test or a benchmark can drive it alone.
+//!
+//! This file is the tick's pipeline: observe ([`WorldSim::observations`]) → take commands
+//! ([`WorldSim::set_command`]) → advance ([`WorldSim::advance`]). Beside it:
+//! - [`sensing`]: what each UAV observes within its range.
+//! - `command`: what a command must be before the plant receives it.
+//! - [`failsafe`]: the world's onboard failsafe for a UAV whose agent is gone.
+//! - `books`: what the world keeps per UAV (cells, arrival, events, summaries).
+//! - `ending`: collisions, diverged states and the end conditions.
 
 use nalgebra::Vector3;
 use swarm_common::controller::Controller;
 use swarm_common::grid::{Cell, Occupancy, Room};
-use swarm_common::intent::{Intent, Mode, StuckReason, UavId};
+use swarm_common::intent::{Mode, UavId};
 use swarm_common::params::{FailsafeParams, SimParams};
 use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{Command, Neighbour, Observation};
 use swarm_common::scenario::Scenario;
 use swarm_common::state::{RigidBodyState, Wrench};
-use swarm_common::summary::{CollisionKind, CollisionRecord, EventKind, EventRecord, Reject, Status, UavSummary};
+use swarm_common::summary::{CollisionRecord, EventKind, EventRecord, Reject};
 
-use crate::collision::{self, Collision};
-use crate::failsafe::{self, Failsafe, Phase, Transition};
-use crate::fleet::Fleet;
-use crate::mixer::Actuation;
-use crate::sensing::{ObstacleColumns, Sensing};
+use crate::physics::fleet::Fleet;
+use crate::physics::mixer::Actuation;
+use crate::sim::sensing::{ObstacleColumns, Sensing};
 
-/// At arrival, the body's b3 axis must be within about 10° of vertical (cos 10° ≈ 0.985).
-const ARRIVAL_MIN_UPRIGHT: f64 = 0.985;
-/// At arrival, the body must turn slower than this [rad/s].
-const ARRIVAL_MAX_RATE: f64 = 0.1;
+mod books;
+mod command;
+mod ending;
+pub mod failsafe;
+pub mod sensing;
 
+pub use command::{check_command, check_command_within, command_limits, COMMAND_LIMIT_FACTOR};
+pub use ending::Ending;
 pub use swarm_common::run_folder::TrajectoryRow;
 
-/// Checks what the plant must never receive: a command whose thrust, moment or set-point is
-/// NaN or infinite is refused (the rotors' saturation stays the only physical limit).
-pub fn check_command(command: &Command) -> Result<(), Reject> {
-    let finite = command.wrench().is_finite() && command.setpoint.iter().all(|v| v.is_finite());
-    if finite {
-        Ok(())
-    } else {
-        Err(Reject::NonFinite)
-    }
-}
-
-/// [`check_command`], and the vehicle's limits ([`command_limits`]).
-pub fn check_command_within(command: &Command, (max_thrust, max_moment): (f64, f64)) -> Result<(), Reject> {
-    check_command(command)?;
-    if command.thrust.abs() > max_thrust || command.moment.iter().any(|m| m.abs() > max_moment) {
-        return Err(Reject::BeyondLimits);
-    }
-    Ok(())
-}
-
-/// The largest thrust [N] and moment [N·m] a command may ask for: [`COMMAND_LIMIT_FACTOR`]
-/// times what the vehicle's rotors can produce (no limit when they are unlimited).
-pub fn command_limits(v: &swarm_common::params::VehicleParams) -> (f64, f64) {
-    let max_thrust = 4.0 * v.rotor_limit();
-    let max_moment = max_thrust * v.arm.max(v.torque_coeff);
-    (COMMAND_LIMIT_FACTOR * max_thrust, COMMAND_LIMIT_FACTOR * max_moment)
-}
-
-/// A command further than this factor beyond what the vehicle can produce is garbage, not a
-/// controller asking for more than the rotors give (which saturation handles).
-pub const COMMAND_LIMIT_FACTOR: f64 = 10.0;
-
-/// A state this fast [m/s] or spinning this fast [rad/s] has diverged: the UAV is faulted.
-const EXPLODED_SPEED: f64 = 1e3;
-const EXPLODED_RATE: f64 = 1e4;
-
-/// Why a run ended, as decided by the simulation.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Ending {
-    pub status: Status,
-    pub reason: String,
-}
-
-/// Per-UAV bookkeeping kept by the world from ground truth and from the agent's reports.
-#[derive(Debug, Clone)]
-struct UavBook {
-    start: Cell,
-    goal: Cell,
-    occupied: Cell,
-    path: Vec<Cell>,
-    arrival_time: Option<f64>,
-    command: Option<Command>,
-    intent: Option<(Intent, u64)>,
-    stuck: Option<StuckReason>,
-    saturated_ticks: u64,
-    reversed_ticks: u64,
-    /// What the rotors produced over the last integrated tick (zero before the first).
-    applied: Wrench,
-    /// Sim time of the tick the last accepted command answered.
-    last_command_time: f64,
-    failsafe: Option<Failsafe>,
-    /// A new agent joined for this UAV while the failsafe flies it: its first command takes back.
-    rejoined: bool,
-    faulted: Option<String>,
-    /// Waits and temporary goals reported by agents before the current one (a rejoined agent
-    /// counts from zero).
-    waits_before: u32,
-    temporary_goals_before: u32,
-}
+use books::{cell_text, event, UavBook};
+use failsafe::Transition;
 
 pub struct WorldSim {
     room: Room,
@@ -128,29 +70,7 @@ pub struct WorldSim {
 impl WorldSim {
     pub fn new(scenario: &Scenario) -> Self {
         let states: Vec<RigidBodyState> = scenario.uavs.iter().map(|u| u.initial).collect();
-        let books = scenario
-            .uavs
-            .iter()
-            .map(|u| UavBook {
-                start: u.start,
-                goal: u.goal,
-                occupied: u.start,
-                path: vec![u.start],
-                arrival_time: None,
-                command: None,
-                intent: None,
-                stuck: None,
-                saturated_ticks: 0,
-                reversed_ticks: 0,
-                applied: Wrench::ZERO,
-                last_command_time: 0.0,
-                failsafe: None,
-                rejoined: false,
-                faulted: None,
-                waits_before: 0,
-                temporary_goals_before: 0,
-            })
-            .collect();
+        let books = scenario.uavs.iter().map(UavBook::new).collect();
         let mut sim = Self {
             room: scenario.room,
             obstacles: scenario.obstacles.clone(),
@@ -304,107 +224,6 @@ impl WorldSim {
         Ok(())
     }
 
-    /// The agent flying `id` is gone (its liveliness token vanished): the failsafe takes over
-    /// at once.
-    pub fn agent_lost(&mut self, id: UavId) {
-        let time = self.time();
-        self.events.push(event(time, id, EventKind::Lost, "liveliness token vanished".into()));
-        self.books[id as usize].rejoined = false;
-        self.engage_failsafe(id as usize, "agent lost (liveliness)".into());
-    }
-
-    /// The agent flying `id` missed the tick deadline: the world stops waiting for it,
-    /// holds its last command, and the failsafe takes over after `[failsafe] loss_timeout`.
-    pub fn agent_silent(&mut self, id: UavId, deadline_s: f64) {
-        let time = self.time();
-        self.events.push(event(
-            time,
-            id,
-            EventKind::Silent,
-            format!("no command within the {deadline_s:.1} s tick deadline"),
-        ));
-    }
-
-    /// A new agent joined for `id` (after a loss); its first command takes over from the
-    /// failsafe.
-    pub fn agent_rejoined(&mut self, id: UavId) {
-        let time = self.time();
-        let book = &mut self.books[id as usize];
-        book.rejoined = true;
-        self.events.push(event(
-            time,
-            id,
-            EventKind::Rejoined,
-            format!("starts from {}", cell_text(self.resume_cell(id))),
-        ));
-    }
-
-    /// The cell a (re)joining agent starts from: where the failsafe flies to, or the start
-    /// cell before the clock runs.
-    pub fn resume_cell(&self, id: UavId) -> Cell {
-        let book = &self.books[id as usize];
-        book.failsafe.as_ref().map_or(book.occupied, |f| f.cell)
-    }
-
-    /// True when a rejoined agent's first command is awaited for `id` (the failsafe flies it
-    /// until then).
-    pub fn awaits_agent(&self, id: UavId) -> bool {
-        self.books.get(id as usize).is_some_and(|b| b.failsafe.is_some() && b.rejoined)
-    }
-
-    /// True when the failsafe flies `id` (nobody waits for its commands).
-    pub fn in_failsafe(&self, id: UavId) -> bool {
-        self.books.get(id as usize).is_some_and(|b| b.failsafe.is_some() || b.faulted.is_some())
-    }
-
-    /// Everything that happened to the UAVs, in order (`events.csv`).
-    pub fn events(&self) -> &[EventRecord] {
-        &self.events
-    }
-
-    /// Puts the events of the current time in UAV order (each UAV's own in the order they
-    /// happened). Within a tick, the agents' commands, losses and rejoins reach the world in
-    /// whatever order the bus delivers them; ordered, `events.csv` is the same bytes from run
-    /// to run and from one engine to the other. Called as a tick is integrated and at the end.
-    fn order_events(&mut self) {
-        let time = self.time();
-        let from = self.events.partition_point(|e| e.time_s < time);
-        self.events[from..].sort_by_key(|e| e.uav);
-    }
-
-    /// The fault events (`summary.json` `faults`).
-    pub fn faults(&self) -> Vec<EventRecord> {
-        self.events.iter().filter(|e| e.event.is_fault()).cloned().collect()
-    }
-
-    fn engage_failsafe(&mut self, i: usize, reason: String) {
-        let time = self.time();
-        let book = &mut self.books[i];
-        if book.failsafe.is_some() || book.faulted.is_some() {
-            return;
-        }
-        let cell = book
-            .command
-            .as_ref()
-            .and_then(|c| self.room.cell_containing(&Vector3::from(c.setpoint)))
-            .unwrap_or(book.occupied);
-        let rank = book.intent.map_or(i as u32, |(intent, _)| intent.rank);
-        let fs = Failsafe::engage(time, cell, book.occupied, rank, reason.clone()).with_heading(self.heading);
-        book.intent = Some((fs.intent(), self.tick));
-        book.failsafe = Some(fs);
-        self.events.push(event(
-            time,
-            i as UavId,
-            EventKind::Failsafe,
-            format!("{reason}; holds at {}", cell_text(cell)),
-        ));
-    }
-
-    /// The last command held for a UAV.
-    pub fn command(&self, id: UavId) -> Option<&Command> {
-        self.books.get(id as usize)?.command.as_ref()
-    }
-
     /// Integrates one control tick: the held commands go through each UAV's rotors, the
     /// physics runs `steps_per_tick` sub-steps with collision checks after each, then
     /// cell entries and the end conditions are evaluated. Returns the trajectory rows of
@@ -543,234 +362,14 @@ impl WorldSim {
         }
         out
     }
-
-    /// A UAV whose state turned non-finite or exploded is faulted: put back to its state at
-    /// the start of the tick and frozen there (rotors idle); the others fly on.
-    fn check_faults(&mut self, time: f64, start_states: &[RigidBodyState]) {
-        for i in 0..self.books.len() {
-            if !self.fleet.is_active(i) {
-                continue;
-            }
-            let s = self.fleet.state(i);
-            let why = if !s.is_finite() {
-                Some("its state became NaN or infinite".to_string())
-            } else if s.v.norm() > EXPLODED_SPEED || s.omega.norm() > EXPLODED_RATE {
-                Some(format!("its state exploded (|v| = {:.3e} m/s, |Ω| = {:.3e} rad/s)", s.v.norm(), s.omega.norm()))
-            } else {
-                None
-            };
-            if let Some(why) = why {
-                self.fleet.set_state(i, start_states[i]);
-                self.fleet.set_active(i, false);
-                let book = &mut self.books[i];
-                book.failsafe = None;
-                book.faulted = Some(format!("{why} at t = {time:.3} s; frozen at its last finite state"));
-                self.events.push(event(time, i as UavId, EventKind::Faulted, why));
-            }
-        }
-    }
-
-    fn check_collisions(&mut self, time: f64) {
-        let positions: Vec<Vector3<f64>> = self.fleet.states().iter().map(|s| s.x).collect();
-        if let Some(d) = collision::min_separation(&positions) {
-            self.min_separation = Some(self.min_separation.map_or(d, |m: f64| m.min(d)));
-        }
-        for c in collision::detect(&positions, self.radius, &self.obstacles) {
-            let record = match c {
-                Collision::Uavs { a, b, distance } => CollisionRecord {
-                    time_s: time,
-                    kind: CollisionKind::Uav,
-                    uavs: vec![a as u32, b as u32],
-                    cell: None,
-                    wall: None,
-                    distance_m: distance,
-                },
-                Collision::Obstacle { uav, cell, distance } => CollisionRecord {
-                    time_s: time,
-                    kind: CollisionKind::Obstacle,
-                    uavs: vec![uav as u32],
-                    cell: Some(cell),
-                    wall: None,
-                    distance_m: distance,
-                },
-                Collision::Boundary { uav, wall, penetration } => CollisionRecord {
-                    time_s: time,
-                    kind: CollisionKind::Boundary,
-                    uavs: vec![uav as u32],
-                    cell: None,
-                    wall: Some(format!("{wall:?}")),
-                    distance_m: self.radius - penetration,
-                },
-            };
-            // A contact that persists over several sub-steps is one collision.
-            let known = self.collisions.iter().any(|k| {
-                k.kind == record.kind && k.uavs == record.uavs && k.cell == record.cell && k.wall == record.wall
-            });
-            if !known {
-                self.collisions.push(record);
-            }
-        }
-    }
-
-    /// A UAV occupies a cell once it is within `arrive_tol` of its centre and slower than
-    /// 0.1 m/s (docs/coordination.md §1); entering a new cell is progress.
-    fn update_occupancy(&mut self) {
-        let time = self.time();
-        let mut arrivals = Vec::new();
-        for (i, (book, s)) in self.books.iter_mut().zip(self.fleet.states()).enumerate() {
-            let Some(cell) = self.room.cell_containing(&s.x) else { continue };
-            let settled = self.room.settled_cell(&s.x, &s.v, self.sim.arrive_tol) == Some(cell);
-            if settled && cell != book.occupied {
-                book.occupied = cell;
-                book.path.push(cell);
-                self.last_progress_time = time;
-            }
-            // Arrival also asks for a hover: upright and not turning, so that a UAV that starts
-            // on its goal upside down (Lee 2010's recovery case) has not arrived until it has
-            // recovered.
-            let hovering = s.r[(2, 2)] > ARRIVAL_MIN_UPRIGHT && s.omega.norm() < ARRIVAL_MAX_RATE;
-            if settled && hovering && cell == book.goal && book.arrival_time.is_none() {
-                book.arrival_time = Some(time);
-                arrivals.push((i, cell));
-            }
-        }
-        for (i, cell) in arrivals {
-            self.events.push(event(time, i as UavId, EventKind::Arrived, cell_text(cell)));
-        }
-    }
-
-    fn check_end(&mut self) {
-        if self.ending.is_some() {
-            return;
-        }
-        let time = self.time();
-        // UAVs the failsafe has put down (or holds for good) and faulted ones are out of the
-        // run: nothing more will happen to them unless an agent joins again.
-        let out_of_run = |b: &UavBook| {
-            b.faulted.is_some()
-                || b.failsafe.as_ref().is_some_and(|f| {
-                    !b.rejoined
-                        && (f.phase == Phase::Landed
-                            || (self.failsafe.action == swarm_common::params::FailsafeAction::Hold
-                                && f.occupied == f.cell))
-                })
-        };
-        let unfinished: Vec<usize> = (0..self.books.len())
-            .filter(|&i| self.books[i].arrival_time.is_none() && !out_of_run(&self.books[i]))
-            .collect();
-        let lost: Vec<usize> = (0..self.books.len())
-            .filter(|&i| self.books[i].arrival_time.is_none() && out_of_run(&self.books[i]))
-            .collect();
-        let ending = if let Some(c) = self.collisions.first() {
-            Some((
-                Status::Collision,
-                format!("{} collision at t = {:.2} s involving UAV {:?}", c.kind, c.time_s, c.uavs),
-            ))
-        } else if unfinished.is_empty() && lost.is_empty() {
-            Some((Status::Success, format!("all {} UAVs reached their goals", self.books.len())))
-        } else if unfinished.is_empty() {
-            let who: Vec<String> = lost
-                .iter()
-                .map(|&i| {
-                    let b = &self.books[i];
-                    match (&b.faulted, &b.failsafe) {
-                        (Some(why), _) => format!("UAV {i} faulted ({why})"),
-                        (None, Some(f)) => format!("UAV {i} {} by the failsafe ({})", f.phase.name(), f.reason),
-                        (None, None) => format!("UAV {i}"),
-                    }
-                })
-                .collect();
-            Some((
-                Status::Aborted,
-                format!(
-                    "{} of {} UAVs reached their goals; {}",
-                    self.books.len() - lost.len(),
-                    self.books.len(),
-                    who.join("; ")
-                ),
-            ))
-        } else if unfinished
-            .iter()
-            .all(|&i| matches!(self.books[i].intent, Some((Intent { mode: Mode::Stuck(_), .. }, _))))
-        {
-            let who: Vec<String> = unfinished
-                .iter()
-                .map(|&i| format!("UAV {i} ({})", self.books[i].stuck.map_or("stuck".to_owned(), |r| format!("{r:?}"))))
-                .collect();
-            Some((Status::Deadlock, format!("every UAV still flying reports it is stuck: {}", who.join(", "))))
-        } else if time - self.last_progress_time >= self.sim.deadlock_time {
-            Some((
-                Status::Deadlock,
-                format!(
-                    "no UAV entered a new cell for {:.1} s (sim.deadlock_time); UAVs {:?} have not arrived",
-                    self.sim.deadlock_time, unfinished
-                ),
-            ))
-        } else if time >= self.sim.max_time {
-            Some((
-                Status::Timeout,
-                format!("sim.max_time = {} s reached; UAVs {:?} have not arrived", self.sim.max_time, unfinished),
-            ))
-        } else {
-            None
-        };
-        self.ending = ending.map(|(status, reason)| Ending { status, reason });
-    }
-
-    /// Ends the run from outside (a signal, a lost world clock): status aborted.
-    pub fn abort(&mut self, reason: String) {
-        if self.ending.is_none() {
-            self.ending = Some(Ending { status: Status::Aborted, reason });
-        }
-    }
-
-    pub fn collisions(&self) -> &[CollisionRecord] {
-        &self.collisions
-    }
-
-    pub fn min_separation(&self) -> Option<f64> {
-        self.min_separation
-    }
-
-    /// The per-UAV part of `summary.json`.
-    pub fn uav_summaries(&self) -> Vec<UavSummary> {
-        self.books
-            .iter()
-            .enumerate()
-            .map(|(i, b)| UavSummary {
-                id: i as u32,
-                start: b.start,
-                goal: b.goal,
-                reached: b.arrival_time.is_some(),
-                arrival_time_s: b.arrival_time,
-                moves: (b.path.len() - 1) as u32,
-                waits: b.waits_before + b.command.as_ref().map_or(0, |c| c.waits),
-                temporary_goals: b.temporary_goals_before + b.command.as_ref().map_or(0, |c| c.temporary_goals),
-                path: b.path.clone(),
-                stuck: b.stuck,
-                saturated_ticks: b.saturated_ticks,
-                reversed_ticks: b.reversed_ticks,
-                failsafe: b.failsafe.as_ref().map(|f| f.phase.name().to_owned()),
-                faulted: b.faulted.clone(),
-            })
-            .collect()
-    }
-}
-
-fn event(time_s: f64, uav: UavId, kind: EventKind, detail: String) -> EventRecord {
-    EventRecord { time_s, uav, event: kind, detail }
-}
-
-/// A cell as `[i,j,k]`.
-fn cell_text(c: Cell) -> String {
-    format!("[{},{},{}]", c.0[0], c.0[1], c.0[2])
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use swarm_common::controller::Setpoint;
-    use swarm_common::intent::Mode;
+    use swarm_common::intent::{Intent, Mode};
+    use swarm_common::summary::Status;
 
     fn command(thrust: f64, setpoint: [f64; 3]) -> Command {
         Command {

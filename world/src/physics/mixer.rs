@@ -108,7 +108,7 @@ impl Mixer {
     /// asks for negative thrust. Reversible rotors without a limit produce every command
     /// exactly, as in Lee 2010's published runs. A NaN in the command gives NaN rotors and a
     /// NaN wrench rather than a plausible one, so the fault reaches the state where the caller
-    /// sees it ([`Wrench::is_finite`], [`crate::fleet::Fleet::non_finite`]).
+    /// sees it ([`Wrench::is_finite`], [`crate::physics::fleet::Fleet::non_finite`]).
     pub fn apply(&self, command: &Wrench) -> Actuation {
         let wanted = self.rotor_thrusts(command);
         let rotors = wanted.map(|f| f.clamp(self.floor, self.limit));
