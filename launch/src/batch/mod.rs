@@ -79,7 +79,8 @@ pub struct BatchArgs {
     #[arg(long, value_parser = parse_jobs)]
     pub jobs: Option<usize>,
     /// What runs each scenario (`launch run --engine`): `bus` starts a world and one agent
-    /// process per UAV; `inproc` runs all in one process, with the same results, much faster.
+    /// process per UAV; `inproc` runs all in one process, with the same results, much faster,
+    /// and writes no run.mcap (`launch run <run>/scenario.toml` replays a run with one).
     #[arg(long, value_enum, default_value_t = Engine::Bus)]
     pub engine: Engine,
     /// Output folder: runs/, batch.csv, results.csv, results.md, the success plot.

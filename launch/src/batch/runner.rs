@@ -107,6 +107,8 @@ impl Runner<'_> {
             .arg(&dir)
             .arg("--quiet")
             .args(["--engine", self.engine.flag()])
+            // Screening in-process writes no recording: replaying the run makes the same one.
+            .args(if self.engine == Engine::Inproc { &["--no-record"][..] } else { &[] })
             .stdin(Stdio::null())
             .stdout(Stdio::from(log.try_clone()?))
             .stderr(Stdio::from(log))
