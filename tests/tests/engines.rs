@@ -33,6 +33,10 @@ fn run(scenario: &Path, out: &Path, engine: &str, extra: &[&str]) -> Result<()> 
         &run,
         "--quiet",
         "--no-record",
+        // A long tick deadline: on a loaded machine a bus agent must never be marked silent
+        // (a lost agent must be seen lost, by its liveliness), or the runs would differ.
+        "--tick-timeout",
+        "30",
     ];
     args.extend_from_slice(extra);
     let output = launch(&args, TIMEOUT)?;
@@ -146,9 +150,8 @@ fn an_agent_lost_at_a_given_tick_runs_the_same_on_both_engines() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let scenario = repo().join("scenarios/paper.toml");
     let (bus, inproc) = (dir.path().join("bus"), dir.path().join("inproc"));
-    // A long tick deadline: the lost agent must be seen lost (its liveliness), never silent.
-    run(&scenario, &bus, "bus", &["--lose-agent", "1@400", "--tick-timeout", "30"])?;
-    run(&scenario, &inproc, "inproc", &["--lose-agent", "1@400", "--tick-timeout", "30"])?;
+    run(&scenario, &bus, "bus", &["--lose-agent", "1@400"])?;
+    run(&scenario, &inproc, "inproc", &["--lose-agent", "1@400"])?;
     assert_same_run(&bus, &inproc)?;
     let events = std::fs::read_to_string(inproc.join(EVENTS_FILE))?;
     ensure!(events.contains("\n4,1,lost,"), "UAV 1 is lost at tick 400 (t = 4 s):\n{events}");

@@ -13,7 +13,7 @@ use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{self, AgentToWorld, Command, Neighbour, Observation, WorldToAgent};
 
-/// The real publishers' QoS (`world/src/runtime.rs`, `agent/src/runtime.rs`), applied to
+/// The real publishers' QoS (`swarm_common::bus::tick_publisher`), applied to
 /// every `bench/**` publisher through zenoh's per-key QoS overwrite: `launch` does not
 /// depend on zenoh directly, so it cannot name the QoS types the builder methods take.
 pub const QOS_OVERWRITE: &str = r#"[{ key_exprs: ["bench/**"],
