@@ -138,8 +138,8 @@ impl TrajectoryWriter {
 
     /// Appends rows; numbers use Rust's shortest round-trip form, so the file can be
     /// checked against the model independently.
-    pub fn write(&mut self, rows: &[TrajectoryRow]) -> Result<()> {
-        let sent = self.rows.as_ref().is_some_and(|tx| tx.send(rows.to_vec()).is_ok());
+    pub fn write(&mut self, rows: Vec<TrajectoryRow>) -> Result<()> {
+        let sent = self.rows.as_ref().is_some_and(|tx| tx.send(rows).is_ok());
         if !sent {
             // The writer stopped on an error: report it.
             self.join()?;
@@ -479,8 +479,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let rows: Vec<TrajectoryRow> = (0..4).map(|i| row(i as f64 * 0.01, i % 2, i as f64 + 0.1)).collect();
         let mut writer = TrajectoryWriter::create(dir.path()).unwrap();
-        writer.write(&rows[..2]).unwrap();
-        writer.write(&rows[2..]).unwrap();
+        writer.write(rows[..2].to_vec()).unwrap();
+        writer.write(rows[2..].to_vec()).unwrap();
         writer.finish().unwrap();
         assert!(!dir.path().join(TRAJECTORY_PARTIAL_FILE).exists());
 

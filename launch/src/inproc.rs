@@ -136,7 +136,7 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         stats.rtts_us.push(started.elapsed().as_secs_f64() * 1e6);
         stats.late_commands += clock.late_at(tick, &expected);
         let rows = sim.advance();
-        files.tick(&rows, &sim)?;
+        files.tick(rows, &sim)?;
         if last_progress.elapsed() > Duration::from_millis(200) {
             last_progress = Instant::now();
             let arrived = sim.uav_summaries().iter().filter(|u| u.reached).count() as u32;

@@ -124,10 +124,11 @@ impl RunFiles {
         self.recorder.live_addr()
     }
 
-    /// The rows of a tick just integrated.
-    pub fn tick(&mut self, rows: &[TrajectoryRow], sim: &WorldSim) -> Result<()> {
-        self.trajectory.write(rows)?;
-        self.recorder.tick(rows, sim)
+    /// The rows of a tick just integrated: recorded, then handed to the trajectory writer's
+    /// thread as they are (not copied).
+    pub fn tick(&mut self, rows: Vec<TrajectoryRow>, sim: &WorldSim) -> Result<()> {
+        self.recorder.tick(&rows, sim)?;
+        Ok(self.trajectory.write(rows)?)
     }
 }
 
@@ -166,7 +167,7 @@ pub async fn finish(
 ) -> Result<Summary> {
     let ending = sim.ending().cloned().expect("a finished run has an ending");
     let last = sim.final_rows();
-    files.trajectory.write(&last)?;
+    files.trajectory.write(last)?;
     files.trajectory.finish()?;
     files.recorder.finish().await?;
     run_folder::write_events(out, sim.events())?;

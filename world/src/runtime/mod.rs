@@ -435,7 +435,7 @@ async fn tick_loop(
         }
         stats.late_commands += clock.late_at(tick, &expected);
         let rows = sim.advance();
-        files.tick(&rows, sim)?;
+        files.tick(rows, sim)?;
         {
             let mut resume = bus.resume_cells.lock().expect("resume lock");
             for (id, cell) in resume.iter_mut().enumerate() {
