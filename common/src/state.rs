@@ -23,7 +23,12 @@ impl RigidBodyState {
 
     /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.x.iter().chain(self.v.iter()).chain(self.r.iter()).chain(self.omega.iter()).all(|c| c.is_finite())
+        // Four plain loops: a chain of the four iterators does not vectorise and showed in profiles.
+        let finite = |c: &[f64]| c.iter().all(|c| c.is_finite());
+        finite(self.x.as_slice())
+            && finite(self.v.as_slice())
+            && finite(self.r.as_slice())
+            && finite(self.omega.as_slice())
     }
 }
 

@@ -88,6 +88,8 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
     let startup_s = opts.launched_at.elapsed().as_secs_f64();
     let first_tick = Instant::now();
     let mut last_progress = Instant::now();
+    // Every message of the run is encoded into this one buffer.
+    let mut message = Vec::new();
 
     while sim.ending().is_none() {
         if opts.interrupted.load(Ordering::SeqCst) {
@@ -107,12 +109,12 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         }
         for (id, (observation, &flies)) in observations.into_iter().zip(&expected).enumerate() {
             let Some(agent) = agents[id].as_mut().filter(|_| flies) else { continue };
-            let message = protocol::encode(&WorldToAgent::Observation(observation));
+            protocol::encode_into(&WorldToAgent::Observation(observation), &mut message);
             let command = match protocol::decode::<WorldToAgent>(&message) {
                 Ok(WorldToAgent::Observation(obs)) if obs.id == id as UavId => agent.on_observation(&obs),
                 other => bail!("UAV {id}: the observation does not come back as sent: {other:?}"),
             };
-            let message = protocol::encode(&AgentToWorld::Command(command));
+            protocol::encode_into(&AgentToWorld::Command(command), &mut message);
             match engine::arrival(&message, Some(id as UavId), n, limits) {
                 Arrival::Command(c) => {
                     engine::take_command(c, tick, &mut sim, &mut clock, &mut rejects);

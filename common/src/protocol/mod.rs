@@ -72,6 +72,14 @@ pub fn encode<T: Serialize>(body: &T) -> Vec<u8> {
     postcard::to_stdvec(&Envelope { version: PROTOCOL_VERSION, body }).expect("protocol messages always serialise")
 }
 
+/// Encodes `body` as [`encode`] does, into `buffer` (cleared first): a caller that encodes
+/// message after message reuses one allocation.
+pub fn encode_into<T: Serialize>(body: &T, buffer: &mut Vec<u8>) {
+    buffer.clear();
+    let bytes = postcard::to_extend(&Envelope { version: PROTOCOL_VERSION, body }, std::mem::take(buffer));
+    *buffer = bytes.expect("protocol messages always serialise");
+}
+
 /// Encodes `body` in an envelope that claims `version`: how a test plays a peer from
 /// another release.
 pub fn encode_as<T: Serialize>(version: u16, body: &T) -> Vec<u8> {
@@ -119,6 +127,13 @@ mod tests {
         let bytes = encode(&7u32);
         assert_eq!(bytes, vec![PROTOCOL_VERSION as u8, 7]);
         assert_eq!(decode::<u32>(&bytes), Ok(7));
+    }
+
+    #[test]
+    fn encoding_into_a_used_buffer_gives_the_same_bytes() {
+        let mut buffer = encode(&(1u64 << 40, "a longer message than the next"));
+        encode_into(&300u32, &mut buffer);
+        assert_eq!(buffer, encode(&300u32));
     }
 
     #[test]

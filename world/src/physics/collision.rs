@@ -70,20 +70,25 @@ pub fn detect(positions: &[Vector3<f64>], radius: f64, obstacles: &Occupancy) ->
     pairs.sort_unstable_by_key(|&(a, b, _)| (a, b));
     let mut found: Vec<Collision> =
         pairs.into_iter().map(|(a, b, distance)| Collision::Uavs { a, b, distance }).collect();
-    let finite = || positions.iter().enumerate().filter(|(_, p)| p.iter().all(|c| c.is_finite()));
-    for (uav, p) in finite() {
-        obstacle_contacts(uav, p, radius, obstacles, &mut found);
-    }
+    // A sphere well inside a free cell touches no obstacle and no wall: most UAVs, most of the
+    // time. The rest are checked box by box and wall by wall; wall contacts come after all
+    // obstacle contacts.
     let extent = obstacles.room().extent();
-    for (uav, p) in finite() {
+    let mut walls = Vec::new();
+    for (uav, p) in positions.iter().enumerate() {
+        if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) || inside_free_cell(p, radius, obstacles) {
+            continue;
+        }
+        obstacle_contacts(uav, p, radius, obstacles, &mut found);
         for (axis, (low, high)) in Wall::BY_AXIS.into_iter().enumerate() {
             for (wall, penetration) in [(low, radius - p[axis]), (high, p[axis] + radius - extent[axis])] {
                 if penetration > 0.0 {
-                    found.push(Collision::Boundary { uav, wall, penetration });
+                    walls.push(Collision::Boundary { uav, wall, penetration });
                 }
             }
         }
     }
+    found.append(&mut walls);
     found
 }
 
@@ -100,6 +105,26 @@ fn for_each_pair(positions: &[Vector3<f64>], mut visit: impl FnMut(usize, usize,
             visit(a, b, (pa - pb).norm());
         }
     }
+}
+
+/// True when the sphere about the finite point `p` lies inside the cell containing `p`, at least
+/// `radius` and a hair (1e-9 of a cell, above the rounding of the box corners' arithmetic) from
+/// each of its faces, and that cell is free: it then overlaps no obstacle box (every other box
+/// is beyond one of those faces) and no wall (the cell is in the room).
+fn inside_free_cell(p: &Vector3<f64>, radius: f64, obstacles: &Occupancy) -> bool {
+    let cell = obstacles.room().cell;
+    let clearance = radius + 1e-9 * cell;
+    let mut index = [0i32; 3];
+    for axis in 0..3 {
+        // Any cell guess will do: a wrong one fails the clearance test below.
+        let i = (p[axis] / cell).floor();
+        let (lo, hi) = (i * cell, (i + 1.0) * cell);
+        if !(p[axis] - lo >= clearance && hi - p[axis] >= clearance) {
+            return false;
+        }
+        index[axis] = i as i32;
+    }
+    obstacles.is_free(Cell(index))
 }
 
 /// Pushes UAV `uav`'s contacts with obstacle boxes, looking only at the cells the sphere's
@@ -320,7 +345,70 @@ mod tests {
         out
     }
 
+    /// Every obstacle and wall contact, checking every blocked cell and every wall.
+    fn brute_static(p: &[Vector3<f64>], r: f64, occ: &Occupancy) -> Vec<Collision> {
+        let room = occ.room();
+        let mut out = Vec::new();
+        for (uav, q) in p.iter().enumerate() {
+            for c in occ.blocked_cells() {
+                let low = Vector3::new(c.0[0] as f64, c.0[1] as f64, c.0[2] as f64) * room.cell;
+                let closest = q.zip_zip_map(&low, &low.add_scalar(room.cell), |x, lo, hi| x.clamp(lo, hi));
+                let distance = (q - closest).norm();
+                if distance < r {
+                    out.push(Collision::Obstacle { uav, cell: c, distance });
+                }
+            }
+        }
+        out.sort_by_key(|c| match c {
+            Collision::Obstacle { uav, cell, .. } => (*uav, *cell),
+            _ => unreachable!(),
+        });
+        let extent = room.extent();
+        for (uav, q) in p.iter().enumerate() {
+            for (axis, (low, high)) in Wall::BY_AXIS.into_iter().enumerate() {
+                for (wall, penetration) in [(low, r - q[axis]), (high, q[axis] + r - extent[axis])] {
+                    if penetration > 0.0 {
+                        out.push(Collision::Boundary { uav, wall, penetration });
+                    }
+                }
+            }
+        }
+        out
+    }
+
     proptest! {
+        /// Points near cell faces and corners too, where the test of a sphere well inside its
+        /// free cell must not skip a contact.
+        #[test]
+        fn obstacle_and_wall_contacts_match_brute_force(
+            cell in prop::sample::select(vec![0.3, 0.5, 1.0, 2.0, 0.7]),
+            blocked in prop::collection::vec((0..5i32, 0..5i32, 0..3i32), 0..20),
+            points in prop::collection::vec(((0..5i32, 0..5i32, 0..3i32), (0.0..1.0f64, 0.0..1.0f64, 0.0..1.0f64), 0..4u8), 1..6),
+            r in 0.05..0.6f64,
+        ) {
+            let room = Room { size: [5, 5, 3], cell };
+            let mut occ = Occupancy::empty(room);
+            for (i, j, k) in blocked {
+                occ.block(Cell::new(i, j, k));
+            }
+            // A point in a cell, or exactly r (give or take a rounding) from one of its faces.
+            let p: Vec<Vector3<f64>> = points
+                .into_iter()
+                .map(|((i, j, k), (u, v, w), snap)| {
+                    let mut q = Vector3::new((i as f64 + u) * cell, (j as f64 + v) * cell, (k as f64 + w) * cell);
+                    if snap > 0 {
+                        let axis = (snap - 1) as usize;
+                        let lo = [i, j, k][axis] as f64 * cell;
+                        q[axis] = if u < 0.5 { lo + r } else { lo + cell - r };
+                    }
+                    q
+                })
+                .collect();
+            let statics: Vec<Collision> =
+                detect(&p, r, &occ).into_iter().filter(|c| !matches!(c, Collision::Uavs { .. })).collect();
+            prop_assert_eq!(statics, brute_static(&p, r, &occ));
+        }
+
         #[test]
         fn pairs_and_min_separation_match_brute_force(
             points in prop::collection::vec((0.0..10.0f64, 0.0..10.0f64, 0.0..3.0f64), 0..80),

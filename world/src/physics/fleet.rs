@@ -99,20 +99,37 @@ impl Fleet {
     /// produce is held for `steps` physics steps of `dt` [s]. Returns what each UAV's rotors did
     /// ([`Actuation::IDLE`] for an inactive UAV). Panics if `commands.len() != len()`.
     pub fn advance(&mut self, commands: &[Wrench], steps: u32, dt: f64) -> Vec<Actuation> {
+        let actuations = self.actuate(commands);
+        for _ in 0..steps {
+            self.step_held(&actuations, dt);
+        }
+        actuations
+    }
+
+    /// What each UAV's rotors produce for `commands[i]` ([`Actuation::IDLE`] for an inactive
+    /// UAV), to hold over a tick's steps with [`Fleet::step_held`]. Panics if
+    /// `commands.len() != len()`.
+    pub fn actuate(&self, commands: &[Wrench]) -> Vec<Actuation> {
         assert_eq!(commands.len(), self.len(), "one command per UAV");
-        let uavs = self.states.iter_mut().zip(&self.vehicles).zip(&self.active);
-        uavs.zip(commands)
-            .map(|(((state, vehicle), &active), command)| {
-                if !active {
-                    return Actuation::IDLE;
-                }
-                let act = vehicle.mixer.apply(command);
-                for _ in 0..steps {
-                    *state = step(state, &act.applied, &vehicle.body, dt);
-                }
-                act
-            })
+        self.vehicles
+            .iter()
+            .zip(&self.active)
+            .zip(commands)
+            .map(|((vehicle, &active), command)| if active { vehicle.mixer.apply(command) } else { Actuation::IDLE })
             .collect()
+    }
+
+    /// One physics step of `dt` [s] of every active UAV under the wrench its rotors produce
+    /// (`actuations[i].applied`, from [`Fleet::actuate`]). A UAV set inactive since is not
+    /// integrated. Panics if `actuations.len() != len()`.
+    pub fn step_held(&mut self, actuations: &[Actuation], dt: f64) {
+        assert_eq!(actuations.len(), self.len(), "one actuation per UAV");
+        let uavs = self.states.iter_mut().zip(&self.vehicles).zip(&self.active);
+        for (((state, vehicle), &active), act) in uavs.zip(actuations) {
+            if active {
+                *state = step(state, &act.applied, &vehicle.body, dt);
+            }
+        }
     }
 }
 

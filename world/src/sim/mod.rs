@@ -24,7 +24,6 @@ use swarm_common::state::{RigidBodyState, Wrench};
 use swarm_common::summary::{CollisionRecord, EventKind, EventRecord, Reject};
 
 use crate::physics::fleet::Fleet;
-use crate::physics::mixer::Actuation;
 use crate::sim::sensing::{ObstacleColumns, Sensing};
 
 mod books;
@@ -248,12 +247,11 @@ impl WorldSim {
         let commands = self.wrenches(time);
         let start_states: Vec<RigidBodyState> = self.fleet.states().to_vec();
         let steps = self.sim.steps_per_tick();
-        let mut actuations: Vec<Actuation> = Vec::new();
+        // The rotors' answer to each command, held over the tick's steps; a UAV that faults
+        // at a step is not integrated after it.
+        let actuations = self.fleet.actuate(&commands);
         for step in 0..steps {
-            let a = self.fleet.advance(&commands, 1, self.sim.dt);
-            if step == 0 {
-                actuations = a;
-            }
+            self.fleet.step_held(&actuations, self.sim.dt);
             let t = time + (step + 1) as f64 * self.sim.dt;
             self.check_faults(t, &start_states);
             self.check_collisions(t);

@@ -23,6 +23,8 @@ use crate::intent::UavId;
 use crate::state::{RigidBodyState, Wrench};
 use crate::summary::{EventKind, EventRecord, Summary};
 
+mod decimal;
+
 /// The scenario copy: the scenario file as read, byte for byte.
 pub const SCENARIO_FILE: &str = "scenario.toml";
 /// Every UAV's state tick by tick (docs/files.md §4).
@@ -101,16 +103,22 @@ pub struct TrajectoryRow {
 }
 
 /// Streams `trajectory.csv`. The rows are formatted and written on a thread of their own, so
-/// the tick loop only hands them over (formatting floats is a quarter of a run's work).
+/// the tick loop only hands them over (formatting floats is most of the writing's work), a few
+/// ticks at a time.
 pub struct TrajectoryWriter {
-    rows: Option<mpsc::SyncSender<Vec<TrajectoryRow>>>,
+    rows: Option<mpsc::SyncSender<Vec<Vec<TrajectoryRow>>>>,
+    /// Ticks handed over but not yet sent to the thread, and how many rows they hold.
+    pending: (Vec<Vec<TrajectoryRow>>, usize),
     thread: Option<std::thread::JoinHandle<Result<()>>>,
     partial: PathBuf,
     target: PathBuf,
 }
 
-/// How many ticks' rows may wait for the writer thread before the tick loop waits for it.
-const QUEUED_TICKS: usize = 1024;
+/// How many sends may wait for the writer thread before the tick loop waits for it.
+const QUEUED_SENDS: usize = 64;
+/// Rows gathered before they are sent to the writer thread: a few ticks of a small swarm
+/// (whole ticks always), so the thread is not woken for every tick.
+const ROWS_PER_SEND: usize = 256;
 
 impl TrajectoryWriter {
     /// Creates `<dir>/trajectory.csv.partial`; [`TrajectoryWriter::finish`] renames it.
@@ -122,24 +130,41 @@ impl TrajectoryWriter {
         // tick that made it there.
         let mut out = BufWriter::with_capacity(64 << 10, file);
         writeln!(out, "{TRAJECTORY_HEADER}").map_err(io_error(|| format!("writing {}", partial.display())))?;
-        let (rows, queue) = mpsc::sync_channel::<Vec<TrajectoryRow>>(QUEUED_TICKS);
+        let (rows, queue) = mpsc::sync_channel::<Vec<Vec<TrajectoryRow>>>(QUEUED_SENDS);
         let path = partial.clone();
         let thread = std::thread::Builder::new()
             .name(TRAJECTORY_FILE.into())
             .spawn(move || -> Result<()> {
-                for batch in queue {
-                    write_rows(&mut out, &batch).map_err(io_error(|| format!("writing {}", path.display())))?;
+                let mut format = RowFormat::default();
+                for ticks in queue {
+                    for rows in &ticks {
+                        format.rows(rows);
+                        out.write_all(&format.text).map_err(io_error(|| format!("writing {}", path.display())))?;
+                    }
                 }
                 out.flush().map_err(io_error(|| format!("writing {}", path.display())))
             })
             .map_err(io_error(|| format!("starting the writer thread of {}", partial.display())))?;
-        Ok(Self { rows: Some(rows), thread: Some(thread), partial, target })
+        Ok(Self { rows: Some(rows), pending: (Vec::new(), 0), thread: Some(thread), partial, target })
     }
 
-    /// Appends rows; numbers use Rust's shortest round-trip form, so the file can be
+    /// Appends one tick's rows; numbers use Rust's shortest round-trip form, so the file can be
     /// checked against the model independently.
     pub fn write(&mut self, rows: Vec<TrajectoryRow>) -> Result<()> {
-        let sent = self.rows.as_ref().is_some_and(|tx| tx.send(rows).is_ok());
+        self.pending.1 += rows.len();
+        self.pending.0.push(rows);
+        if self.pending.1 >= ROWS_PER_SEND {
+            self.send()?;
+        }
+        Ok(())
+    }
+
+    fn send(&mut self) -> Result<()> {
+        let (ticks, _) = std::mem::take(&mut self.pending);
+        if ticks.is_empty() {
+            return Ok(());
+        }
+        let sent = self.rows.as_ref().is_some_and(|tx| tx.send(ticks).is_ok());
         if !sent {
             // The writer stopped on an error: report it.
             self.join()?;
@@ -161,6 +186,7 @@ impl TrajectoryWriter {
 
     /// Waits for every row to be written and renames the file into place.
     pub fn finish(mut self) -> Result<()> {
+        self.send()?;
         self.join()?;
         fs::rename(&self.partial, &self.target).map_err(io_error(|| format!("renaming into {}", self.target.display())))
     }
@@ -169,20 +195,43 @@ impl TrajectoryWriter {
 impl Drop for TrajectoryWriter {
     /// A run that stops on an error still leaves every row it handed over in the partial file.
     fn drop(&mut self) {
+        let _ = self.send();
         let _ = self.join();
     }
 }
 
-fn write_rows(out: &mut impl Write, rows: &[TrajectoryRow]) -> io::Result<()> {
-    for row in rows {
-        let s = &row.state;
-        let r = &s.r;
-        let m = &row.applied.moment;
-        writeln!(
-            out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            row.time,
-            row.id,
+/// Formats rows as lines of `trajectory.csv`, reusing its buffers.
+#[derive(Default)]
+struct RowFormat {
+    text: Vec<u8>,
+    digits: ryu::Buffer,
+    /// The last time formatted: every UAV's row of a tick has the same.
+    time: Option<(u64, Vec<u8>)>,
+}
+
+impl RowFormat {
+    /// Replaces `text` with `rows`' lines.
+    fn rows(&mut self, rows: &[TrajectoryRow]) {
+        self.text.clear();
+        for row in rows {
+            self.row(row);
+        }
+    }
+
+    fn row(&mut self, row: &TrajectoryRow) {
+        let (s, r, m) = (&row.state, &row.state.r, &row.applied.moment);
+        match &self.time {
+            Some((bits, text)) if *bits == row.time.to_bits() => self.text.extend_from_slice(text),
+            _ => {
+                let mut text = Vec::new();
+                decimal::push_f64(&mut text, row.time, &mut self.digits);
+                self.text.extend_from_slice(&text);
+                self.time = Some((row.time.to_bits(), text));
+            }
+        }
+        self.text.push(b',');
+        self.text.extend_from_slice(itoa::Buffer::new().format(row.id).as_bytes());
+        let numbers = [
             s.x.x,
             s.x.y,
             s.x.z,
@@ -207,10 +256,14 @@ fn write_rows(out: &mut impl Write, rows: &[TrajectoryRow]) -> io::Result<()> {
             m.z,
             row.setpoint.x,
             row.setpoint.y,
-            row.setpoint.z
-        )?;
+            row.setpoint.z,
+        ];
+        for v in numbers {
+            self.text.push(b',');
+            decimal::push_f64(&mut self.text, v, &mut self.digits);
+        }
+        self.text.push(b'\n');
     }
-    Ok(())
 }
 
 /// Reads `trajectory.csv` back, one [`TrajectoryRow`] at a time (the file of a long run is tens
@@ -493,6 +546,32 @@ mod tests {
             assert_eq!(bits(a), bits(b));
         }
         assert!(back[0].state.x.y.is_sign_negative(), "-0 stays -0");
+    }
+
+    #[test]
+    fn a_row_is_its_numbers_as_display_prints_them() {
+        let rows: Vec<TrajectoryRow> = (0..6).map(|i| row(0.01 * (i / 3) as f64, i % 3, i as f64 * 0.7)).collect();
+        let mut format = RowFormat::default();
+        format.rows(&rows);
+        // R by rows, as the header names r11 … r33.
+        let by_rows = |r: &TrajectoryRow| {
+            let s = &r.state;
+            let m = &r.applied.moment;
+            let mut v = vec![r.time.to_string(), r.id.to_string()];
+            v.extend(s.x.iter().chain(s.v.iter()).map(f64::to_string));
+            v.extend((0..3).flat_map(|i| (0..3).map(move |j| (i, j))).map(|(i, j)| s.r[(i, j)].to_string()));
+            v.extend(
+                s.omega
+                    .iter()
+                    .chain([r.applied.thrust].iter())
+                    .chain(m.iter())
+                    .chain(r.setpoint.iter())
+                    .map(f64::to_string),
+            );
+            v.join(",") + "\n"
+        };
+        let expected: String = rows.iter().map(by_rows).collect();
+        assert_eq!(String::from_utf8(format.text).unwrap(), expected);
     }
 
     #[test]

@@ -1,0 +1,19 @@
+//! The end-to-end tests, one binary (linked once): the real `world`, `agent` and `launch`
+//! binaries over real zenoh sessions on loopback, and in containers. Each module is one area.
+
+mod agent_exit;
+mod batch;
+mod bus;
+mod compose;
+mod endings;
+mod engines;
+mod faults;
+mod interrupt;
+mod launch_faults;
+mod live;
+mod paper;
+mod plot;
+mod recording;
+mod scenarios;
+mod secure;
+mod world_killed;
