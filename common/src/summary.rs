@@ -180,6 +180,10 @@ pub struct Summary {
     pub collisions: Vec<CollisionRecord>,
     /// Smallest distance between two UAV centres over the run [m]; null with one UAV.
     pub min_separation_m: Option<f64>,
+    /// Distance flown by all UAVs [m]: the polyline through each UAV's positions in
+    /// `trajectory.csv`, the segments added in the file's row order.
+    #[serde(default)]
+    pub flown_m: f64,
     /// World publishes every observation → every command back, per tick [µs].
     pub tick_rtt_us: Percentiles,
     pub uavs: Vec<UavSummary>,
@@ -229,6 +233,9 @@ pub struct UavSummary {
     pub reached: bool,
     pub arrival_time_s: Option<f64>,
     pub moves: u32,
+    /// Distance flown [m]: the polyline through its positions in `trajectory.csv`.
+    #[serde(default)]
+    pub flown_m: f64,
     pub waits: u32,
     pub temporary_goals: u32,
     /// The cells it occupied, in order, start first.

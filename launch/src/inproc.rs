@@ -40,6 +40,8 @@ pub struct InprocOptions<'a> {
     pub out: &'a Path,
     pub run_id: RunId,
     pub record: RecordOptions,
+    /// Write `trajectory.csv` (`--no-trajectory`: not).
+    pub trajectory: bool,
     pub lose: &'a [LoseAgent],
     /// When the launcher started, for `startup_s`.
     pub launched_at: Instant,
@@ -78,7 +80,7 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         (0..n as UavId).map(|id| joined(scenario, id).map(|c| Some(Onboard::new(c)))).collect::<Result<_>>()?;
     let mut sim = WorldSim::new(scenario);
     let mut clock = Clock::new(ClockMode::Lockstep, n);
-    let mut files = RunFiles::start(scenario, opts.out, &opts.record).await?;
+    let mut files = RunFiles::start(scenario, opts.out, &opts.record, opts.trajectory).await?;
     if let Some(addr) = files.live_addr() {
         (opts.live_view)(&format!("ws://{addr}"));
     }

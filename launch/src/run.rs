@@ -101,6 +101,11 @@ pub struct RunArgs {
     /// Do not write <out>/run.mcap (the Foxglove recording).
     #[arg(long)]
     pub no_record: bool,
+    /// Do not write <out>/trajectory.csv, for screening: summary.json (with the distance
+    /// flown) and events.csv are complete, and running the scenario again writes the same
+    /// trajectory. Only with `--engine inproc`.
+    #[arg(long)]
+    pub no_trajectory: bool,
 }
 
 /// Where the world listens unless told otherwise: a port the OS picks, which it reports.
@@ -139,6 +144,12 @@ impl RunArgs {
     /// Refuses the options the in-process engine has no use for, naming them.
     fn check_engine(&self) -> Result<()> {
         if self.engine == Engine::Bus {
+            if self.no_trajectory {
+                bail!(
+                    "--no-trajectory only applies to `--engine inproc`: over the bus the world writes trajectory.csv \
+                     as the run goes (drop --no-trajectory, or add --engine inproc)"
+                );
+            }
             return Ok(());
         }
         let bus_only = [
@@ -223,6 +234,7 @@ fn run_inproc(
         out: &args.out,
         run_id,
         record: swarm_world::record::RecordOptions { file: !args.no_record, live: args.live.clone() },
+        trajectory: !args.no_trajectory,
         lose: &args.lose_agent,
         launched_at: started,
         tick_timeout: args.tick_timeout,

@@ -10,7 +10,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use swarm_common::grid::Cell;
 use swarm_common::protocol::keys::RunId;
-use swarm_common::run_folder::{self, TrajectoryReader, TRAJECTORY_FILE, TRAJECTORY_PARTIAL_FILE};
+use swarm_common::run_folder::{self, FlownPath, TrajectoryReader, TRAJECTORY_FILE, TRAJECTORY_PARTIAL_FILE};
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{ClockKind, Percentiles, Status, Summary, UavSummary};
 
@@ -47,6 +47,7 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
             reached: false,
             arrival_time_s: None,
             moves: 0,
+            flown_m: 0.0,
             waits: 0,
             temporary_goals: 0,
             path: vec![u.start],
@@ -60,8 +61,10 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
     // The kept rows, read back as `launch plot` and tests read them; a row the world did not
     // finish writing is skipped.
     let rows = if ticks == 0 { None } else { Some(TrajectoryReader::from_reader(&target, kept.as_bytes())?) };
+    let mut flown = FlownPath::default();
     for row in rows.into_iter().flatten().filter_map(|row| row.ok()) {
         let Some(u) = uavs.get_mut(row.id as usize) else { continue };
+        flown.add(std::slice::from_ref(&row));
         let s = &row.state;
         let Some(cell): Option<Cell> = room.cell_containing(&s.x) else { continue };
         let settled = room.settled_cell(&s.x, &s.v, scenario.sim.arrive_tol) == Some(cell);
@@ -74,6 +77,9 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
             u.arrival_time_s = Some(row.time);
         }
     }
+    for u in &mut uavs {
+        u.flown_m = flown.of(u.id);
+    }
     let summary = Summary {
         status: Status::Aborted,
         scenario: scenario.name.clone(),
@@ -84,6 +90,7 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
         ticks: ticks as u64,
         collisions: Vec::new(),
         min_separation_m: None,
+        flown_m: flown.total(),
         tick_rtt_us: Percentiles::default(),
         uavs,
         reason,

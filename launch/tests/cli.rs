@@ -53,3 +53,26 @@ fn an_unwritable_output_folder_is_refused_before_anything_starts() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("output folder"), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn a_flag_of_the_other_engine_is_named_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/crossing.toml");
+    let out_dir = dir.path().join("out");
+    let cases: [(&[&str], &[&str]); 3] = [
+        (&["--engine", "inproc", "--realtime", "--lease", "1"], &["--realtime, --lease", "--engine bus"]),
+        (&["--engine", "inproc", "--secure"], &["--secure only apply", "drop it"]),
+        (&["--no-trajectory"], &["--no-trajectory only applies to `--engine inproc`"]),
+    ];
+    for (flags, expected) in cases {
+        let mut args = vec!["run", scenario, "--out", out_dir.to_str().unwrap()];
+        args.extend(flags);
+        let out = launch(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flags:?}: {err}");
+        for e in expected {
+            assert!(err.contains(e), "{flags:?}: expected `{e}` in: {err}");
+        }
+        assert!(!out_dir.exists(), "{flags:?} created the output folder");
+    }
+}

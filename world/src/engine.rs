@@ -12,9 +12,9 @@ use std::time::Duration;
 use anyhow::Result;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::{self, AgentToWorld, Command};
-use swarm_common::run_folder::{self, TrajectoryWriter};
+use swarm_common::run_folder::{self, FlownPath, TrajectoryWriter};
 use swarm_common::scenario::Scenario;
-use swarm_common::summary::{Percentiles, Reject, Summary};
+use swarm_common::summary::{Percentiles, Reject, Summary, UavSummary};
 use tracing::warn;
 
 use crate::clock::{Clock, ClockMode, Offer};
@@ -108,15 +108,23 @@ pub fn deadline_missed(pending: &[usize], tick: u64, deadline_s: f64, sim: &mut 
     pending.len() as u64
 }
 
-/// The files written tick by tick: `trajectory.csv` and the recording (`run.mcap`, live view).
+/// The files written tick by tick: `trajectory.csv` and the recording (`run.mcap`, live view),
+/// and the distance flown along the rows written.
 pub struct RunFiles {
-    trajectory: TrajectoryWriter,
+    /// None when the run writes no `trajectory.csv` (an in-process batch's screening).
+    trajectory: Option<TrajectoryWriter>,
     recorder: Recorder,
+    flown: FlownPath,
 }
 
 impl RunFiles {
-    pub async fn start(scenario: &Scenario, out: &Path, record: &RecordOptions) -> Result<Self> {
-        Ok(Self { trajectory: TrajectoryWriter::create(out)?, recorder: Recorder::start(scenario, out, record).await? })
+    /// Starts the recording, and `trajectory.csv` if `trajectory`.
+    pub async fn start(scenario: &Scenario, out: &Path, record: &RecordOptions, trajectory: bool) -> Result<Self> {
+        Ok(Self {
+            trajectory: if trajectory { Some(TrajectoryWriter::create(out)?) } else { None },
+            recorder: Recorder::start(scenario, out, record).await?,
+            flown: FlownPath::default(),
+        })
     }
 
     /// Where the live view listens, with its real port.
@@ -128,7 +136,11 @@ impl RunFiles {
     /// thread as they are (not copied).
     pub fn tick(&mut self, rows: Vec<TrajectoryRow>, sim: &WorldSim) -> Result<()> {
         self.recorder.tick(&rows, sim)?;
-        Ok(self.trajectory.write(rows)?)
+        self.flown.add(&rows);
+        match &mut self.trajectory {
+            Some(writer) => Ok(writer.write(rows)?),
+            None => Ok(()),
+        }
     }
 }
 
@@ -167,8 +179,11 @@ pub async fn finish(
 ) -> Result<Summary> {
     let ending = sim.ending().cloned().expect("a finished run has an ending");
     let last = sim.final_rows();
-    files.trajectory.write(last)?;
-    files.trajectory.finish()?;
+    files.flown.add(&last);
+    if let Some(mut writer) = files.trajectory {
+        writer.write(last)?;
+        writer.finish()?;
+    }
     files.recorder.finish().await?;
     run_folder::write_events(out, sim.events())?;
     let wall_time_s = info.wall_time_s;
@@ -183,7 +198,8 @@ pub async fn finish(
         collisions: sim.collisions().to_vec(),
         min_separation_m: sim.min_separation(),
         tick_rtt_us: Percentiles::of(&mut stats.rtts_us.clone()),
-        uavs: sim.uav_summaries(),
+        flown_m: files.flown.total(),
+        uavs: sim.uav_summaries().into_iter().map(|u| UavSummary { flown_m: files.flown.of(u.id), ..u }).collect(),
         reason: ending.reason.clone(),
         run_id: info.run_id,
         clock: info.clock.kind(),

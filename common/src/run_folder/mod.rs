@@ -200,6 +200,45 @@ impl Drop for TrajectoryWriter {
     }
 }
 
+/// The distance flown, as the polyline through the positions of `trajectory.csv`'s rows: fed
+/// the rows in the file's order (while they are written, or read back), it gives each UAV's
+/// length and the total, added segment by segment in that order (`summary.json` `flown_m`,
+/// `batch.csv` `sum_path_length_m`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FlownPath {
+    last: Vec<Option<Vector3<f64>>>,
+    per_uav: Vec<f64>,
+    total: f64,
+}
+
+impl FlownPath {
+    pub fn add(&mut self, rows: &[TrajectoryRow]) {
+        for row in rows {
+            let (id, x) = (row.id as usize, row.state.x);
+            if self.last.len() <= id {
+                self.last.resize(id + 1, None);
+                self.per_uav.resize(id + 1, 0.0);
+            }
+            if let Some(p) = self.last[id] {
+                let segment = ((x[0] - p[0]).powi(2) + (x[1] - p[1]).powi(2) + (x[2] - p[2]).powi(2)).sqrt();
+                self.total += segment;
+                self.per_uav[id] += segment;
+            }
+            self.last[id] = Some(x);
+        }
+    }
+
+    /// UAV `id`'s length [m] (0 before its second row).
+    pub fn of(&self, id: UavId) -> f64 {
+        self.per_uav.get(id as usize).copied().unwrap_or(0.0)
+    }
+
+    /// Every UAV's, added segment by segment in the rows' order [m].
+    pub fn total(&self) -> f64 {
+        self.total
+    }
+}
+
 /// Formats rows as lines of `trajectory.csv`, reusing its buffers.
 #[derive(Default)]
 struct RowFormat {
@@ -572,6 +611,23 @@ mod tests {
         };
         let expected: String = rows.iter().map(by_rows).collect();
         assert_eq!(String::from_utf8(format.text).unwrap(), expected);
+    }
+
+    #[test]
+    fn the_flown_path_follows_each_uav_separately_in_row_order() {
+        let at = |time: f64, id: UavId, x: [f64; 3]| TrajectoryRow {
+            time,
+            id,
+            state: RigidBodyState::at_rest(Vector3::from(x)),
+            applied: Wrench { thrust: 0.0, moment: Vector3::zeros() },
+            setpoint: Vector3::zeros(),
+        };
+        let mut flown = FlownPath::default();
+        flown.add(&[at(0.0, 0, [0.0, 0.0, 0.0]), at(0.0, 1, [5.0, 5.0, 5.0])]);
+        flown.add(&[at(0.01, 0, [3.0, 4.0, 0.0]), at(0.01, 1, [5.0, 5.0, 6.0])]);
+        flown.add(&[at(0.02, 0, [3.0, 4.0, 1.0])]);
+        assert_eq!((flown.of(0), flown.of(1), flown.of(7)), (6.0, 1.0, 0.0));
+        assert_eq!(flown.total(), 5.0 + 1.0 + 1.0);
     }
 
     #[test]

@@ -4,19 +4,20 @@
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
-use swarm_common::run_folder::{self, write_atomic, SCENARIO_FILE, TRAJECTORY_FILE};
+use anyhow::{bail, Context, Result};
+use swarm_common::run_folder::{self, write_atomic, SCENARIO_FILE};
 use swarm_common::scenario::Scenario;
+use swarm_common::summary::Summary;
 
 use super::generate::{scenario_text, Source};
 use super::output::{slim, Keep, RUNS_DIR};
 use super::progress::Progress;
-use super::record::{flown_path_length, Outcome, RunRecord};
+use super::record::{Outcome, RunRecord};
 use crate::run::Engine;
 
 /// One run of the batch.
@@ -96,28 +97,83 @@ impl Runner<'_> {
         let cell = Scenario::from_toml_str(&text)?.room.cell;
         write_atomic(&scenario, text.as_bytes())?;
         let log_path = dir.join("launch.log");
-        let log = File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
+        // Screening in-process writes no trajectory.csv for a run whose folder will not keep it;
+        // a run that fails is run again with it (lockstep gives the same run).
+        let screening = self.engine == Engine::Inproc && self.keep == Keep::Failed;
         let started = Instant::now();
+        let status = self.launch_run(&scenario, &dir, &log_path, screening)?;
+        let wall = started.elapsed().as_secs_f64();
+        let interrupted = self.interrupted.load(Ordering::SeqCst);
+        let summary = run_folder::read_summary(&dir).ok().filter(|_| matches!(status.code(), Some(0 | 1)));
+        let Some(summary) = summary else {
+            let outcome = if interrupted { Outcome::Interrupted } else { Outcome::Error };
+            let reason = format!("launch run failed ({status}): {}", error_line(&log_path));
+            return Ok(RunRecord::failed(job.uavs, job.seed, outcome, reason, wall, folder.to_owned()));
+        };
+        let mut record = RunRecord::from_summary(&summary, cell, wall, folder.to_owned());
+        if interrupted && !record.succeeded() {
+            record.status = Outcome::Interrupted;
+        }
+        if screening && record.status == Outcome::Run(summary.status) && !record.succeeded() {
+            if let Err(e) = self.replay_with_trajectory(&scenario, &dir, &log_path, &summary) {
+                let reason = format!("{e:#}");
+                return Ok(RunRecord::failed(job.uavs, job.seed, Outcome::Error, reason, wall, folder.to_owned()));
+            }
+        }
+        if record.succeeded() && self.keep == Keep::Failed {
+            slim(&dir)?;
+        }
+        Ok(record)
+    }
+
+    /// Runs a screened run again, writing its trajectory.csv too, and checks that it is the
+    /// same run (summary.json timing fields aside).
+    fn replay_with_trajectory(&self, scenario: &Path, dir: &Path, log_path: &Path, first: &Summary) -> Result<()> {
+        let status = self.launch_run(scenario, dir, log_path, false)?;
+        let replay = run_folder::read_summary(dir).ok().filter(|_| matches!(status.code(), Some(0 | 1)));
+        let Some(replay) = replay else {
+            bail!("the replay that writes trajectory.csv failed ({status}): {}", error_line(log_path));
+        };
+        if without_timing(&replay) != without_timing(first) {
+            bail!(
+                "the replay that writes trajectory.csv differs from the screened run ({} vs {}): the in-process \
+                 engine should be deterministic; please report this with the run folder",
+                replay.status,
+                first.status
+            );
+        }
+        Ok(())
+    }
+
+    /// One `launch run` of `scenario` into `dir`, its output in `log_path` (appended to), to
+    /// its exit. With `screening`, no trajectory.csv.
+    fn launch_run(&self, scenario: &Path, dir: &Path, log_path: &Path, screening: bool) -> Result<ExitStatus> {
+        let log = File::options()
+            .create(true)
+            .append(true)
+            .open(log_path)
+            .with_context(|| format!("creating {}", log_path.display()))?;
         // In the batch's own process group: a Ctrl-C at the terminal reaches every `launch run`,
         // which then stops its world gracefully (the run ends as aborted, its files written).
         let mut child = Command::new(&self.exe)
             .arg("run")
-            .arg(&scenario)
+            .arg(scenario)
             .arg("--out")
-            .arg(&dir)
+            .arg(dir)
             .arg("--quiet")
             .args(["--engine", self.engine.flag()])
             // Screening in-process writes no recording: replaying the run makes the same one.
             .args(if self.engine == Engine::Inproc { &["--no-record"][..] } else { &[] })
+            .args(if screening { &["--no-trajectory"][..] } else { &[] })
             .stdin(Stdio::null())
             .stdout(Stdio::from(log.try_clone()?))
             .stderr(Stdio::from(log))
             .spawn()
             .with_context(|| format!("starting {} run", self.exe.display()))?;
         let mut signalled = false;
-        let status = loop {
+        loop {
             if let Some(status) = child.try_wait()? {
-                break status;
+                return Ok(status);
             }
             if self.interrupted.load(Ordering::SeqCst) && !signalled {
                 // An interrupt that did not come from the terminal (SIGTERM to the batch alone).
@@ -127,25 +183,21 @@ impl Runner<'_> {
                 }
                 signalled = true;
             }
-            std::thread::sleep(Duration::from_millis(20));
-        };
-        let wall = started.elapsed().as_secs_f64();
-        let interrupted = self.interrupted.load(Ordering::SeqCst);
-        let summary = run_folder::read_summary(&dir).ok().filter(|_| matches!(status.code(), Some(0 | 1)));
-        let Some(summary) = summary else {
-            let outcome = if interrupted { Outcome::Interrupted } else { Outcome::Error };
-            let reason = format!("launch run failed ({status}): {}", error_line(&log_path));
-            return Ok(RunRecord::failed(job.uavs, job.seed, outcome, reason, wall, folder.to_owned()));
-        };
-        let flown = flown_path_length(&dir.join(TRAJECTORY_FILE)).ok();
-        let mut record = RunRecord::from_summary(&summary, cell, flown, wall, folder.to_owned());
-        if interrupted && !record.succeeded() {
-            record.status = Outcome::Interrupted;
+            std::thread::sleep(Duration::from_millis(5));
         }
-        if record.succeeded() && self.keep == Keep::Failed {
-            slim(&dir)?;
-        }
-        Ok(record)
+    }
+}
+
+/// A summary with the fields that measure the machine rather than the run cleared.
+fn without_timing(s: &Summary) -> Summary {
+    Summary {
+        wall_time_s: 0.0,
+        startup_s: 0.0,
+        tick_rtt_us: Default::default(),
+        achieved_speed: 0.0,
+        clock_wait_s: 0.0,
+        run_id: String::new(),
+        ..s.clone()
     }
 }
 

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use swarm_common::run_folder::{SCENARIO_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
+use swarm_common::run_folder::{FlownPath, SCENARIO_FILE, SUMMARY_FILE, TRAJECTORY_FILE, TRAJECTORY_PARTIAL_FILE};
 use swarm_common::scenario::Scenario;
-use swarm_tests::{launch, processes_mentioning, scenario, summary, Guard};
+use swarm_tests::{launch, processes_mentioning, scenario, summary, trajectory, Guard};
 
 const BATCH_TIMEOUT: Duration = Duration::from_secs(300);
 
@@ -222,6 +222,39 @@ fn failed_runs_keep_their_folders_and_bad_input_leaves_every_file_intact() -> Re
     let runs = csv(&out.join("batch.csv"))?;
     assert_eq!(runs.iter().map(|r| r["seed"].as_str()).collect::<Vec<_>>(), ["1"]);
     assert!(!out.join("runs/2u-seed0").exists());
+    Ok(())
+}
+
+/// In-process screening writes trajectory.csv only where the folder keeps it: a successful run
+/// writes none, a failed one is run again with it, and that file gives the summary's distance.
+#[test]
+fn an_in_process_batch_writes_the_trajectory_of_the_runs_that_keep_it() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let (ok, failed) = (dir.path().join("ok"), dir.path().join("failed"));
+    let args = ["--room", "5,5,2", "--uavs", "1", "--seeds", "0..2", "--engine", "inproc", "--quiet", "--out"];
+    let o = launch(&[&["batch"][..], &args, &[s(&ok)]].concat(), BATCH_TIMEOUT)?;
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    for r in &csv(&ok.join("batch.csv"))? {
+        let folder = ok.join(&r["folder"]);
+        assert_eq!(r["status"], "success", "{r:?}");
+        assert!(!folder.join(TRAJECTORY_FILE).exists() && !folder.join(TRAJECTORY_PARTIAL_FILE).exists());
+        assert_eq!(r["sum_path_length_m"], format!("{:.3}", summary(&folder)?.flown_m));
+    }
+
+    let base = short_base(dir.path())?;
+    let args = ["batch", "--base", s(&base), "--uavs", "2", "--seeds", "0..2", "--engine", "inproc", "--out"];
+    let o = launch(&[&args[..], &[s(&failed)]].concat(), BATCH_TIMEOUT)?;
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    for r in &csv(&failed.join("batch.csv"))? {
+        assert_eq!(r["status"], "timeout", "{r:?}");
+        let folder = failed.join(&r["folder"]);
+        let (sum, rows) = (summary(&folder)?, trajectory(&folder)?);
+        assert_eq!(rows.len() as u64, (sum.ticks + 1) * 2, "the whole trajectory: {}", folder.display());
+        let mut flown = FlownPath::default();
+        flown.add(&rows);
+        assert_eq!(sum.flown_m.to_bits(), flown.total().to_bits());
+        assert_eq!(r["sum_path_length_m"], format!("{:.3}", flown.total()));
+    }
     Ok(())
 }
 

@@ -5,7 +5,7 @@ use std::time::Duration;
 use anyhow::Result;
 use sha2::{Digest, Sha256};
 use swarm_common::grid::{Cell, Room};
-use swarm_common::run_folder::TRAJECTORY_FILE;
+use swarm_common::run_folder::{FlownPath, TRAJECTORY_FILE};
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::Status;
 use swarm_tests::{launch, processes_mentioning, run_id, scenario, summary, trajectory};
@@ -51,6 +51,11 @@ fn paper_scenario_succeeds_and_its_files_match_the_spec_and_repeat_bit_for_bit()
 
     let rows = trajectory(&a)?;
     assert_eq!(rows.len() as u64, (s.ticks + 1) * 5, "one row per UAV per tick, and one at the end");
+    // The distance flown in summary.json is the polyline through the file's positions.
+    let mut flown = FlownPath::default();
+    flown.add(&rows);
+    assert_eq!(s.flown_m.to_bits(), flown.total().to_bits());
+    assert!(s.uavs.iter().all(|u| u.flown_m.to_bits() == flown.of(u.id).to_bits() && u.flown_m > 0.9 * u.moves as f64));
     let room: Room = scen.room;
     for (u, setup) in s.uavs.iter().zip(&scen.uavs) {
         assert!(u.reached, "UAV {} did not arrive", u.id);

@@ -108,7 +108,7 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
         let _ = stop_tx.send(true);
     });
     let mut sim = WorldSim::new(&scenario);
-    let mut files = RunFiles::start(&scenario, &opts.out, &opts.record).await?;
+    let mut files = RunFiles::start(&scenario, &opts.out, &opts.record, true).await?;
     if let Some(addr) = files.live_addr() {
         report(&opts, WorldReport::LiveView { url: format!("ws://{addr}") });
     }

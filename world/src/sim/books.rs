@@ -211,6 +211,8 @@ impl WorldSim {
                 reached: b.arrival_time.is_some(),
                 arrival_time_s: b.arrival_time,
                 moves: (b.path.len() - 1) as u32,
+                // Measured on the rows written (engine::RunFiles).
+                flown_m: 0.0,
                 waits: b.waits_before + b.command.as_ref().map_or(0, |c| c.waits),
                 temporary_goals: b.temporary_goals_before + b.command.as_ref().map_or(0, |c| c.temporary_goals),
                 path: b.path.clone(),
