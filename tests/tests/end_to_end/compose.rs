@@ -415,13 +415,16 @@ fn through_the_router_overlay_an_agent_on_the_host_joins_the_containers_and_the_
     ensure_image()?;
     let dir = tempfile::tempdir()?;
     let mut stack = Stack::new(compose, "compose-router", dir.path())?;
+    // Two UAVs, one in a container and one on the host; a short scenario, since every tick
+    // crosses the router both ways (the paper scenario in compose is the test above).
+    stack.scenario = scenario("goal_swap.toml");
     stack.files.push(repo().join("docker/compose.router.yml"));
     let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
     stack.env.push(("SWARM_ROUTER_PORT", format!("127.0.0.1:{port}")));
     let uavs = Scenario::load(&stack.scenario)?.uav_count();
 
-    // Four agents in containers, the fifth a process on the host, as an agent on another
-    // machine would be: it reaches the router through the port published on the host.
+    // Every agent but one in a container, the last a process on the host, as an agent on
+    // another machine would be: it reaches the router through the port published on the host.
     let up = stack.up(uavs - 1)?;
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let host_agent = Guard::launch(
