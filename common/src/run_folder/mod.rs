@@ -246,6 +246,8 @@ struct RowFormat {
     digits: ryu::Buffer,
     /// The last time formatted: every UAV's row of a tick has the same.
     time: Option<(u64, Vec<u8>)>,
+    /// Each UAV's last set-point, formatted (`,xd,yd,zd`): it changes when the UAV moves on.
+    setpoints: Vec<Option<([u64; 3], Vec<u8>)>>,
 }
 
 impl RowFormat {
@@ -293,13 +295,27 @@ impl RowFormat {
             m.x,
             m.y,
             m.z,
-            row.setpoint.x,
-            row.setpoint.y,
-            row.setpoint.z,
         ];
         for v in numbers {
             self.text.push(b',');
             decimal::push_f64(&mut self.text, v, &mut self.digits);
+        }
+        let id = row.id as usize;
+        if self.setpoints.len() <= id {
+            self.setpoints.resize(id + 1, None);
+        }
+        let bits = row.setpoint.map(f64::to_bits).into();
+        match &self.setpoints[id] {
+            Some((held, text)) if *held == bits => self.text.extend_from_slice(text),
+            _ => {
+                let mut text = Vec::new();
+                for v in row.setpoint.iter() {
+                    text.push(b',');
+                    decimal::push_f64(&mut text, *v, &mut self.digits);
+                }
+                self.text.extend_from_slice(&text);
+                self.setpoints[id] = Some((bits, text));
+            }
         }
         self.text.push(b'\n');
     }
@@ -589,7 +605,10 @@ mod tests {
 
     #[test]
     fn a_row_is_its_numbers_as_display_prints_them() {
-        let rows: Vec<TrajectoryRow> = (0..6).map(|i| row(0.01 * (i / 3) as f64, i % 3, i as f64 * 0.7)).collect();
+        let mut rows: Vec<TrajectoryRow> = (0..6).map(|i| row(0.01 * (i / 3) as f64, i % 3, i as f64 * 0.7)).collect();
+        // UAV 0 holds its set-point, UAV 1 moves on: the formatter's memory of each is checked.
+        rows[3].setpoint = rows[0].setpoint;
+        rows[4].setpoint = rows[1].setpoint + Vector3::new(0.0, 1.0, 0.0);
         let mut format = RowFormat::default();
         format.rows(&rows);
         // R by rows, as the header names r11 … r33.

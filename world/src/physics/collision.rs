@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use swarm_common::grid::{Cell, Occupancy};
 
-use crate::physics::neighbour_grid::NeighbourGrid;
+use crate::physics::neighbour_grid::{self, NeighbourGrid, FEW};
 
 /// One of the room's six bounding planes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -62,11 +62,7 @@ pub fn detect(positions: &[Vector3<f64>], radius: f64, obstacles: &Occupancy) ->
             pairs.push((a, b, distance));
         }
     };
-    if positions.len() <= FEW {
-        for_each_pair(positions, push);
-    } else {
-        NeighbourGrid::new(positions, reach).for_each_pair_within(reach, push);
-    }
+    neighbour_grid::for_each_pair_within(positions, reach, push);
     pairs.sort_unstable_by_key(|&(a, b, _)| (a, b));
     let mut found: Vec<Collision> =
         pairs.into_iter().map(|(a, b, distance)| Collision::Uavs { a, b, distance }).collect();
@@ -90,21 +86,6 @@ pub fn detect(positions: &[Vector3<f64>], radius: f64, obstacles: &Occupancy) ->
     }
     found.append(&mut walls);
     found
-}
-
-/// Up to this many UAVs, looking at every pair is faster than building a [`NeighbourGrid`]
-/// (it is run after every physics sub-step). Both give the same distances, bit for bit.
-const FEW: usize = 16;
-
-/// Calls `visit(a, b, distance)` for every pair a < b of finite points, as
-/// [`NeighbourGrid::for_each_pair_within`] computes the distance.
-fn for_each_pair(positions: &[Vector3<f64>], mut visit: impl FnMut(usize, usize, f64)) {
-    let finite = |p: &Vector3<f64>| p.iter().all(|c| c.is_finite());
-    for (a, pa) in positions.iter().enumerate().filter(|(_, p)| finite(p)) {
-        for (b, pb) in positions.iter().enumerate().skip(a + 1).filter(|(_, p)| finite(p)) {
-            visit(a, b, (pa - pb).norm());
-        }
-    }
 }
 
 /// True when the sphere about the finite point `p` lies inside the cell containing `p`, at least
@@ -163,7 +144,7 @@ fn obstacle_contacts(uav: usize, p: &Vector3<f64>, radius: f64, obstacles: &Occu
 pub fn min_separation(positions: &[Vector3<f64>]) -> Option<f64> {
     if positions.len() <= FEW {
         let mut closest = None;
-        for_each_pair(positions, |_, _, d| closest = Some(closest.map_or(d, |c: f64| c.min(d))));
+        neighbour_grid::for_each_pair(positions, |_, _, d| closest = Some(closest.map_or(d, |c: f64| c.min(d))));
         return closest;
     }
     let finite: Vec<&Vector3<f64>> = positions.iter().filter(|p| p.iter().all(|c| c.is_finite())).collect();

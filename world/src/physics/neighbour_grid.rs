@@ -103,6 +103,37 @@ impl<'a> NeighbourGrid<'a> {
     }
 }
 
+/// Up to this many points, looking at every pair is faster than building a grid (collisions
+/// are checked after every physics sub-step, sensing every tick). Both give the same distances,
+/// bit for bit.
+pub const FEW: usize = 16;
+
+/// Calls `visit(a, b, distance)` for every pair a < b of finite points, computing the distance
+/// as [`NeighbourGrid::for_each_pair_within`] does.
+pub fn for_each_pair(positions: &[Vector3<f64>], mut visit: impl FnMut(usize, usize, f64)) {
+    let finite = |p: &Vector3<f64>| p.x.is_finite() && p.y.is_finite() && p.z.is_finite();
+    for (a, pa) in positions.iter().enumerate().filter(|(_, p)| finite(p)) {
+        for (b, pb) in positions.iter().enumerate().skip(a + 1).filter(|(_, p)| finite(p)) {
+            visit(a, b, (pa - pb).norm());
+        }
+    }
+}
+
+/// Calls `visit(a, b, distance)` for every pair a < b of finite points at most `radius` (> 0)
+/// apart: every pair for [`FEW`] points or fewer, else through a grid with buckets of `radius`.
+/// The calls come in a deterministic order, not sorted.
+pub fn for_each_pair_within(positions: &[Vector3<f64>], radius: f64, mut visit: impl FnMut(usize, usize, f64)) {
+    if positions.len() <= FEW {
+        for_each_pair(positions, |a, b, d| {
+            if d <= radius {
+                visit(a, b, d);
+            }
+        });
+    } else {
+        NeighbourGrid::new(positions, radius).for_each_pair_within(radius, visit);
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 struct BucketKey([i32; 3]);
 
@@ -142,5 +173,39 @@ impl Hasher for BucketHasher {
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_4d1c_e4e5_b9b5);
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         z ^ (z >> 31)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+
+    fn sorted_pairs(mut pairs: Vec<(usize, usize, f64)>) -> Vec<(usize, usize, u64)> {
+        pairs.sort_by(|x, y| (x.0, x.1).cmp(&(y.0, y.1)));
+        pairs.into_iter().map(|(a, b, d)| (a, b, d.to_bits())).collect()
+    }
+
+    proptest! {
+        /// A few points looked at pair by pair give the grid's pairs and distances, bit for bit,
+        /// at the inclusive limit too (points on a 0.25 m lattice put many pairs exactly at it).
+        #[test]
+        fn a_few_points_give_the_grids_pairs(
+            points in prop::collection::vec((0..12u8, 0..12u8, 0..4u8), 0..=FEW),
+            radius in prop::sample::select(vec![0.25, 0.5, 0.75, 1.0, 0.3]),
+            lost in prop::option::of(0..FEW),
+        ) {
+            let mut p: Vec<Vector3<f64>> =
+                points.iter().map(|&(x, y, z)| Vector3::new(x as f64, y as f64, z as f64) * 0.25).collect();
+            if let Some(i) = lost.filter(|&i| i < p.len()) {
+                p[i].y = f64::NAN;
+            }
+            let mut few = Vec::new();
+            for_each_pair_within(&p, radius, |a, b, d| few.push((a, b, d)));
+            let mut grid = Vec::new();
+            NeighbourGrid::new(&p, radius).for_each_pair_within(radius, |a, b, d| grid.push((a, b, d)));
+            prop_assert_eq!(sorted_pairs(few), sorted_pairs(grid));
+        }
     }
 }

@@ -3,8 +3,9 @@
 //! exactly `range` is seen.
 //!
 //! Both searches cost what a UAV's neighbourhood holds, not what the room or the fleet holds:
-//! UAVs go through a [`NeighbourGrid`] (a uniform grid hash with buckets as large as the range, so
-//! every neighbour sits in one of the 27 buckets around a UAV's own), and obstacles are looked
+//! UAVs go through a [`NeighbourGrid`](neighbour_grid::NeighbourGrid) (a uniform grid hash with
+//! buckets as large as the range, so every neighbour sits in one of the 27 buckets around a UAV's
+//! own; a few UAVs are simply compared pair by pair, with the same distances), and obstacles are looked
 //! up only in the cells of the sensing ball, column by column. The lookup works on an
 //! [`Occupancy`] as it stands; a world whose obstacles do not move builds [`ObstacleColumns`]
 //! once, which lists each column's obstacle layers and skips the free cells altogether.
@@ -14,7 +15,7 @@ use std::ops::Range;
 use nalgebra::Vector3;
 use swarm_common::grid::{Cell, Occupancy, Room};
 
-use crate::physics::neighbour_grid::NeighbourGrid;
+use crate::physics::neighbour_grid;
 
 /// What one UAV perceives this tick. Plain data, sorted, so that runs are reproducible.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -63,7 +64,7 @@ impl Sensing {
                 Perception { obstacles: scratch.clone(), neighbours: Vec::new() }
             })
             .collect();
-        NeighbourGrid::new(positions, self.range).for_each_pair_within(self.range, |a, b, _| {
+        neighbour_grid::for_each_pair_within(positions, self.range, |a, b, _| {
             perceptions[a].neighbours.push(b);
             perceptions[b].neighbours.push(a);
         });
@@ -217,7 +218,7 @@ impl ObstacleLookup for ObstacleColumns {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::neighbour_grid::FORWARD;
+    use crate::physics::neighbour_grid::{NeighbourGrid, FORWARD};
     use proptest::prelude::*;
     use swarm_common::grid::Room;
 
