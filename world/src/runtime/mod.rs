@@ -124,12 +124,18 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
     let summary = engine::finish(files, &mut sim, &scenario, &opts.out, &stats, rejects, info).await?;
     info!(status = %summary.status, reason = %summary.reason, "run ended");
     // The run is over and its files are written: a session that cannot close cleanly (an
-    // agent cut off from the network still holds a transport) is worth a warning, not a failure.
-    if let Err(e) = bus.session.close().await {
-        warn!("closing the zenoh session: {e}");
+    // agent cut off from the network, or stopped, still holds a transport) is worth a warning,
+    // not a failure, and not a wait: the world exits after at most SESSION_CLOSE_WAIT.
+    match tokio::time::timeout(SESSION_CLOSE_WAIT, bus.session.close()).await {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => warn!("closing the zenoh session: {e}"),
+        Err(_) => warn!("the zenoh session did not close within {SESSION_CLOSE_WAIT:?}; exiting anyway"),
     }
     Ok(summary)
 }
+
+/// How long the world waits for its zenoh session to close once the run's files are written.
+const SESSION_CLOSE_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
 
 fn report(opts: &WorldOptions, line: WorldReport) {
     if opts.progress {
