@@ -261,15 +261,8 @@ impl RowFormat {
 
     fn row(&mut self, row: &TrajectoryRow) {
         let (s, r, m) = (&row.state, &row.state.r, &row.applied.moment);
-        match &self.time {
-            Some((bits, text)) if *bits == row.time.to_bits() => self.text.extend_from_slice(text),
-            _ => {
-                let mut text = Vec::new();
-                decimal::push_f64(&mut text, row.time, &mut self.digits);
-                self.text.extend_from_slice(&text);
-                self.time = Some((row.time.to_bits(), text));
-            }
-        }
+        let digits = &mut self.digits;
+        remembered(&mut self.time, row.time.to_bits(), &mut self.text, |t| decimal::push_f64(t, row.time, digits));
         self.text.push(b',');
         self.text.extend_from_slice(itoa::Buffer::new().format(row.id).as_bytes());
         let numbers = [
@@ -304,20 +297,34 @@ impl RowFormat {
         if self.setpoints.len() <= id {
             self.setpoints.resize(id + 1, None);
         }
-        let bits = row.setpoint.map(f64::to_bits).into();
-        match &self.setpoints[id] {
-            Some((held, text)) if *held == bits => self.text.extend_from_slice(text),
-            _ => {
-                let mut text = Vec::new();
-                for v in row.setpoint.iter() {
-                    text.push(b',');
-                    decimal::push_f64(&mut text, *v, &mut self.digits);
-                }
-                self.text.extend_from_slice(&text);
-                self.setpoints[id] = Some((bits, text));
+        let bits: [u64; 3] = row.setpoint.map(f64::to_bits).into();
+        let digits = &mut self.digits;
+        remembered(&mut self.setpoints[id], bits, &mut self.text, |t| {
+            for v in row.setpoint.iter() {
+                t.push(b',');
+                decimal::push_f64(t, *v, digits);
             }
-        }
+        });
         self.text.push(b'\n');
+    }
+}
+
+/// Appends to `out` the text made for `key`: the one `memo` keeps if it was made for the same
+/// key, else `make`'s, which `memo` then keeps.
+fn remembered<K: PartialEq>(
+    memo: &mut Option<(K, Vec<u8>)>,
+    key: K,
+    out: &mut Vec<u8>,
+    make: impl FnOnce(&mut Vec<u8>),
+) {
+    match memo {
+        Some((held, text)) if *held == key => out.extend_from_slice(text),
+        _ => {
+            let mut text = Vec::new();
+            make(&mut text);
+            out.extend_from_slice(&text);
+            *memo = Some((key, text));
+        }
     }
 }
 

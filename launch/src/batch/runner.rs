@@ -104,8 +104,7 @@ impl Runner<'_> {
         let status = self.launch_run(&scenario, &dir, &log_path, screening)?;
         let wall = started.elapsed().as_secs_f64();
         let interrupted = self.interrupted.load(Ordering::SeqCst);
-        let summary = run_folder::read_summary(&dir).ok().filter(|_| matches!(status.code(), Some(0 | 1)));
-        let Some(summary) = summary else {
+        let Some(summary) = written_summary(&dir, status) else {
             let outcome = if interrupted { Outcome::Interrupted } else { Outcome::Error };
             let reason = format!("launch run failed ({status}): {}", error_line(&log_path));
             return Ok(RunRecord::failed(job.uavs, job.seed, outcome, reason, wall, folder.to_owned()));
@@ -114,7 +113,7 @@ impl Runner<'_> {
         if interrupted && !record.succeeded() {
             record.status = Outcome::Interrupted;
         }
-        if screening && record.status == Outcome::Run(summary.status) && !record.succeeded() {
+        if screening && !interrupted && !record.succeeded() {
             if let Err(e) = self.replay_with_trajectory(&scenario, &dir, &log_path, &summary) {
                 let reason = format!("{e:#}");
                 return Ok(RunRecord::failed(job.uavs, job.seed, Outcome::Error, reason, wall, folder.to_owned()));
@@ -130,8 +129,7 @@ impl Runner<'_> {
     /// same run (summary.json timing fields aside).
     fn replay_with_trajectory(&self, scenario: &Path, dir: &Path, log_path: &Path, first: &Summary) -> Result<()> {
         let status = self.launch_run(scenario, dir, log_path, false)?;
-        let replay = run_folder::read_summary(dir).ok().filter(|_| matches!(status.code(), Some(0 | 1)));
-        let Some(replay) = replay else {
+        let Some(replay) = written_summary(dir, status) else {
             bail!("the replay that writes trajectory.csv failed ({status}): {}", error_line(log_path));
         };
         if without_timing(&replay) != without_timing(first) {
@@ -186,6 +184,12 @@ impl Runner<'_> {
             std::thread::sleep(Duration::from_millis(5));
         }
     }
+}
+
+/// The summary a `launch run` that ended with `status` left in `dir`: only one that exited 0 or 1
+/// (the run's status) wrote a complete one.
+fn written_summary(dir: &Path, status: ExitStatus) -> Option<Summary> {
+    run_folder::read_summary(dir).ok().filter(|_| matches!(status.code(), Some(0 | 1)))
 }
 
 /// A summary with the fields that measure the machine rather than the run cleared.
