@@ -9,12 +9,15 @@ use swarm_common::grid::{Cell, Occupancy, Room};
 #[derive(Debug, Clone, PartialEq)]
 pub struct LocalMap {
     known: Occupancy,
+    /// Obstacle cells remembered so far: grows with every new one, so a policy can tell
+    /// when what it derived from the map has gone stale.
+    count: usize,
 }
 
 impl LocalMap {
     /// A map of `room` with nothing sensed yet: every cell assumed free.
     pub fn new(room: Room) -> Self {
-        Self { known: Occupancy::empty(room) }
+        Self { known: Occupancy::empty(room), count: 0 }
     }
 
     pub fn room(&self) -> &Room {
@@ -32,6 +35,7 @@ impl LocalMap {
                 new += 1;
             }
         }
+        self.count += new;
         new
     }
 
@@ -39,6 +43,11 @@ impl LocalMap {
     /// obstacles here; the planner handles the room's bounds.
     pub fn is_known_obstacle(&self, c: Cell) -> bool {
         self.known.is_blocked(c)
+    }
+
+    /// How many obstacle cells are remembered.
+    pub fn known_count(&self) -> usize {
+        self.count
     }
 
     /// The remembered obstacles, in the room's index order.

@@ -21,6 +21,34 @@ pub struct Intent {
     pub proposal: Option<Cell>,
     /// What it is doing.
     pub mode: Mode,
+    /// PIBT-family policies only (docs/coordination.md §10): the priority it acts with and
+    /// the cell it asks a neighbour to vacate. `None` under the paper's rules, which rank by
+    /// `rank` alone.
+    pub push: Option<Push>,
+}
+
+/// A PIBT priority: the tick since which the UAV has been away from its goal (smaller is
+/// older, so higher), then the id of the UAV it belongs to. A UAV pushed by a neighbour acts
+/// with the pusher's priority: it inherits it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct Priority {
+    /// The tick the UAV last left its goal (0 when it has not been there yet).
+    pub since: u64,
+    /// The UAV whose priority this is (the UAV itself unless inherited).
+    pub origin: UavId,
+}
+
+/// What a PIBT-family UAV asks of its neighbours.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Push {
+    /// The priority it acts with: its own, or the one it inherited from `serves`.
+    pub priority: Priority,
+    /// A cell a neighbour holds that it asks that neighbour to vacate.
+    pub request: Option<Cell>,
+    /// The neighbour whose request for this UAV's cell it is serving.
+    pub serves: Option<UavId>,
+    /// It cannot vacate its cell for `serves`: every way out is taken.
+    pub refuses: bool,
 }
 
 /// The coarse state of a UAV's coordination, for its neighbours and for the world's
@@ -51,9 +79,19 @@ pub enum StuckReason {
 }
 
 impl Intent {
-    /// True when `self` beats `other` for a contested cell: lower rank, then lower id.
+    /// True when `self` beats `other` for a contested cell: lower [`Intent::precedence`].
     pub fn outranks(&self, self_id: UavId, other: &Intent, other_id: UavId) -> bool {
-        (self.rank, self_id) < (other.rank, other_id)
+        self.precedence(self_id) < other.precedence(other_id)
+    }
+
+    /// The key by which claims are ordered, smaller first: under the paper's rules (rank, id);
+    /// under a PIBT-family policy (priority.since, priority.origin, id). The id comes last, so
+    /// two UAVs are never equal.
+    pub fn precedence(&self, id: UavId) -> (u64, UavId, UavId) {
+        match self.push {
+            Some(p) => (p.priority.since, p.priority.origin, id),
+            None => (u64::from(self.rank), id, id),
+        }
     }
 
     /// The cells this UAV holds right now: its occupied cell and, while moving, its target.

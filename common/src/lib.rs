@@ -29,6 +29,7 @@ pub mod bus;
 pub mod controller;
 mod exact;
 pub mod geometry;
+pub mod graph;
 pub mod grid;
 pub mod intent;
 pub mod params;

@@ -168,6 +168,29 @@ impl Default for SensingParams {
 pub enum PolicyKind {
     /// The paper's turn-based priorities with the goal + e1 stalemate rule.
     Paper,
+    /// Priority inheritance with backtracking (PIBT), decided by each UAV on what it senses
+    /// (docs/coordination.md §10).
+    Pibt,
+}
+
+/// Where the paper's stalemate rule puts the temporary goal x_d = [x + 1, y, z]: the report
+/// leaves x open (docs/coordination.md §6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TemporaryGoal {
+    /// x is the goal: the temporary goal is goal + e1.
+    Goal,
+    /// x is the UAV's own cell: the temporary goal is a sidestep, cell + e1.
+    Position,
+}
+
+impl TemporaryGoal {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TemporaryGoal::Goal => "goal",
+            TemporaryGoal::Position => "position",
+        }
+    }
 }
 
 /// `[policy]`: the coordination rules (docs/coordination.md §5–§7).
@@ -184,11 +207,20 @@ pub struct PolicyParams {
     /// A UAV reports itself stuck after this many consecutive waits with no move,
     /// temporary goals included. Default 20.
     pub stuck_after: u32,
+    /// `"goal"` (default): the stalemate rule's temporary goal is goal + e1; `"position"`: the
+    /// UAV's own cell + e1. The paper's rules only.
+    pub temporary_goal: TemporaryGoal,
 }
 
 impl Default for PolicyParams {
     fn default() -> Self {
-        Self { kind: PolicyKind::Paper, max_wait: 2, turn_time: 1.0, stuck_after: 20 }
+        Self {
+            kind: PolicyKind::Paper,
+            max_wait: 2,
+            turn_time: 1.0,
+            stuck_after: 20,
+            temporary_goal: TemporaryGoal::Goal,
+        }
     }
 }
 

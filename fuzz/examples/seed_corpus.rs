@@ -73,6 +73,7 @@ fn main() {
         target: Some(Cell::new(2, 0, 0)),
         proposal: Some(Cell::new(1, 1, 0)),
         mode,
+        push: None,
     };
     let neighbour = |id, mode| Neighbour {
         id,

@@ -50,7 +50,7 @@ impl Command {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::intent::{Mode, StuckReason};
+    use crate::intent::{Mode, Priority, Push, StuckReason};
     use crate::protocol::{decode, encode, golden::hex};
 
     #[test]
@@ -67,6 +67,7 @@ mod tests {
                 target: Some(Cell::new(2, 0, 0)),
                 proposal: None,
                 mode: Mode::Moving,
+                push: None,
             },
             waits: 2,
             temporary_goals: 1,
@@ -78,7 +79,7 @@ mod tests {
         let zero = "0000000000000000";
         let half = "000000000000e03f";
         let expected = [
-            "04", // envelope version
+            "05", // envelope version
             "00",
             "03",
             "01",
@@ -95,6 +96,7 @@ mod tests {
             "040000",
             "00",
             "01", // intent: Moving is variant 1
+            "00", // no push (the paper's rules)
             "02",
             "01",
             "060000", // goal [3, 0, 0], zig-zag varints
@@ -107,11 +109,45 @@ mod tests {
         assert_eq!(hex(&bytes), expected);
         let stuck = Intent {
             mode: Mode::Stuck(StuckReason::TemporaryGoalOutOfRoom),
-            ..Intent { rank: 0, occupied: Cell::new(0, 0, 0), target: None, proposal: None, mode: Mode::Holding }
+            ..Intent {
+                rank: 0,
+                occupied: Cell::new(0, 0, 0),
+                target: None,
+                proposal: None,
+                mode: Mode::Holding,
+                push: None,
+            }
         };
         // envelope, rank 0, occupied [0,0,0], no target, no proposal, Stuck (3) of TemporaryGoalOutOfRoom (1)
-        assert_eq!(hex(&encode(&stuck)), ["04", "00", "000000", "00", "00", "03", "01"].concat());
+        assert_eq!(hex(&encode(&stuck)), ["05", "00", "000000", "00", "00", "03", "01", "00"].concat());
+        // A PIBT intent: pushed by UAV 2, it acts with UAV 2's priority (away from its goal since
+        // tick 300) and asks for the cell [1,1,0] to be vacated.
+        let pushed = Intent {
+            push: Some(Push {
+                priority: Priority { since: 300, origin: 2 },
+                request: Some(Cell::new(1, 1, 0)),
+                serves: Some(2),
+                refuses: false,
+            }),
+            ..Intent {
+                rank: 0,
+                occupied: Cell::new(0, 0, 0),
+                target: None,
+                proposal: None,
+                mode: Mode::Holding,
+                push: None,
+            }
+        };
+        let expected = [
+            "05", "00", "000000", "00", "00", "00", // envelope, rank 0, occupied, no target or proposal, Holding
+            "01", "ac02", "02", // push: priority since 300, origin 2
+            "01", "020200", // request [1,1,0]
+            "01", "02", // serves UAV 2
+            "00", // does not refuse
+        ];
+        assert_eq!(hex(&encode(&pushed)), expected.concat());
+        assert_eq!(decode::<Intent>(&encode(&pushed)), Ok(pushed));
         let leave = AgentToWorld::Leave { id: 1, reason: "bye".into() };
-        assert_eq!(hex(&encode(&leave)), "04010103627965");
+        assert_eq!(hex(&encode(&leave)), "05010103627965");
     }
 }

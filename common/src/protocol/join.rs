@@ -80,11 +80,11 @@ mod tests {
         let bytes = encode(&Hello { protocol: 1, requested: Some(3) });
         assert_eq!(
             hex(&bytes),
-            "0401" /* envelope v4, protocol 1 */
+            "0501" /* envelope v5, protocol 1 */
                 .to_owned()
                 + "0103"
         );
-        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "040100");
+        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "050100");
     }
 
     #[test]
@@ -108,7 +108,7 @@ mod tests {
         assert_eq!(
             hex(&bytes),
             concat!(
-                "04", // envelope version
+                "05", // envelope version
                 "00", // Welcome
                 "02",
                 "02",               // id, rank
@@ -137,11 +137,12 @@ mod tests {
                 "02",
                 "000000000000f03f",
                 "14",               // policy: paper, max_wait 2, turn_time 1, stuck_after 20
+                "00",               // temporary_goal: goal (+ e1)
                 "9a9999999999a93f", // arrive_tol 0.05
                 "7b14ae47e17a843f", // tick_period 0.01
             )
         );
         let refused = JoinReply::Refused { reason: "no".into() };
-        assert_eq!(hex(&encode(&refused)), "0401026e6f");
+        assert_eq!(hex(&encode(&refused)), "0501026e6f");
     }
 }

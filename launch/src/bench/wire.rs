@@ -78,6 +78,7 @@ pub fn observation_len() -> usize {
         target: Some(Cell::new(6, 6, 2)),
         proposal: None,
         mode: Mode::Moving,
+        push: None,
     };
     let neighbour = |id| Neighbour {
         id,
@@ -117,6 +118,7 @@ pub fn command_len() -> usize {
             target: Some(Cell::new(5, 4, 2)),
             proposal: None,
             mode: Mode::Moving,
+            push: None,
         },
         waits: 2,
         temporary_goals: 0,

@@ -68,7 +68,7 @@ fn session_as(endpoint: &str, creds: &Path, id: UavId) -> Result<zenoh::Session>
 /// A command UAV 3's own agent could send for `tick`, but with no thrust: the UAV would fall.
 fn forged_command(tick: u64) -> Vec<u8> {
     let cell = Cell::new(0, 0, 0);
-    let intent = Intent { rank: 3, occupied: cell, target: None, proposal: None, mode: Mode::Holding };
+    let intent = Intent { rank: 3, occupied: cell, target: None, proposal: None, mode: Mode::Holding, push: None };
     let command = Command {
         id: 3,
         tick,

@@ -446,7 +446,7 @@ mod tests {
             thrust: 42.0,
             moment: [0.0; 3],
             setpoint: [2.5, 2.5, 1.5],
-            intent: Intent { rank: 0, occupied, target: None, proposal: None, mode: Mode::Moving },
+            intent: Intent { rank: 0, occupied, target: None, proposal: None, mode: Mode::Moving, push: None },
             waits: 3,
             temporary_goals: 1,
             goal,

@@ -75,7 +75,7 @@ impl Failsafe {
     pub fn intent(&self) -> Intent {
         let target = (self.cell != self.occupied).then_some(self.cell);
         let mode = if target.is_some() { Mode::Moving } else { Mode::Holding };
-        Intent { rank: self.rank, occupied: self.occupied, target, proposal: None, mode }
+        Intent { rank: self.rank, occupied: self.occupied, target, proposal: None, mode, push: None }
     }
 
     /// One control tick: updates the phase from the UAV's settled cell (`settled`, if it is
@@ -167,7 +167,7 @@ mod tests {
         assert_eq!(t, Some(Transition::Descending(below)));
         assert_eq!(
             fs.intent(),
-            Intent { rank: 3, occupied: start, target: Some(below), proposal: None, mode: Mode::Moving }
+            Intent { rank: 3, occupied: start, target: Some(below), proposal: None, mode: Mode::Moving, push: None }
         );
         // Not settled yet: no further move.
         let (_, t) = fs.step(6.0, &state, None, &params, &room, &obstacles, |_| false, &controller);

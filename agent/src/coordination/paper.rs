@@ -1,5 +1,6 @@
 //! The paper's decision logic (docs/coordination.md §5–§7, paper §IV-C) as a pure state machine,
-//! one per UAV: which cell to fly to next, when to wait, and the goal + e1 stalemate rule.
+//! one per UAV: which cell to fly to next, when to wait, and the temporary-goal stalemate rule
+//! (`[policy] kind = "paper"`).
 //!
 //! Each control tick the agent passes a [`CoordInput`] (its state, its remembered obstacles,
 //! the neighbours it senses with the intents the world relayed, the predicted cells) and
@@ -66,84 +67,12 @@
 //! Decisions iterate neighbours in the order given and sorted cell lists; nothing depends
 //! on a hash order.
 
-use nalgebra::Vector3;
 use swarm_common::grid::{Cell, Room};
 use swarm_common::intent::{Intent, Mode, StuckReason, UavId};
-use swarm_common::params::PolicyParams;
+use swarm_common::params::{PolicyParams, TemporaryGoal};
 
+use super::{CoordEvent, CoordInput, CoordOutput, CoordStats, Policy};
 use crate::astar::Planner;
-use crate::local_map::LocalMap;
-
-/// One sensed neighbour, as the world relayed it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NeighbourView {
-    pub id: UavId,
-    /// The cell containing its position (`None` outside the room).
-    pub cell: Option<Cell>,
-    /// Its latest relayed intent, if any has arrived.
-    pub intent: Option<Intent>,
-    /// The tick at which `intent` was published.
-    pub intent_tick: u64,
-}
-
-/// What the coordinator sees at one control tick.
-#[derive(Debug, Clone, Copy)]
-pub struct CoordInput<'a> {
-    pub tick: u64,
-    /// Simulated time [s].
-    pub time: f64,
-    /// Position [m], world frame.
-    pub position: Vector3<f64>,
-    /// Velocity [m/s], world frame.
-    pub velocity: Vector3<f64>,
-    pub map: &'a LocalMap,
-    pub neighbours: &'a [NeighbourView],
-    /// Predicted next cells of neighbours (see [`crate::prediction`]), avoided when planning.
-    pub predicted: &'a [Cell],
-}
-
-/// The coordinator's answer for one tick.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CoordOutput {
-    /// The cell whose centre the controller flies to.
-    pub setpoint: Cell,
-    /// The claim to broadcast, stamped with this tick by the caller.
-    pub intent: Intent,
-    pub events: Vec<CoordEvent>,
-}
-
-/// Something worth logging or counting that happened during a tick.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum CoordEvent {
-    /// Settled in a new cell.
-    Entered(Cell),
-    /// The cell entered is the real goal.
-    ArrivedAtGoal,
-    /// Waited a turn; `turns` is the number of consecutive waits so far.
-    Waited { turns: u32 },
-    /// The stalemate rule moved the goal temporarily to `goal`.
-    TemporaryGoal { goal: Cell },
-    /// The real goal is the goal again.
-    GoalRestored,
-    /// The UAV reports it cannot make progress (emitted when the reason changes).
-    Stuck(StuckReason),
-    /// Committed to fly to this cell.
-    Committed(Cell),
-}
-
-/// Counters for the run summary (docs/files.md §3).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct CoordStats {
-    pub moves: u32,
-    pub waits: u32,
-    pub temporary_goals: u32,
-    /// The cells occupied, in order, start first.
-    pub path: Vec<Cell>,
-    /// Simulated time [s] of settling in the goal.
-    pub arrival_time: Option<f64>,
-    /// Why the UAV is stuck right now (cleared by its next commit).
-    pub stuck: Option<StuckReason>,
-}
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
@@ -153,9 +82,9 @@ enum Phase {
     Arrived { cell: Cell },
 }
 
-/// One UAV's coordination state.
+/// One UAV's coordination state under the paper's rules.
 #[derive(Debug, Clone)]
-pub struct Coordinator {
+pub struct Paper {
     id: UavId,
     rank: u32,
     room: Room,
@@ -173,7 +102,7 @@ pub struct Coordinator {
     plan: Vec<Cell>,
 }
 
-impl Coordinator {
+impl Paper {
     /// A UAV at `start` heading for `goal` (both cells of `room`); `rank` 0 is the highest
     /// priority, ties broken by the lower id.
     pub fn new(
@@ -248,7 +177,7 @@ impl Coordinator {
             Phase::Moving { from, to } => (from, Some(to), None, Mode::Moving),
             Phase::Arrived { cell } => (cell, None, None, Mode::Arrived),
         };
-        Intent { rank: self.rank, occupied, target, proposal, mode }
+        Intent { rank: self.rank, occupied, target, proposal, mode, push: None }
     }
 
     /// Advances the state machine by one control tick.
@@ -394,7 +323,10 @@ impl Coordinator {
         } else if self.planner.plan(cell, self.current_goal(), |c| map.is_known_obstacle(c)).is_err() {
             Some(StuckReason::NoPath)
         } else if self.consecutive_waits > self.policy.max_wait && self.temporary_goal.is_none() {
-            let candidate = self.goal.step(0, 1);
+            let candidate = match self.policy.temporary_goal {
+                TemporaryGoal::Goal => self.goal.step(0, 1),
+                TemporaryGoal::Position => cell.step(0, 1),
+            };
             if !self.room.contains(candidate) {
                 Some(StuckReason::TemporaryGoalOutOfRoom)
             } else if map.is_known_obstacle(candidate) {
@@ -421,5 +353,40 @@ impl Coordinator {
     }
 }
 
+impl Policy for Paper {
+    fn step(&mut self, input: &CoordInput) -> CoordOutput {
+        Paper::step(self, input)
+    }
+
+    fn intent(&self) -> Intent {
+        Paper::intent(self)
+    }
+
+    fn setpoint(&self) -> Cell {
+        Paper::setpoint(self)
+    }
+
+    fn goal(&self) -> Cell {
+        self.goal
+    }
+
+    fn current_goal(&self) -> Cell {
+        Paper::current_goal(self)
+    }
+
+    fn stats(&self) -> &CoordStats {
+        &self.stats
+    }
+
+    fn plan(&self) -> &[Cell] {
+        &self.plan
+    }
+
+    fn boxed_clone(&self) -> Box<dyn Policy> {
+        Box::new(self.clone())
+    }
+}
+
 #[cfg(test)]
+#[path = "paper_tests.rs"]
 mod tests;

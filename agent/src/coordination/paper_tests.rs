@@ -2,6 +2,10 @@
 //! `agent/tests/coordination.rs`.
 
 use super::*;
+use nalgebra::Vector3;
+
+use crate::coordination::{CoordInput, Coordinator, NeighbourView};
+use crate::local_map::LocalMap;
 
 const ROOM: Room = Room { size: [6, 6, 1], cell: 1.0 };
 const TOL: f64 = 0.05;
@@ -12,7 +16,7 @@ fn c(i: i32, j: i32, k: i32) -> Cell {
 
 /// A neighbour that holds `cell` and says so in an intent published at `tick`.
 fn holder(id: UavId, rank: u32, cell: Cell, tick: u64) -> NeighbourView {
-    let intent = Intent { rank, occupied: cell, target: None, proposal: None, mode: Mode::Holding };
+    let intent = Intent { rank, occupied: cell, target: None, proposal: None, mode: Mode::Holding, push: None };
     NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: tick }
 }
 
@@ -67,7 +71,10 @@ fn start_at_the_goal_is_arrival_at_time_zero() {
     let mut b = Bench::new(0, 0, c(1, 1, 0), c(1, 1, 0), PolicyParams::default());
     assert_eq!(b.coord.stats().arrival_time, Some(0.0));
     let out = b.step(&[], &[]);
-    assert_eq!(out.intent, Intent { rank: 0, occupied: c(1, 1, 0), target: None, proposal: None, mode: Mode::Arrived });
+    assert_eq!(
+        out.intent,
+        Intent { rank: 0, occupied: c(1, 1, 0), target: None, proposal: None, mode: Mode::Arrived, push: None }
+    );
     assert!(out.events.is_empty());
 }
 

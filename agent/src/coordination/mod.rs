@@ -1,0 +1,183 @@
+//! How each UAV decides where to fly next, among the UAVs it senses: a policy is a pure state
+//! machine, one per UAV, stepped once a control tick with what that UAV was sent (its state,
+//! its remembered obstacles, its neighbours with the intents the world relayed) and its own
+//! memory. It answers with the cell to fly to and the [`Intent`] to broadcast. The world
+//! relays and integrates; it decides nothing for a UAV.
+//!
+//! The policies, one file each, chosen by `[policy] kind`:
+//! - [`paper`]: the paper's turn-based priorities and temporary-goal stalemate rule
+//!   (docs/coordination.md §5–§7).
+//! - [`pibt`]: priority inheritance with backtracking, decided locally
+//!   (docs/coordination.md §10).
+//!
+//! A new policy implements [`Policy`] in its own file and gets one arm in
+//! [`Coordinator::new`].
+
+use nalgebra::Vector3;
+use swarm_common::grid::{Cell, Room};
+use swarm_common::intent::{Intent, StuckReason, UavId};
+use swarm_common::params::{PolicyKind, PolicyParams};
+
+use crate::local_map::LocalMap;
+
+pub mod paper;
+pub mod pibt;
+
+/// What every coordination policy offers its UAV's onboard loop.
+pub trait Policy: Send {
+    /// Advances the policy by one control tick.
+    fn step(&mut self, input: &CoordInput) -> CoordOutput;
+    /// The claim the UAV makes right now (what `step` last returned, or the initial claim).
+    fn intent(&self) -> Intent;
+    /// The cell whose centre the controller flies to.
+    fn setpoint(&self) -> Cell;
+    /// The real goal.
+    fn goal(&self) -> Cell;
+    /// The goal planned for right now (a temporary one while active).
+    fn current_goal(&self) -> Cell;
+    fn stats(&self) -> &CoordStats;
+    /// The path the UAV expects to fly from the cell it occupies or flies to (for recordings).
+    fn plan(&self) -> &[Cell];
+    fn boxed_clone(&self) -> Box<dyn Policy>;
+}
+
+/// One UAV's coordination, under the policy its scenario names.
+pub struct Coordinator {
+    id: UavId,
+    policy: Box<dyn Policy>,
+}
+
+impl Clone for Coordinator {
+    fn clone(&self) -> Self {
+        Self { id: self.id, policy: self.policy.boxed_clone() }
+    }
+}
+
+impl std::fmt::Debug for Coordinator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Coordinator").field("id", &self.id).field("intent", &self.policy.intent()).finish()
+    }
+}
+
+impl Coordinator {
+    /// A UAV at `start` heading for `goal` (both cells of `room`); `rank` 0 is the highest
+    /// static priority, ties broken by the lower id.
+    pub fn new(
+        id: UavId,
+        rank: u32,
+        room: Room,
+        start: Cell,
+        goal: Cell,
+        policy: PolicyParams,
+        arrive_tol: f64,
+    ) -> Self {
+        let policy: Box<dyn Policy> = match policy.kind {
+            PolicyKind::Paper => Box::new(paper::Paper::new(id, rank, room, start, goal, policy, arrive_tol)),
+            PolicyKind::Pibt => Box::new(pibt::Pibt::new(id, room, start, goal, policy, arrive_tol)),
+        };
+        Self { id, policy }
+    }
+
+    pub fn id(&self) -> UavId {
+        self.id
+    }
+
+    pub fn step(&mut self, input: &CoordInput) -> CoordOutput {
+        self.policy.step(input)
+    }
+
+    pub fn intent(&self) -> Intent {
+        self.policy.intent()
+    }
+
+    pub fn setpoint(&self) -> Cell {
+        self.policy.setpoint()
+    }
+
+    pub fn goal(&self) -> Cell {
+        self.policy.goal()
+    }
+
+    pub fn current_goal(&self) -> Cell {
+        self.policy.current_goal()
+    }
+
+    pub fn stats(&self) -> &CoordStats {
+        self.policy.stats()
+    }
+
+    pub fn plan(&self) -> &[Cell] {
+        self.policy.plan()
+    }
+}
+
+/// One sensed neighbour, as the world relayed it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NeighbourView {
+    pub id: UavId,
+    /// The cell containing its position (`None` outside the room).
+    pub cell: Option<Cell>,
+    /// Its latest relayed intent, if any has arrived.
+    pub intent: Option<Intent>,
+    /// The tick at which `intent` was published.
+    pub intent_tick: u64,
+}
+
+/// What the coordinator sees at one control tick.
+#[derive(Debug, Clone, Copy)]
+pub struct CoordInput<'a> {
+    pub tick: u64,
+    /// Simulated time [s].
+    pub time: f64,
+    /// Position [m], world frame.
+    pub position: Vector3<f64>,
+    /// Velocity [m/s], world frame.
+    pub velocity: Vector3<f64>,
+    pub map: &'a LocalMap,
+    pub neighbours: &'a [NeighbourView],
+    /// Predicted next cells of neighbours (see [`crate::prediction`]), avoided when planning.
+    pub predicted: &'a [Cell],
+}
+
+/// The coordinator's answer for one tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoordOutput {
+    /// The cell whose centre the controller flies to.
+    pub setpoint: Cell,
+    /// The claim to broadcast, stamped with this tick by the caller.
+    pub intent: Intent,
+    pub events: Vec<CoordEvent>,
+}
+
+/// Something worth logging or counting that happened during a tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CoordEvent {
+    /// Settled in a new cell.
+    Entered(Cell),
+    /// The cell entered is the real goal.
+    ArrivedAtGoal,
+    /// Waited a turn; `turns` is the number of consecutive waits so far.
+    Waited { turns: u32 },
+    /// The stalemate rule moved the goal temporarily to `goal`.
+    TemporaryGoal { goal: Cell },
+    /// The real goal is the goal again.
+    GoalRestored,
+    /// The UAV reports it cannot make progress (emitted when the reason changes).
+    Stuck(StuckReason),
+    /// Committed to fly to this cell.
+    Committed(Cell),
+}
+
+/// Counters for the run summary (docs/files.md §3).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CoordStats {
+    pub moves: u32,
+    pub waits: u32,
+    pub temporary_goals: u32,
+    /// The cells occupied, in order, start first.
+    pub path: Vec<Cell>,
+    /// Simulated time [s] of settling in the goal.
+    pub arrival_time: Option<f64>,
+    /// Why the UAV is stuck right now (cleared by its next commit).
+    pub stuck: Option<StuckReason>,
+}

@@ -1,0 +1,459 @@
+//! Priority inheritance with backtracking (PIBT, Okumura et al. 2019/2022), decided by each UAV
+//! on what it senses, executed the way Causal-PIBT (Okumura et al. 2021) does: a UAV only
+//! enters a cell nobody holds (`[policy] kind = "pibt"`, docs/coordination.md §10).
+//!
+//! # Priorities
+//! A UAV's own [`Priority`] is the tick it last left its goal (0 before it has been there) with
+//! its id as a tie-break: the longer it has been away, the higher it ranks. While it sits on its
+//! goal the tick is renewed every tick, so an arrived UAV ranks below every UAV still on its way.
+//!
+//! # One decision, every control tick, while settled in cell c
+//! 1. **Pushed?** Among the neighbours that *request* c (ask for it to be vacated) with a
+//!    priority above the UAV's own, the highest is the one it *serves*: it acts with that
+//!    priority (inheritance) and may not stay, nor step into the server's cell (no swap).
+//! 2. **Candidates**: the face neighbours of c, plus c itself when not pushed, ordered by
+//!    distance to the goal over the map it knows (breadth-first on the local map; unknown cells
+//!    count as free), then free cells before held ones, then the fixed face order.
+//! 3. The first candidate that is usable decides:
+//!    - c itself: stay;
+//!    - a cell nobody holds, that no neighbour ranking above proposes or requests: **propose**
+//!      it, and commit when the same proposal was published the tick before with the same
+//!      priority and the commit check passes (below);
+//!    - a cell held by a settled PIBT neighbour ranking below the priority the UAV acts with,
+//!      and that has not refused it: **request** it (that neighbour is pushed in turn);
+//!    - anything else (an obstacle, a cell held by a UAV in flight, by one ranking above or by
+//!      the same push chain, by a UAV without PIBT claims such as one the world's failsafe
+//!      flies, or by a neighbour that refused): skip it.
+//! 4. No usable candidate: a pushed UAV **refuses** (it says so, naming whom it serves) and
+//!    the server marks that cell refused and tries its next candidate: backtracking, one hop
+//!    per tick. Refusals are forgotten when the priority acted with changes, when the UAV moves,
+//!    and once a turn (`policy.turn_time`), since the neighbourhood may have changed.
+//!
+//! # Why two UAVs never claim one cell
+//! The commit check is the paper policy's (docs/coordination.md §5): a UAV commits to cell X
+//! at tick t only if it proposed X at t − 1 with the priority it still has, every neighbour's
+//! intent is from t − 1, and no neighbour is in X, holds X or proposed X while ranking above it.
+//! Ranking is [`Intent::precedence`], a strict total order (the id comes last), computed by
+//! both sides from the intents of t − 1, so of two UAVs proposing X in the same tick exactly one
+//! may commit, and a UAV that commits later sees X held. X is never a cell a neighbour holds, so
+//! no two UAVs swap cells. As for the paper's rules, the two must see each other: the sensing
+//! range covers two cells.
+//!
+//! # What it guarantees, and when
+//! PIBT's theorem: on a graph where every two adjacent vertices lie on a common cycle (the free
+//! cells are biconnected) and with fewer agents than vertices, the agent of highest priority
+//! reaches its goal, so every agent reaches its goal in finite time, since priorities grow
+//! while away. The decisions above are PIBT's search carried out one hop per tick: the chain of
+//! requests is its recursion, a refusal its backtracking, and the server's cell its no-swap
+//! rule; a chain ranks above every neighbour it meets, so its moves are never taken away. Two
+//! things PIBT does not have make the argument conditional here: a UAV in flight holds two
+//! cells until it settles (finite, with a stable controller), and a UAV the failsafe flies never
+//! moves aside (the guarantee then does not apply). What it does not give: every UAV reaching
+//! its goal *at the same time*. An arrived UAV can be pushed off its goal and comes back;
+//! success, all UAVs on their goals at once, is what the batches measure.
+//!
+//! The world checks the two conditions when the scenario loads and says in `summary.json`
+//! whether the guarantee applies to the run.
+
+use swarm_common::graph::DistanceField;
+use swarm_common::grid::{Cell, Room};
+use swarm_common::intent::{Intent, Mode, Priority, Push, StuckReason, UavId};
+use swarm_common::params::PolicyParams;
+
+use super::{CoordEvent, CoordInput, CoordOutput, CoordStats, NeighbourView, Policy};
+use crate::local_map::LocalMap;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Settled { cell: Cell },
+    Moving { from: Cell, to: Cell },
+}
+
+/// What one decision chose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Choice {
+    Stay,
+    Propose(Cell),
+    Request(Cell),
+    Refuse,
+}
+
+/// One UAV's state under PIBT.
+#[derive(Debug, Clone)]
+pub struct Pibt {
+    id: UavId,
+    room: Room,
+    policy: PolicyParams,
+    arrive_tol: f64,
+    goal: Cell,
+    phase: Phase,
+    /// The tick it last left its goal (its own priority).
+    since: u64,
+    /// What it published last.
+    intent: Intent,
+    /// The tick from which the current proposal has been published unchanged.
+    proposed_at: u64,
+    /// Cells whose holders refused to vacate them for this UAV, under `refused_priority`.
+    refused: Vec<Cell>,
+    refused_priority: Priority,
+    refused_since: f64,
+    /// Distances to the goal over the local map, and the map's obstacle count they were made for.
+    field: Option<(DistanceField, usize)>,
+    /// Start of the current turn spent settled off the goal (waits count turns).
+    idle_since: Option<f64>,
+    consecutive_waits: u32,
+    stats: CoordStats,
+    plan: Vec<Cell>,
+}
+
+impl Pibt {
+    pub fn new(id: UavId, room: Room, start: Cell, goal: Cell, policy: PolicyParams, arrive_tol: f64) -> Self {
+        let arrived = start == goal;
+        let priority = Priority { since: 0, origin: id };
+        let mode = if arrived { Mode::Arrived } else { Mode::Holding };
+        let intent = Intent {
+            rank: id,
+            occupied: start,
+            target: None,
+            proposal: None,
+            mode,
+            push: Some(Push { priority, request: None, serves: None, refuses: false }),
+        };
+        let stats = CoordStats { path: vec![start], arrival_time: arrived.then_some(0.0), ..CoordStats::default() };
+        Self {
+            id,
+            room,
+            policy,
+            arrive_tol,
+            goal,
+            phase: Phase::Settled { cell: start },
+            since: 0,
+            intent,
+            proposed_at: 0,
+            refused: Vec::new(),
+            refused_priority: priority,
+            refused_since: 0.0,
+            field: None,
+            idle_since: None,
+            consecutive_waits: 0,
+            stats,
+            plan: Vec::new(),
+        }
+    }
+
+    fn own_priority(&self) -> Priority {
+        Priority { since: self.since, origin: self.id }
+    }
+
+    fn push(&self) -> Push {
+        self.intent.push.expect("a PIBT intent always carries its push")
+    }
+
+    /// The distance field for the map as it is now (rebuilt when new obstacles were sensed).
+    fn refresh_field(&mut self, map: &LocalMap, cell: Cell) {
+        let fresh = self.field.as_ref().is_some_and(|(_, count)| *count == map.known_count());
+        if !fresh {
+            let field = DistanceField::new(self.room, self.goal, |c| !map.is_known_obstacle(c));
+            self.field = Some((field, map.known_count()));
+            self.replan(cell);
+        }
+    }
+
+    fn field(&self) -> &DistanceField {
+        &self.field.as_ref().expect("the field is refreshed before each decision").0
+    }
+
+    fn replan(&mut self, cell: Cell) {
+        self.plan = if cell == self.goal { Vec::new() } else { self.field().descent(cell) };
+    }
+
+    fn step(&mut self, input: &CoordInput) -> CoordOutput {
+        let mut events = Vec::new();
+        if let Phase::Moving { to, .. } = self.phase {
+            if self.room.settled_cell(&input.position, &input.velocity, self.arrive_tol) == Some(to) {
+                self.enter(to, input, &mut events);
+            }
+        }
+        if let Phase::Settled { cell } = self.phase {
+            if cell == self.goal {
+                self.since = input.tick;
+            }
+            self.refresh_field(input.map, cell);
+            self.decide(cell, input, &mut events);
+        }
+        CoordOutput { setpoint: self.setpoint(), intent: self.intent, events }
+    }
+
+    fn enter(&mut self, cell: Cell, input: &CoordInput, events: &mut Vec<CoordEvent>) {
+        self.phase = Phase::Settled { cell };
+        self.stats.moves += 1;
+        self.stats.path.push(cell);
+        self.refused.clear();
+        events.push(CoordEvent::Entered(cell));
+        if cell == self.goal {
+            self.stats.arrival_time = Some(input.time);
+            events.push(CoordEvent::ArrivedAtGoal);
+        }
+        self.idle_since = None;
+        if self.field.is_some() {
+            self.replan(cell);
+        }
+    }
+
+    fn decide(&mut self, cell: Cell, input: &CoordInput, events: &mut Vec<CoordEvent>) {
+        let others = || input.neighbours.iter().filter(|n| n.id != self.id);
+        let own = self.own_priority();
+        // 1. The highest neighbour asking for this cell, if it outranks the UAV's own priority.
+        let server = others()
+            .filter_map(|n| Some((n, claims(n)?)))
+            .filter(|(n, p)| {
+                p.request == Some(cell) && p.priority < own && n.intent.is_some_and(|i| i.occupied != cell)
+            })
+            .min_by_key(|(n, p)| (p.priority, n.id));
+        let (priority, serves, server_cell) = match server {
+            Some((n, p)) => (p.priority, Some(n.id), n.intent.map(|i| i.occupied)),
+            None => (own, None, None),
+        };
+        // Refusals: forget them on a change of priority and once a turn; learn new ones.
+        if priority != self.refused_priority || input.time >= self.refused_since + self.policy.turn_time {
+            self.refused.clear();
+            self.refused_priority = priority;
+            self.refused_since = input.time;
+        }
+        let asked = self.push().request;
+        if let Some(asked) = asked {
+            let refused_by_holder = others().any(|n| {
+                claims(n).is_some_and(|p| p.serves == Some(self.id) && p.refuses)
+                    && n.intent.is_some_and(|i| i.occupied == asked)
+            });
+            if refused_by_holder && !self.refused.contains(&asked) {
+                self.refused.push(asked);
+            }
+        }
+        let me_key = (priority.since, priority.origin, self.id);
+        let choice = self.choose(cell, priority, me_key, serves, server_cell, input);
+
+        // 3. Publish, and commit a proposal that was published unchanged the tick before.
+        let published = self.intent;
+        let (proposal, request, refuses) = match choice {
+            Choice::Stay => (None, None, false),
+            Choice::Propose(x) => (Some(x), None, false),
+            Choice::Request(x) => (None, Some(x), false),
+            Choice::Refuse => (None, None, true),
+        };
+        if let Choice::Propose(x) = choice {
+            let unchanged = published.proposal == Some(x)
+                && published.push.is_some_and(|p| p.priority == priority)
+                && self.proposed_at < input.tick;
+            if unchanged && self.may_commit(x, &published, input) {
+                self.commit(cell, x, priority, serves, events);
+                return;
+            }
+            if published.proposal != Some(x) || published.push.is_some_and(|p| p.priority != priority) {
+                self.proposed_at = input.tick;
+            }
+        }
+        let mode = if cell == self.goal {
+            Mode::Arrived
+        } else if self.field().steps(cell) == DistanceField::UNREACHABLE {
+            Mode::Stuck(StuckReason::NoPath)
+        } else {
+            Mode::Holding
+        };
+        if let Mode::Stuck(reason) = mode {
+            if self.stats.stuck != Some(reason) {
+                self.stats.stuck = Some(reason);
+                events.push(CoordEvent::Stuck(reason));
+            }
+        }
+        self.intent = Intent {
+            rank: self.id,
+            occupied: cell,
+            target: None,
+            proposal,
+            mode,
+            push: Some(Push { priority, request, serves, refuses }),
+        };
+        self.count_waits(cell, input.time, events);
+    }
+
+    /// Step 2 and 3 of the module docs: the first usable candidate.
+    fn choose(
+        &self,
+        cell: Cell,
+        priority: Priority,
+        me_key: (u64, UavId, UavId),
+        serves: Option<UavId>,
+        server_cell: Option<Cell>,
+        input: &CoordInput,
+    ) -> Choice {
+        let others = || input.neighbours.iter().filter(|n| n.id != self.id);
+        let holder =
+            |x: Cell| others().find(|n| n.cell == Some(x) || n.intent.is_some_and(|i| i.held_cells().any(|h| h == x)));
+        let field = self.field();
+        // Pushed from the server's cell s into c, the cell straight on, c + (c − s), is where
+        // the server is likely heading next: among equally good ways out, step aside instead.
+        let straight_on = server_cell.map(|s| cell.offset(cell.delta(s)));
+        let mut candidates: Vec<(u32, bool, bool, u64, Cell)> = cell
+            .neighbours6()
+            .into_iter()
+            .enumerate()
+            .filter(|&(_, x)| Some(x) != server_cell && !input.map.is_known_obstacle(x))
+            .map(|(_, x)| {
+                (field.steps(x), Some(x) == straight_on, holder(x).is_some(), tie_break(self.id, input.tick, x), x)
+            })
+            .filter(|&(d, ..)| d != DistanceField::UNREACHABLE)
+            .collect();
+        if serves.is_none() {
+            candidates.push((field.steps(cell), false, false, tie_break(self.id, input.tick, cell), cell));
+        }
+        candidates.sort_unstable();
+        for (.., x) in candidates {
+            if x == cell {
+                return Choice::Stay;
+            }
+            let reserved = others().any(|n| {
+                n.intent.is_some_and(|i| {
+                    let claimed = i.proposal == Some(x) || i.push.is_some_and(|p| p.request == Some(x));
+                    claimed && i.precedence(n.id) < me_key
+                })
+            });
+            if reserved {
+                continue;
+            }
+            match holder(x) {
+                None => return Choice::Propose(x),
+                Some(n) => {
+                    let Some(i) = n.intent else { continue };
+                    // A UAV flying out of x frees it soon: ask for it, which keeps lower
+                    // ranks off it meanwhile (the one in flight pays no attention).
+                    if i.target.is_some_and(|t| t != x) && i.occupied == x {
+                        return Choice::Request(x);
+                    }
+                    let Some(p) = i.push else { continue };
+                    let settled = i.target.is_none() && i.mode != Mode::Moving && n.cell == Some(i.occupied);
+                    // One ranking below, or the one already pushed for this UAV (it acts with
+                    // this UAV's priority now), that has not refused.
+                    let pushable = p.priority > priority || p.serves == Some(self.id);
+                    if settled && i.occupied == x && pushable && !self.refused.contains(&x) {
+                        return Choice::Request(x);
+                    }
+                }
+            }
+        }
+        if serves.is_some() {
+            Choice::Refuse
+        } else {
+            Choice::Stay
+        }
+    }
+
+    /// The paper's commit check (docs/coordination.md §5), with the intent published last tick.
+    fn may_commit(&self, x: Cell, published: &Intent, input: &CoordInput) -> bool {
+        let needed = self.proposed_at.max(input.tick.saturating_sub(1));
+        input.neighbours.iter().filter(|n| n.id != self.id).all(|n| {
+            let fresh = n.intent.is_none() || n.intent_tick >= needed;
+            let contested = n.cell == Some(x)
+                || n.intent.is_some_and(|i| {
+                    i.held_cells().any(|c| c == x) || (i.proposal == Some(x) && i.outranks(n.id, published, self.id))
+                });
+            fresh && !contested
+        })
+    }
+
+    fn commit(
+        &mut self,
+        from: Cell,
+        to: Cell,
+        priority: Priority,
+        serves: Option<UavId>,
+        events: &mut Vec<CoordEvent>,
+    ) {
+        self.phase = Phase::Moving { from, to };
+        self.consecutive_waits = 0;
+        self.idle_since = None;
+        self.stats.stuck = None;
+        if let Some(at) = self.plan.iter().position(|&c| c == to) {
+            self.plan.drain(..at);
+        } else {
+            self.plan = self.field().descent(to);
+        }
+        self.intent = Intent {
+            rank: self.id,
+            occupied: from,
+            target: Some(to),
+            proposal: None,
+            mode: Mode::Moving,
+            push: Some(Push { priority, request: None, serves, refuses: false }),
+        };
+        events.push(CoordEvent::Committed(to));
+    }
+
+    /// A turn settled off the goal without a commit is a wait.
+    fn count_waits(&mut self, cell: Cell, time: f64, events: &mut Vec<CoordEvent>) {
+        if cell == self.goal {
+            self.idle_since = None;
+            return;
+        }
+        let since = *self.idle_since.get_or_insert(time);
+        if time >= since + self.policy.turn_time {
+            self.idle_since = Some(since + self.policy.turn_time);
+            self.stats.waits += 1;
+            self.consecutive_waits += 1;
+            events.push(CoordEvent::Waited { turns: self.consecutive_waits });
+        }
+    }
+}
+
+/// PIBT breaks ties between equally good cells at random, which keeps two UAVs from pushing
+/// each other round the same cycle for ever; here the draw is a hash of (UAV, tick, cell), so
+/// a lockstep run is still the same run every time.
+fn tie_break(id: UavId, tick: u64, cell: Cell) -> u64 {
+    let [i, j, k] = cell.0.map(|v| u64::from(v as u32));
+    let mut z = (u64::from(id) << 32 ^ tick).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (i | j << 21 | k << 42);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A neighbour's PIBT claims, if it makes any.
+fn claims(n: &NeighbourView) -> Option<Push> {
+    n.intent?.push
+}
+
+impl Policy for Pibt {
+    fn step(&mut self, input: &CoordInput) -> CoordOutput {
+        Pibt::step(self, input)
+    }
+
+    fn intent(&self) -> Intent {
+        self.intent
+    }
+
+    fn setpoint(&self) -> Cell {
+        match self.phase {
+            Phase::Settled { cell } => cell,
+            Phase::Moving { to, .. } => to,
+        }
+    }
+
+    fn goal(&self) -> Cell {
+        self.goal
+    }
+
+    fn current_goal(&self) -> Cell {
+        self.goal
+    }
+
+    fn stats(&self) -> &CoordStats {
+        &self.stats
+    }
+
+    fn plan(&self) -> &[Cell] {
+        &self.plan
+    }
+
+    fn boxed_clone(&self) -> Box<dyn Policy> {
+        Box::new(self.clone())
+    }
+}

@@ -1,0 +1,177 @@
+//! The PIBT policy (docs/coordination.md §10) in the discrete multi-UAV simulator shared with
+//! `coordination.rs`: every tick checks that no two UAVs hold one cell, none swap and none
+//! holds an obstacle; the runs check that every UAV ends on its goal at the same time.
+
+use nalgebra::Vector3;
+use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+use swarm_agent::coordination::{CoordEvent, CoordInput, Coordinator, NeighbourView};
+use swarm_agent::local_map::LocalMap;
+use swarm_agent::prediction::NeighbourTracker;
+use swarm_common::graph::{biconnectivity, Biconnectivity};
+use swarm_common::grid::{Cell, Occupancy, Room};
+use swarm_common::intent::{Intent, Mode};
+use swarm_common::params::{PolicyKind, PolicyParams};
+
+include!("support/discrete.rs");
+
+fn pibt() -> PolicyParams {
+    PolicyParams { kind: PolicyKind::Pibt, ..PolicyParams::default() }
+}
+
+/// Runs until every UAV is on its goal at once; panics with the state of each UAV otherwise.
+fn solve(name: &str, room: Room, obstacles: &[Cell], specs: &[UavSpec], max_ticks: u64) -> Sim {
+    let mut sim = Sim::with_specs(room, obstacles, specs, pibt());
+    let done = sim.run_until(max_ticks, Sim::all_arrived);
+    if done.is_none() {
+        sim.report(name);
+        panic!("{name}: not every UAV on its goal after {max_ticks} ticks");
+    }
+    sim
+}
+
+fn specs(pairs: &[(Cell, Cell)], ticks_per_cell: u32) -> Vec<UavSpec> {
+    pairs.iter().map(|&(start, goal)| UavSpec { start, goal, rank: 0, ticks_per_cell }).collect()
+}
+
+#[test]
+fn two_uavs_on_each_others_goals_swap_without_a_temporary_goal() {
+    let (a, b) = (c(5, 5, 5), c(6, 5, 5));
+    let sim = solve("swap", open_room(), &[], &specs(&[(a, b), (b, a)], 4), 2000);
+    for f in &sim.flyers {
+        assert_eq!(f.coord.stats().temporary_goals, 0);
+        assert!(f.coord.stats().path.windows(2).all(|w| w[0].manhattan(w[1]) == 1));
+    }
+}
+
+#[test]
+fn head_on_in_a_two_cell_wide_corridor() {
+    let room = Room { size: [10, 2, 1], cell: 1.0 };
+    for (a, b) in [(c(0, 0, 0), c(9, 0, 0)), (c(0, 0, 0), c(9, 1, 0)), (c(0, 1, 0), c(9, 1, 0))] {
+        solve("corridor", room, &[], &specs(&[(a, b), (b, a)], 4), 4000);
+    }
+}
+
+/// A UAV whose goal an arrived UAV sits on pushes it off (priority inheritance), and the
+/// pushed UAV comes back: the paper's rules wait there for good when goal + e1 is taken.
+#[test]
+fn an_arrived_uav_on_the_way_is_pushed_off_its_goal_and_returns() {
+    let room = Room { size: [5, 3, 1], cell: 1.0 };
+    // UAV 0 sits on its goal [2,1,0] in the middle; UAV 1 must pass through it to [4,1,0]
+    // (the rest of the middle column is blocked).
+    let obstacles = [c(2, 0, 0), c(2, 2, 0)];
+    let pairs = [(c(2, 1, 0), c(2, 1, 0)), (c(0, 1, 0), c(4, 1, 0))];
+    let sim = solve("pushed off", room, &obstacles, &specs(&pairs, 4), 4000);
+    let first = &sim.flyers[0];
+    assert!(first.coord.stats().moves >= 2, "UAV 0 never left its goal: {:?}", first.coord.stats().path);
+    assert!(first.events.iter().any(|(_, e)| *e == CoordEvent::ArrivedAtGoal), "UAV 0 came back");
+}
+
+/// Three UAVs in a ring of four cells each want the cell ahead: one free cell lets them turn.
+#[test]
+fn a_rotation_through_the_one_free_cell_of_a_ring() {
+    let room = Room { size: [2, 2, 1], cell: 1.0 };
+    let ring = [c(0, 0, 0), c(1, 0, 0), c(1, 1, 0), c(0, 1, 0)];
+    let pairs: Vec<(Cell, Cell)> = (0..3).map(|i| (ring[i], ring[(i + 2) % 4])).collect();
+    solve("ring", room, &[], &specs(&pairs, 4), 8000);
+}
+
+/// A random room whose free cells are biconnected, with `n` UAVs on distinct starts and goals.
+fn biconnected_scenario(
+    size: [u32; 3],
+    share: f64,
+    density: f64,
+    equal_speeds: bool,
+    seed: u64,
+) -> Option<(Room, Vec<Cell>, Vec<UavSpec>)> {
+    let room = Room { size, cell: 1.0 };
+    let mut rng = SplitMix(seed);
+    let mut cells: Vec<Cell> = room.cells().collect();
+    shuffle(&mut cells, &mut rng);
+    let obstacle_count = (room.cell_count() as f64 * density) as usize;
+    let (obstacles, free) = cells.split_at(obstacle_count);
+    let mut map = Occupancy::empty(room);
+    obstacles.iter().for_each(|&o| map.block(o));
+    if biconnectivity(&map) != Biconnectivity::Biconnected {
+        return None;
+    }
+    let n = ((free.len() as f64 * share) as usize).max(1);
+    let mut goals = free.to_vec();
+    shuffle(&mut goals, &mut rng);
+    let specs = (0..n)
+        .map(|i| UavSpec {
+            start: free[i],
+            goal: goals[i],
+            rank: 0,
+            ticks_per_cell: if equal_speeds { 4 } else { 2 + (rng.next() % 5) as u32 },
+        })
+        .collect();
+    Some((room, obstacles.to_vec(), specs))
+}
+
+/// Runs one random scenario until every UAV is on its goal at once or `bound` ticks pass:
+/// whether they were all on their goals at once, and whether each reached its goal at least
+/// once (PIBT's guarantee).
+fn run_random(room: Room, obstacles: &[Cell], specs: &[UavSpec]) -> (bool, bool, Sim) {
+    let mut sim = Sim::with_specs(room, obstacles, specs, pibt());
+    let bound = 400 * specs.len() as u64 + 2000;
+    let together = sim.run_until(bound, Sim::all_arrived).is_some();
+    let each = sim.flyers.iter().all(|f| f.coord.stats().arrival_time.is_some());
+    (together, each, sim)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 2000, rng_seed: RngSeed::Fixed(0x9b17), failure_persistence: None,
+        max_global_rejects: 100_000, ..ProptestConfig::default()
+    })]
+    /// Random biconnected rooms, up to 30 % of the free cells with a UAV, equal or random
+    /// speeds: every UAV reaches its goal, and no tick breaks the invariants (checked by the
+    /// simulator every tick).
+    #[test]
+    fn every_uav_reaches_its_goal_in_random_biconnected_rooms(
+        size in (2_u32..=6, 2_u32..=6, 1_u32..=3),
+        share in 0.05..0.3_f64,
+        density in 0.0..0.25_f64,
+        equal_speeds in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let scenario = biconnected_scenario([size.0, size.1, size.2], share, density, equal_speeds, seed);
+        prop_assume!(scenario.is_some());
+        let (room, obstacles, specs) = scenario.unwrap();
+        let (_, each, sim) = run_random(room, &obstacles, &specs);
+        if !each {
+            sim.report("random");
+        }
+        prop_assert!(each, "{} UAVs in {:?} with {} obstacles: some UAV never reached its goal in {} ticks",
+            specs.len(), room.size, obstacles.len(), sim.tick);
+    }
+}
+
+/// The same kind of rooms, 2000 seeded draws: how often every UAV is on its goal at the same
+/// time, which PIBT does not guarantee (a UAV on its goal can be pushed off it again).
+#[test]
+fn all_uavs_on_their_goals_at_once_in_most_random_biconnected_rooms() {
+    let mut rng = SplitMix(0x5ca1e);
+    let (mut runs, mut together, mut each) = (0, 0, 0);
+    let mut failures = Vec::new();
+    while runs < 2000 {
+        let size = [2 + rng.below(5) as u32, 2 + rng.below(5) as u32, 1 + rng.below(3) as u32];
+        let share = 0.05 + 0.25 * (rng.below(1000) as f64 / 1000.0);
+        let density = 0.25 * (rng.below(1000) as f64 / 1000.0);
+        let seed = rng.next();
+        let Some((room, obstacles, specs)) = biconnected_scenario(size, share, density, seed % 2 == 0, seed) else {
+            continue;
+        };
+        runs += 1;
+        let (t, e, _) = run_random(room, &obstacles, &specs);
+        together += t as u32;
+        each += e as u32;
+        if !t {
+            failures.push((size, specs.len(), obstacles.len()));
+        }
+    }
+    eprintln!("{runs} runs: all on their goals at once in {together}, each reached its goal in {each}; not at once: {failures:?}");
+    assert_eq!(each, runs);
+    assert!(together as f64 >= 0.99 * runs as f64, "only {together} of {runs}");
+}

@@ -1,0 +1,235 @@
+// A small discrete multi-UAV simulator shared by the coordination tests (included with
+// `include!`): no physics, lockstep ticks, each UAV sees the others' intents of the previous
+// tick only within sensing range, and flies in a straight line at a fixed number of ticks per
+// cell. Every tick checks the safety invariants.
+/// Tick period [s]; a power of two so that turn arithmetic is exact.
+const DT: f64 = 0.125;
+const ARRIVE_TOL: f64 = 0.05;
+const RANGE: f64 = 3.0;
+
+fn c(i: i32, j: i32, k: i32) -> Cell {
+    Cell::new(i, j, k)
+}
+
+#[derive(Debug, Clone)]
+struct UavSpec {
+    start: Cell,
+    goal: Cell,
+    rank: u32,
+    /// Ticks to fly one cell.
+    ticks_per_cell: u32,
+}
+
+/// One simulated UAV: its coordinator, its own map and tracker, and a kinematic body.
+struct Flyer {
+    coord: Coordinator,
+    position: Vector3<f64>,
+    velocity: Vector3<f64>,
+    speed: f64,
+    map: LocalMap,
+    tracker: NeighbourTracker,
+    /// The intent published at the last tick.
+    intent: Intent,
+    events: Vec<(u64, CoordEvent)>,
+}
+
+/// What one UAV saw and said at one tick, for tests that look inside a run.
+struct TickRecord {
+    predicted: Vec<Cell>,
+    intent: Intent,
+    /// The proposal it would have made with no prediction (when asked for).
+    without_prediction: Option<Cell>,
+}
+
+struct Sim {
+    room: Room,
+    truth: Occupancy,
+    prediction: bool,
+    counterfactual: bool,
+    tick: u64,
+    flyers: Vec<Flyer>,
+    min_separation: f64,
+}
+
+impl Sim {
+    fn new(room: Room, obstacles: &[Cell], uavs: &[(Cell, Cell)], policy: PolicyParams) -> Self {
+        let specs: Vec<UavSpec> = uavs
+            .iter()
+            .enumerate()
+            .map(|(i, &(start, goal))| UavSpec { start, goal, rank: i as u32, ticks_per_cell: 4 })
+            .collect();
+        Self::with_specs(room, obstacles, &specs, policy)
+    }
+
+    fn with_specs(room: Room, obstacles: &[Cell], uavs: &[UavSpec], policy: PolicyParams) -> Self {
+        let mut truth = Occupancy::empty(room);
+        obstacles.iter().for_each(|&o| truth.block(o));
+        let flyers = uavs
+            .iter()
+            .enumerate()
+            .map(|(id, u)| {
+                let coord = Coordinator::new(id as u32, u.rank, room, u.start, u.goal, policy.clone(), ARRIVE_TOL);
+                Flyer {
+                    intent: coord.intent(),
+                    coord,
+                    position: room.centre(u.start),
+                    velocity: Vector3::zeros(),
+                    speed: room.cell / u.ticks_per_cell as f64,
+                    map: LocalMap::new(room),
+                    tracker: NeighbourTracker::new(2.0, 5.0),
+                    events: Vec::new(),
+                }
+            })
+            .collect();
+        Self { room, truth, prediction: true, counterfactual: false, tick: 0, flyers, min_separation: f64::INFINITY }
+    }
+
+    /// One lockstep tick: everybody observes the same snapshot (intents of the previous
+    /// tick), decides, publishes; then the bodies move toward their set-points.
+    fn step(&mut self) -> Vec<TickRecord> {
+        self.tick += 1;
+        let time = self.tick as f64 * DT;
+        let snapshot: Vec<(Vector3<f64>, Intent)> = self.flyers.iter().map(|f| (f.position, f.intent)).collect();
+        let mut records = Vec::new();
+        let mut setpoints = Vec::new();
+        for (i, f) in self.flyers.iter_mut().enumerate() {
+            let sensed: Vec<Cell> =
+                self.truth.blocked_cells().filter(|&o| (self.room.centre(o) - f.position).norm() <= RANGE).collect();
+            f.map.observe(&sensed);
+            let neighbours: Vec<NeighbourView> = snapshot
+                .iter()
+                .enumerate()
+                .filter(|&(j, (p, _))| j != i && (p - f.position).norm() <= RANGE)
+                .map(|(j, (p, intent))| NeighbourView {
+                    id: j as u32,
+                    cell: self.room.cell_containing(p),
+                    intent: Some(*intent),
+                    intent_tick: self.tick - 1,
+                })
+                .collect();
+            let seen: Vec<_> = neighbours.iter().filter_map(|n| n.cell.map(|c| (n.id, c))).collect();
+            f.tracker.observe(time, &seen);
+            let predicted: Vec<Cell> =
+                if self.prediction { f.tracker.predictions().map(|(_, c)| c).collect() } else { Vec::new() };
+            let input = CoordInput {
+                tick: self.tick,
+                time,
+                position: f.position,
+                velocity: f.velocity,
+                map: &f.map,
+                neighbours: &neighbours,
+                predicted: &predicted,
+            };
+            let without_prediction = self
+                .counterfactual
+                .then(|| {
+                    let mut twin = f.coord.clone();
+                    twin.step(&CoordInput { predicted: &[], ..input }).intent.proposal
+                })
+                .flatten();
+            let out = f.coord.step(&input);
+            assert_eq!(out.intent, f.coord.intent());
+            f.events.extend(out.events.iter().map(|&e| (self.tick, e)));
+            setpoints.push(out.setpoint);
+            records.push(TickRecord { predicted, intent: out.intent, without_prediction });
+        }
+        for (f, r) in self.flyers.iter_mut().zip(&records) {
+            f.intent = r.intent;
+        }
+        self.check_invariants();
+        for (f, &s) in self.flyers.iter_mut().zip(&setpoints) {
+            let to_go = self.room.centre(s) - f.position;
+            let step = if to_go.norm() <= f.speed { to_go } else { to_go.normalize() * f.speed };
+            f.position += step;
+            f.velocity = step / DT;
+        }
+        records
+    }
+
+    fn check_invariants(&mut self) {
+        for (i, a) in self.flyers.iter().enumerate() {
+            for held in a.intent.held_cells() {
+                assert!(self.truth.is_free(held), "tick {}: UAV {i} holds {held}, not a free cell", self.tick);
+            }
+            if let Some(t) = a.intent.target {
+                assert_eq!(t.manhattan(a.intent.occupied), 1, "tick {}: UAV {i} targets a non-neighbour", self.tick);
+            }
+            for (j, b) in self.flyers.iter().enumerate().skip(i + 1) {
+                for x in a.intent.held_cells() {
+                    assert!(
+                        b.intent.held_cells().all(|y| y != x),
+                        "tick {}: UAVs {i} and {j} both hold {x}: {:?} / {:?}",
+                        self.tick,
+                        a.intent,
+                        b.intent
+                    );
+                }
+                let swap = a.intent.target == Some(b.intent.occupied) && b.intent.target == Some(a.intent.occupied);
+                assert!(!swap, "tick {}: UAVs {i} and {j} swap cells", self.tick);
+                let separation = (a.position - b.position).norm();
+                assert!(separation >= self.room.cell - 1e-9, "tick {}: UAVs {i}, {j} {separation} m apart", self.tick);
+                self.min_separation = self.min_separation.min(separation);
+            }
+        }
+    }
+
+    /// Steps until `done` or `max_ticks`; returns the tick count at which `done` held.
+    fn run_until(&mut self, max_ticks: u64, done: impl Fn(&Sim) -> bool) -> Option<u64> {
+        while self.tick < max_ticks {
+            self.step();
+            if done(self) {
+                return Some(self.tick);
+            }
+        }
+        None
+    }
+
+    fn all_arrived(&self) -> bool {
+        self.flyers.iter().all(|f| f.intent.mode == Mode::Arrived)
+    }
+
+    fn report(&self, name: &str) {
+        for (i, f) in self.flyers.iter().enumerate() {
+            let s = f.coord.stats();
+            eprintln!(
+                "{name}: UAV {i} moves {} waits {} temporary_goals {} arrival {:?} s stuck {:?} path (last 12) {:?}; goal {}; intent {:?}",
+                s.moves,
+                s.waits,
+                s.temporary_goals,
+                s.arrival_time,
+                s.stuck,
+                s.path.iter().rev().take(12).rev().map(|c| c.0).collect::<Vec<_>>(),
+                f.coord.goal(),
+                f.intent
+            );
+        }
+        eprintln!("{name}: {} ticks, min separation {:.3} m", self.tick, self.min_separation);
+    }
+}
+
+fn open_room() -> Room {
+    Room { size: [12, 12, 12], cell: 1.0 }
+}
+
+/// A tiny seeded generator so that scenario draws do not depend on an extra crate.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+}
+
+fn shuffle<T>(v: &mut [T], rng: &mut SplitMix) {
+    for i in (1..v.len()).rev() {
+        v.swap(i, rng.below(i as u64 + 1) as usize);
+    }
+}
