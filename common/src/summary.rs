@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::grid::Cell;
 use crate::intent::StuckReason;
+use crate::params::{PolicyKind, TemporaryGoal};
 
 /// An enum whose values are written as fixed words in the run's files: serialised as those
 /// words, displayed as them, parsed from them ([`std::str::FromStr`], naming the accepted
@@ -63,6 +64,9 @@ words! {
         Collision = "collision",
         Timeout = "timeout",
         Aborted = "aborted",
+        /// The UAVs kept moving, but a joint configuration of their cells kept coming back
+        /// without any UAV getting closer to its goal (docs/coordination.md §8).
+        Livelock = "livelock",
     }
 }
 
@@ -115,6 +119,8 @@ words! {
         Released = "released",
         /// Its state diverged: frozen.
         Faulted = "faulted",
+        /// It settled in a cell other than its goal after arriving (pushed off its goal).
+        LeftGoal = "left_goal",
     }
 }
 
@@ -129,6 +135,7 @@ impl EventKind {
                 | EventKind::GoalRestored
                 | EventKind::Stuck
                 | EventKind::Arrived
+                | EventKind::LeftGoal
         )
     }
 }
@@ -214,6 +221,36 @@ pub struct Summary {
     /// coordination events (waits, temporary goals, arrivals).
     #[serde(default)]
     pub faults: Vec<EventRecord>,
+    /// The coordination policy of the run and whether its guarantee applies.
+    #[serde(default)]
+    pub policy: PolicyReport,
+}
+
+/// `summary.json` `policy`: which rules the agents flew by, and whether the policy's liveness
+/// guarantee applies to this scenario (docs/coordination.md §10).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolicyReport {
+    pub kind: PolicyKind,
+    /// The paper's rules: where the stalemate rule puts the temporary goal.
+    pub temporary_goal: Option<TemporaryGoal>,
+    /// `None` for a policy without a guarantee (the paper's).
+    pub guarantee: Option<Guarantee>,
+}
+
+impl Default for PolicyReport {
+    fn default() -> Self {
+        Self { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Goal), guarantee: None }
+    }
+}
+
+/// Whether a policy's guarantee holds for the run's scenario, and why.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Guarantee {
+    /// What it promises when its conditions hold.
+    pub promise: String,
+    pub applies: bool,
+    /// The conditions, each said as met or not.
+    pub conditions: String,
 }
 
 /// One thing that happened to one UAV (`summary.json` `faults`, and `events.csv`).
@@ -230,7 +267,10 @@ pub struct UavSummary {
     pub id: u32,
     pub start: Cell,
     pub goal: Cell,
+    /// On its goal at the end of the run.
     pub reached: bool,
+    /// When it last arrived on its goal and stayed there to the end [s]; null when it is not
+    /// on its goal at the end.
     pub arrival_time_s: Option<f64>,
     pub moves: u32,
     /// Distance flown [m]: the polyline through its positions in `trajectory.csv`.
@@ -255,6 +295,13 @@ pub struct UavSummary {
     /// Why the UAV was frozen (its state diverged), if it was.
     #[serde(default)]
     pub faulted: Option<String>,
+    /// When it first arrived on its goal [s] (under a policy that can push a UAV off its goal,
+    /// it may have left it again).
+    #[serde(default)]
+    pub first_arrival_s: Option<f64>,
+    /// How many times it arrived on its goal.
+    #[serde(default)]
+    pub arrivals: u32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -56,6 +56,8 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
             reversed_ticks: 0,
             failsafe: None,
             faulted: None,
+            first_arrival_s: None,
+            arrivals: 0,
         })
         .collect();
     // The kept rows, read back as `launch plot` and tests read them; a row the world did not
@@ -72,9 +74,15 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
             u.path.push(cell);
             u.moves += 1;
         }
+        if settled && cell != u.goal && u.reached {
+            u.reached = false;
+            u.arrival_time_s = None;
+        }
         if settled && cell == u.goal && !u.reached && s.r[(2, 2)] > 0.985 {
             u.reached = true;
             u.arrival_time_s = Some(row.time);
+            u.first_arrival_s.get_or_insert(row.time);
+            u.arrivals += 1;
         }
     }
     for u in &mut uavs {
@@ -102,6 +110,7 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
         clock_wait_s: 0.0,
         rejected_messages: BTreeMap::new(),
         faults: Vec::new(),
+        policy: swarm_world::sim::policy_report(scenario),
     };
     run_folder::write_summary(out, &summary)?;
     Ok(summary)

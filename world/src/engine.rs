@@ -212,6 +212,7 @@ pub async fn finish(
         clock_wait_s: stats.clock_wait.as_secs_f64(),
         rejected_messages: rejects.counts,
         faults: sim.faults(),
+        policy: sim.policy_report().clone(),
     };
     run_folder::write_summary(out, &summary)?;
     Ok(summary)

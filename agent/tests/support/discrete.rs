@@ -34,6 +34,7 @@ struct Flyer {
 }
 
 /// What one UAV saw and said at one tick, for tests that look inside a run.
+#[allow(dead_code)]
 struct TickRecord {
     predicted: Vec<Cell>,
     intent: Intent,
@@ -52,6 +53,7 @@ struct Sim {
 }
 
 impl Sim {
+    #[allow(dead_code)]
     fn new(room: Room, obstacles: &[Cell], uavs: &[(Cell, Cell)], policy: PolicyParams) -> Self {
         let specs: Vec<UavSpec> = uavs
             .iter()

@@ -5,6 +5,7 @@ mod agent_exit;
 mod batch;
 mod bus;
 mod compose;
+mod coordination;
 mod endings;
 mod engines;
 mod faults;

@@ -514,6 +514,6 @@ fn liveliness_changed(registry: &Mutex<Registry>, sim: &mut WorldSim, id: UavId,
 pub fn exit_code(status: Status) -> i32 {
     match status {
         Status::Success => 0,
-        Status::Deadlock | Status::Collision | Status::Timeout | Status::Aborted => 1,
+        Status::Deadlock | Status::Collision | Status::Timeout | Status::Aborted | Status::Livelock => 1,
     }
 }

@@ -26,7 +26,10 @@ pub(super) struct UavBook {
     pub(super) goal: Cell,
     pub(super) occupied: Cell,
     pub(super) path: Vec<Cell>,
+    /// When it arrived on its goal, while it stays there.
     pub(super) arrival_time: Option<f64>,
+    pub(super) first_arrival: Option<f64>,
+    pub(super) arrivals: u32,
     pub(super) command: Option<Command>,
     pub(super) intent: Option<(Intent, u64)>,
     pub(super) stuck: Option<StuckReason>,
@@ -54,6 +57,8 @@ impl UavBook {
             occupied: u.start,
             path: vec![u.start],
             arrival_time: None,
+            first_arrival: None,
+            arrivals: 0,
             command: None,
             intent: None,
             stuck: None,
@@ -173,17 +178,24 @@ impl WorldSim {
     }
 
     /// A UAV occupies a cell once it is within `arrive_tol` of its centre and slower than
-    /// 0.1 m/s (docs/coordination.md §1); entering a new cell is progress.
+    /// 0.1 m/s (docs/coordination.md §1). It has arrived while it occupies its goal, once it
+    /// was also upright and not turning there; settling in another cell ends the arrival.
+    /// Progress and livelocks are judged from the cells entered (`progress`).
     pub(super) fn update_occupancy(&mut self) {
         let time = self.time();
         let mut arrivals = Vec::new();
+        let mut departures = Vec::new();
+        let mut entered = Vec::new();
         for (i, (book, s)) in self.books.iter_mut().zip(self.fleet.states()).enumerate() {
             let Some(cell) = self.room.cell_containing(&s.x) else { continue };
             let settled = self.room.settled_cell(&s.x, &s.v, self.sim.arrive_tol) == Some(cell);
             if settled && cell != book.occupied {
                 book.occupied = cell;
                 book.path.push(cell);
-                self.last_progress_time = time;
+                entered.push(i);
+                if book.arrival_time.take().is_some() {
+                    departures.push((i, cell));
+                }
             }
             // Arrival also asks for a hover: upright and not turning, so that a UAV that starts
             // on its goal upside down (Lee 2010's recovery case) has not arrived until it has
@@ -191,11 +203,21 @@ impl WorldSim {
             let hovering = s.r[(2, 2)] > ARRIVAL_MIN_UPRIGHT && s.omega.norm() < ARRIVAL_MAX_RATE;
             if settled && hovering && cell == book.goal && book.arrival_time.is_none() {
                 book.arrival_time = Some(time);
+                book.first_arrival.get_or_insert(time);
+                book.arrivals += 1;
                 arrivals.push((i, cell));
             }
         }
-        for (i, cell) in arrivals {
+        for (i, cell) in departures {
+            self.events.push(event(time, i as UavId, EventKind::LeftGoal, cell_text(cell)));
+        }
+        for &(i, cell) in &arrivals {
             self.events.push(event(time, i as UavId, EventKind::Arrived, cell_text(cell)));
+        }
+        if !entered.is_empty() || !arrivals.is_empty() {
+            let occupied: Vec<Cell> = self.books.iter().map(|b| b.occupied).collect();
+            let on_goal = self.books.iter().filter(|b| b.arrival_time.is_some()).count();
+            self.progress.observe(time, &occupied, &entered, on_goal);
         }
     }
 
@@ -221,6 +243,8 @@ impl WorldSim {
                 reversed_ticks: b.reversed_ticks,
                 failsafe: b.failsafe.as_ref().map(|f| f.phase.name().to_owned()),
                 faulted: b.faulted.clone(),
+                first_arrival_s: b.first_arrival,
+                arrivals: b.arrivals,
             })
             .collect()
     }

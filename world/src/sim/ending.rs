@@ -8,6 +8,7 @@ use swarm_common::summary::{CollisionKind, CollisionRecord, EventKind, Status};
 
 use super::books::{event, UavBook};
 use super::failsafe::Phase;
+use super::progress::LIVELOCK_SIGHTINGS;
 use super::WorldSim;
 use crate::physics::collision::{self, Collision};
 
@@ -151,14 +152,23 @@ impl WorldSim {
                 .map(|&i| format!("UAV {i} ({})", self.books[i].stuck.map_or("stuck".to_owned(), |r| format!("{r:?}"))))
                 .collect();
             Some((Status::Deadlock, format!("every UAV still flying reports it is stuck: {}", who.join(", "))))
-        } else if time - self.last_progress_time >= self.sim.deadlock_time {
+        } else if let Some(who) = self.progress.cycling(LIVELOCK_SIGHTINGS) {
             Some((
-                Status::Deadlock,
-                format!(
-                    "no UAV entered a new cell for {:.1} s (sim.deadlock_time); UAVs {:?} have not arrived",
-                    self.sim.deadlock_time, unfinished
-                ),
+                Status::Livelock,
+                livelock_reason(who, LIVELOCK_SIGHTINGS, time - self.progress.last_progress_time()),
             ))
+        } else if time - self.progress.last_progress_time() >= self.sim.deadlock_time {
+            let since = time - self.progress.last_progress_time();
+            Some(match self.progress.cycling(2) {
+                Some(who) => (Status::Livelock, livelock_reason(who, 2, since)),
+                None => (
+                    Status::Deadlock,
+                    format!(
+                        "no UAV came closer to its goal for {:.1} s (sim.deadlock_time); UAVs {:?} are not on their goals",
+                        self.sim.deadlock_time, unfinished
+                    ),
+                ),
+            })
         } else if time >= self.sim.max_time {
             Some((
                 Status::Timeout,
@@ -184,4 +194,14 @@ impl WorldSim {
     pub fn min_separation(&self) -> Option<f64> {
         self.min_separation
     }
+}
+
+/// "livelock: UAVs 11, 19 …": who cycles, and for how long nobody came closer.
+fn livelock_reason(who: &[UavId], sightings: u32, since: f64) -> String {
+    let names: Vec<String> = who.iter().map(|u| u.to_string()).collect();
+    format!(
+        "livelock: UAVs {} keep moving through the same cells (one joint configuration seen {sightings} times) \
+         while no UAV has come closer to its goal for {since:.1} s",
+        names.join(", ")
+    )
 }

@@ -11,6 +11,8 @@
 //! - [`failsafe`]: the world's onboard failsafe for a UAV whose agent is gone.
 //! - `books`: what the world keeps per UAV (cells, arrival, events, summaries).
 //! - `ending`: collisions, diverged states and the end conditions.
+//! - `progress`: whether the UAVs still get closer to their goals, and livelocks.
+//! - `guarantee`: whether the policy's guarantee applies to the scenario.
 
 use nalgebra::Vector3;
 use swarm_common::controller::Controller;
@@ -21,7 +23,7 @@ use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{Command, Neighbour, Observation};
 use swarm_common::scenario::Scenario;
 use swarm_common::state::{RigidBodyState, Wrench};
-use swarm_common::summary::{CollisionRecord, EventKind, EventRecord, Reject};
+use swarm_common::summary::{CollisionRecord, EventKind, EventRecord, PolicyReport, Reject};
 
 use crate::physics::fleet::Fleet;
 use crate::sim::sensing::{ObstacleColumns, Sensing};
@@ -30,6 +32,8 @@ mod books;
 mod command;
 mod ending;
 pub mod failsafe;
+mod guarantee;
+mod progress;
 pub mod sensing;
 
 pub use command::{check_command, check_command_within, command_limits, COMMAND_LIMIT_FACTOR};
@@ -37,7 +41,10 @@ pub use ending::Ending;
 pub use swarm_common::run_folder::TrajectoryRow;
 
 use books::{cell_text, event, UavBook};
+use progress::Progress;
+
 use failsafe::Transition;
+pub use guarantee::report as policy_report;
 
 pub struct WorldSim {
     room: Room,
@@ -55,7 +62,8 @@ pub struct WorldSim {
     rows_until: Option<u64>,
     collisions: Vec<CollisionRecord>,
     min_separation: Option<f64>,
-    last_progress_time: f64,
+    progress: Progress,
+    policy: PolicyReport,
     ending: Option<Ending>,
     failsafe: FailsafeParams,
     /// The failsafe's controller (the scenario's vehicle and gains).
@@ -84,7 +92,11 @@ impl WorldSim {
             rows_until: None,
             collisions: Vec::new(),
             min_separation: None,
-            last_progress_time: 0.0,
+            progress: Progress::new(
+                &scenario.obstacles,
+                &scenario.uavs.iter().map(|u| (u.start, u.goal)).collect::<Vec<_>>(),
+            ),
+            policy: guarantee::report(scenario),
             ending: None,
             failsafe: scenario.failsafe.clone(),
             controller: Controller::new(&scenario.vehicle, &scenario.controller),
@@ -111,6 +123,11 @@ impl WorldSim {
 
     pub fn ending(&self) -> Option<&Ending> {
         self.ending.as_ref()
+    }
+
+    /// The run's policy and whether its guarantee applies (`summary.json` `policy`).
+    pub fn policy_report(&self) -> &PolicyReport {
+        &self.policy
     }
 
     pub fn states(&self) -> &[RigidBodyState] {

@@ -1,0 +1,86 @@
+//! One coordination decision with 60 neighbours in sensing range (docs/coordination.md §10):
+//! the UAV at the centre of the paper's 12 × 12 × 12 room, settled, with 60 UAVs on distinct
+//! cells within 3 m, each with a PIBT claim (some asking for cells, one asking for the
+//! deciding UAV's own cell, so it is pushed). Target: ≤ 50 µs for the PIBT decision, also when
+//! a newly sensed obstacle makes it rebuild its distance field over the room.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use nalgebra::Vector3;
+use swarm_agent::coordination::{CoordInput, Coordinator, NeighbourView};
+use swarm_agent::local_map::LocalMap;
+use swarm_common::grid::{Cell, Room};
+use swarm_common::intent::{Intent, Mode, Priority, Push};
+use swarm_common::params::{PolicyKind, PolicyParams};
+
+const ROOM: Room = Room { size: [12, 12, 12], cell: 1.0 };
+const ME: Cell = Cell::new(6, 6, 6);
+
+/// 60 neighbours on the cells nearest to `ME` (not `ME` itself), within 3 m.
+fn neighbours(pibt: bool) -> Vec<NeighbourView> {
+    let mut cells: Vec<Cell> =
+        ROOM.cells().filter(|&c| c != ME && (ROOM.centre(c) - ROOM.centre(ME)).norm() <= 3.0).collect();
+    cells.sort_by_key(|&c| (c.manhattan(ME), c));
+    cells.truncate(60);
+    assert_eq!(cells.len(), 60);
+    cells
+        .iter()
+        .enumerate()
+        .map(|(k, &cell)| {
+            let id = k as u32 + 1;
+            let request = match k {
+                // The nearest one asks for the deciding UAV's cell, with a higher priority.
+                0 => Some(ME),
+                k if k % 3 == 0 => Some(cell.step(0, 1)),
+                _ => None,
+            };
+            let push = pibt.then_some(Push {
+                priority: Priority { since: if k == 0 { 0 } else { 50 + k as u64 }, origin: id },
+                request,
+                serves: None,
+                refuses: false,
+            });
+            let proposal = (k % 5 == 1).then(|| cell.step(1, 1));
+            let intent = Intent { rank: id, occupied: cell, target: None, proposal, mode: Mode::Holding, push };
+            NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: 99 }
+        })
+        .collect()
+}
+
+fn decision(c: &mut Criterion) {
+    let map = LocalMap::new(ROOM);
+    let mut sensed = LocalMap::new(ROOM);
+    sensed.observe(&[Cell::new(9, 9, 9)]);
+    let policy = PolicyParams { kind: PolicyKind::Pibt, ..PolicyParams::default() };
+    let views = neighbours(true);
+    let input = |tick: u64, map: &'static LocalMap| CoordInput {
+        tick,
+        time: tick as f64 * 0.01,
+        position: ROOM.centre(ME),
+        velocity: Vector3::zeros(),
+        map,
+        neighbours: &views,
+        predicted: &[],
+    };
+    let (map, sensed): (&'static LocalMap, &'static LocalMap) = (Box::leak(Box::new(map)), Box::leak(Box::new(sensed)));
+    let mut warm = Coordinator::new(0, 0, ROOM, ME, Cell::new(11, 11, 11), policy, 0.05);
+    // The first step builds what the policy keeps between decisions (its distance field).
+    warm.step(&input(99, map));
+    c.bench_function("pibt: one decision, 60 neighbours in range", |b| {
+        b.iter_batched_ref(|| warm.clone(), |coord| black_box(coord.step(&input(100, map))), BatchSize::SmallInput)
+    });
+    c.bench_function(
+        "pibt: one decision, 60 neighbours in range, a new obstacle sensed (distance field rebuilt)",
+        |b| {
+            b.iter_batched_ref(
+                || warm.clone(),
+                |coord| black_box(coord.step(&input(100, sensed))),
+                BatchSize::SmallInput,
+            )
+        },
+    );
+}
+
+criterion_group!(benches, decision);
+criterion_main!(benches);

@@ -1,0 +1,77 @@
+//! The two failures of the paper's rules in the paper room (15 UAVs seed 8: a deadlock; 20 UAVs
+//! seed 14: a livelock) as `launch run --engine inproc` flies them: the paper policy now
+//! reports each for what it is, well before `sim.max_time`, and PIBT solves both.
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::{ensure, Result};
+use swarm_common::summary::{Status, Summary};
+use swarm_tests::{launch, run_id, scenario, summary};
+
+const TIMEOUT: Duration = Duration::from_secs(300);
+
+/// scenarios/paper.toml with `uavs` random UAVs drawn from `seed`, under `[policy] kind`.
+fn paper_room(dir: &Path, uavs: u32, seed: u64, policy: &str) -> Result<std::path::PathBuf> {
+    let text = std::fs::read_to_string(scenario("paper.toml"))?;
+    ensure!(text.contains("seed = 7") && text.contains("uavs = 5"), "scenarios/paper.toml changed");
+    let text = text.replace("seed = 7", &format!("seed = {seed}")).replace("uavs = 5", &format!("uavs = {uavs}"));
+    let path = dir.join(format!("paper-{uavs}u-seed{seed}-{policy}.toml"));
+    std::fs::write(&path, format!("{text}\n[policy]\nkind = \"{policy}\"\n"))?;
+    Ok(path)
+}
+
+fn fly(uavs: u32, seed: u64, policy: &str) -> Result<Summary> {
+    let dir = tempfile::tempdir()?;
+    let file = paper_room(dir.path(), uavs, seed, policy)?;
+    let out = dir.path().join("run");
+    let run = run_id("coordination");
+    let args = [
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--engine",
+        "inproc",
+        "--run-id",
+        &run,
+        "--quiet",
+        "--no-record",
+        "--no-trajectory",
+    ];
+    let output = launch(&args, TIMEOUT)?;
+    ensure!(
+        matches!(output.status.code(), Some(0 | 1)),
+        "launch run {} failed ({}): {}",
+        file.display(),
+        output.status,
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let s = summary(&out)?;
+    eprintln!("{uavs} UAVs seed {seed} {policy}: {} at {:.1} s: {}", s.status, s.sim_time_s, s.reason);
+    Ok(s)
+}
+
+#[test]
+fn fifteen_uavs_seed_8_the_paper_policy_reports_a_deadlock_and_pibt_solves_it() -> Result<()> {
+    let paper = fly(15, 8, "paper")?;
+    ensure!(paper.status == Status::Deadlock, "paper: {} ({})", paper.status, paper.reason);
+    ensure!(paper.sim_time_s < 300.0, "the deadlock took {} s to see", paper.sim_time_s);
+    let pibt = fly(15, 8, "pibt")?;
+    ensure!(pibt.status == Status::Success, "pibt: {} ({})", pibt.status, pibt.reason);
+    ensure!(pibt.collisions.is_empty() && pibt.min_separation_m.unwrap() >= 0.9);
+    ensure!(pibt.policy.guarantee.as_ref().is_some_and(|g| g.applies), "{:?}", pibt.policy);
+    Ok(())
+}
+
+#[test]
+fn twenty_uavs_seed_14_the_paper_policy_reports_a_livelock_naming_the_cycling_uavs_and_pibt_solves_it() -> Result<()> {
+    let paper = fly(20, 14, "paper")?;
+    ensure!(paper.status == Status::Livelock, "paper: {} ({})", paper.status, paper.reason);
+    ensure!(paper.reason.contains("livelock: UAVs 11, 19"), "{}", paper.reason);
+    ensure!(paper.sim_time_s < 300.0, "the livelock took {} s to see", paper.sim_time_s);
+    let pibt = fly(20, 14, "pibt")?;
+    ensure!(pibt.status == Status::Success, "pibt: {} ({})", pibt.status, pibt.reason);
+    ensure!(pibt.collisions.is_empty() && pibt.min_separation_m.unwrap() >= 0.9);
+    Ok(())
+}
