@@ -332,3 +332,25 @@ fn random_scenarios_outcomes() {
         assert!(total.arrived * 2 > total.uavs, "{name}: fewer than half the UAVs arrive");
     }
 }
+
+/// The report's x_d = [x + 1, y, z] in its two readings: with x the goal (the default) the
+/// stalemate rule picks goal + e1; with x the UAV's own position (`temporary_goal =
+/// "position"`) it picks a sidestep, the waiting UAV's cell + e1.
+#[test]
+fn the_two_readings_of_the_temporary_goal() {
+    use swarm_common::params::TemporaryGoal;
+    let room = Room { size: [4, 4, 1], cell: 1.0 };
+    // UAV 1 waits at [0,1,0] for its goal [0,2,0], which UAV 0 holds for good.
+    let (start, goal) = (c(0, 1, 0), c(0, 2, 0));
+    for (reading, expected) in [(TemporaryGoal::Goal, c(1, 2, 0)), (TemporaryGoal::Position, c(1, 1, 0))] {
+        let policy = PolicyParams { temporary_goal: reading, ..PolicyParams::default() };
+        let mut sim = Sim::new(room, &[], &[(goal, goal), (start, goal)], policy);
+        sim.run_until((12.0 / DT) as u64, |_| false);
+        let first = sim.flyers[1].events.iter().find_map(|(_, e)| match e {
+            CoordEvent::TemporaryGoal { goal } => Some(*goal),
+            _ => None,
+        });
+        assert_eq!(first, Some(expected), "{reading:?}");
+        assert_temporary_goal_lasts_one_move(&sim.flyers[1].events);
+    }
+}

@@ -1,5 +1,5 @@
-//! `launch run` refuses bad input before it starts any process, with a message that names
-//! the problem, and leaves existing files alone.
+//! `launch run` and `launch batch` refuse bad input before they start any process, with a
+//! message that names the problem, and leave existing files alone.
 
 use std::process::Command;
 
@@ -70,6 +70,47 @@ fn a_flag_of_the_other_engine_is_named_and_nothing_is_written() {
         let out = launch(&args);
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{flags:?}: {err}");
+        for e in expected {
+            assert!(err.contains(e), "{flags:?}: expected `{e}` in: {err}");
+        }
+        assert!(!out_dir.exists(), "{flags:?} created the output folder");
+    }
+}
+
+/// `--policy` and `--temporary-goal` words are checked before anything is written: an unknown
+/// word is refused naming the flag and the words it takes, and so is a word listed twice or a
+/// temporary goal with no paper policy to apply it to.
+#[test]
+fn bad_batch_policies_are_refused_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("batch");
+    let out = out_dir.to_str().unwrap();
+    let pibt_base = dir.path().join("pibt.toml");
+    std::fs::write(&pibt_base, "[room]\nsize = [6, 5, 3]\n[random]\nuavs = 2\n[policy]\nkind = \"pibt\"\n").unwrap();
+    let room = ["--room", "5,5,2", "--uavs", "1", "--seeds", "0..2"];
+    let cases: [(&[&str], &[&str]); 7] = [
+        (&["--policy", "greedy"], &["--policy", "greedy", "`paper`", "`pibt`"]),
+        (&["--policy", "paper,Pibt"], &["--policy", "Pibt", "`paper`", "`pibt`"]),
+        (&["--temporary-goal", "sideways"], &["--temporary-goal", "sideways", "`goal`", "`position`"]),
+        (&["--policy", "paper,pibt,paper"], &["--policy lists paper twice"]),
+        (&["--temporary-goal", "goal,goal"], &["--temporary-goal lists goal twice"]),
+        (
+            &["--policy", "pibt", "--temporary-goal", "position"],
+            &["--temporary-goal applies only to the paper policy", "(--policy)"],
+        ),
+        (&["--base", pibt_base.to_str().unwrap(), "--temporary-goal", "goal"], &["the base file's [policy] kind"]),
+    ];
+    for (flags, expected) in cases {
+        let mut args = vec!["batch", "--out", out];
+        // A --base replaces the generated room.
+        if !flags.contains(&"--base") {
+            args.extend(&room[..2]);
+        }
+        args.extend(&room[2..]);
+        args.extend(flags);
+        let o = launch(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{flags:?}: {err}");
         for e in expected {
             assert!(err.contains(e), "{flags:?}: expected `{e}` in: {err}");
         }

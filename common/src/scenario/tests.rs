@@ -373,6 +373,12 @@ fn sensing_and_policy_values_must_make_sense() {
     assert_invalid(with_uav("[sensing]\nrange = 2.05"), "sensing.range", &["too short", "2.1 m"]);
     assert_eq!(with_uav("[sensing]\nrange = 2.1").unwrap().sensing.range, 2.1);
     assert_eq!(with_uav("[policy]\nmax_wait = 0").unwrap().policy.max_wait, 0);
+    let pibt = with_uav("[policy]\nkind = \"pibt\"").unwrap().policy;
+    assert_eq!(pibt.kind, crate::params::PolicyKind::Pibt);
+    let sidestep = with_uav("[policy]\ntemporary_goal = \"position\"").unwrap().policy;
+    assert_eq!(sidestep.temporary_goal, crate::params::TemporaryGoal::Position);
+    assert_eq!(PolicyParams::default().temporary_goal, crate::params::TemporaryGoal::Goal);
+    assert_parse_error(with_uav("[policy]\ntemporary_goal = \"goal+e2\""), &["goal+e2", "position"]);
 }
 
 fn one_uav_with(extra: &str) -> Result<Scenario, ScenarioError> {

@@ -3,7 +3,7 @@
 
 use std::fmt;
 
-use swarm_common::params::PolicyKind;
+use swarm_common::params::{PolicyKind, TemporaryGoal};
 use swarm_common::scenario::{MAX_AXIS_CELLS, MAX_ROOM_CELLS};
 
 /// A half-open range of seeds `start..end`, never empty.
@@ -102,10 +102,22 @@ pub fn parse_density(text: &str) -> Result<f64, String> {
     Ok(d)
 }
 
-/// A `[policy] kind`, by its name in the scenario file. Unknown names are refused with serde's
-/// list of the kinds `PolicyKind` has, so the message stays right when a kind is added.
+/// One `[policy] kind` of `--policy`, by its name in the scenario file. Unknown names are
+/// refused with serde's list of the kinds `PolicyKind` has, so the message stays right when a
+/// kind is added.
 pub fn parse_policy(text: &str) -> Result<PolicyKind, String> {
-    toml::Value::String(text.to_owned()).try_into::<PolicyKind>().map_err(|e| e.message().to_string())
+    word(text)
+}
+
+/// One `[policy] temporary_goal` reading of `--temporary-goal` (`goal`, `position`), refused
+/// like [`parse_policy`] when unknown.
+pub fn parse_temporary_goal(text: &str) -> Result<TemporaryGoal, String> {
+    word(text)
+}
+
+/// A word of the scenario file's enum `T`, read the way the scenario file reads it.
+fn word<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    toml::Value::String(text.trim().to_owned()).try_into::<T>().map_err(|e| e.message().to_string())
 }
 
 /// The name of a policy kind as the scenario file writes it.
@@ -150,8 +162,14 @@ mod tests {
     #[test]
     fn policies_are_the_kinds_that_exist() {
         assert_eq!(parse_policy("paper"), Ok(PolicyKind::Paper));
+        assert_eq!(parse_policy("pibt"), Ok(PolicyKind::Pibt));
         let e = parse_policy("greedy").unwrap_err();
-        assert!(e.contains("greedy") && e.contains("paper"), "{e}");
+        assert!(e.contains("greedy") && e.contains("`paper`") && e.contains("`pibt`"), "{e}");
         assert_eq!(policy_name(PolicyKind::Paper), "paper");
+        assert_eq!(policy_name(PolicyKind::Pibt), "pibt");
+        assert_eq!(parse_temporary_goal("position"), Ok(TemporaryGoal::Position));
+        assert_eq!(parse_temporary_goal(" goal"), Ok(TemporaryGoal::Goal));
+        let e = parse_temporary_goal("sideways").unwrap_err();
+        assert!(e.contains("sideways") && e.contains("`goal`") && e.contains("`position`"), "{e}");
     }
 }

@@ -5,10 +5,14 @@
 //!
 //! Two sources:
 //! - a base scenario file: everything is kept but `name`, `seed` and the UAVs, which become
-//!   `[random] uavs = N` (any `[[uav]]` tables are dropped); `--policy` may replace
-//!   `[policy] kind`.
-//! - a generated room: `size` cells of 1 m, the paper's parameters, and obstacles drawn from
-//!   the seed (below).
+//!   `[random] uavs = N` (any `[[uav]]` tables are dropped), and the run's variant in
+//!   `[policy]`: `kind`, and `temporary_goal` for the paper's policy (dropped for any other,
+//!   which does not read it); `max_wait`, `turn_time` and `stuck_after` are kept.
+//! - a generated room: `size` cells of 1 m, the paper's parameters, obstacles drawn from the
+//!   seed (below), and a `[policy]` table of the variant's `kind` (and `temporary_goal`).
+//!
+//! A scenario's `name` ends with its run's name (`<N>u-seed<S>`, or `<variant>-<N>u-seed<S>`
+//! when the batch has several variants), like its folder.
 //!
 //! # The generated obstacles
 //! 1. k = round(density × cells) cells are drawn without replacement: the first k steps of a
@@ -31,10 +35,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use swarm_common::grid::{Cell, Occupancy, Room};
-use swarm_common::params::PolicyKind;
+use swarm_common::params::{PolicyKind, PolicyParams, TemporaryGoal};
 use swarm_common::scenario::{ObstacleBox, Scenario};
 
 use super::args::policy_name;
+use super::plan::{Job, Variant};
 
 /// The ChaCha stream of the obstacle draw.
 pub const OBSTACLE_STREAM: u64 = 1;
@@ -42,65 +47,94 @@ pub const OBSTACLE_STREAM: u64 = 1;
 /// Where a batch's scenarios come from.
 #[derive(Debug, Clone)]
 pub enum Source {
-    Base { path: PathBuf, table: toml::Table, policy: Option<PolicyKind> },
-    Room { size: [u32; 3], density: f64, policy: PolicyKind },
+    /// A base scenario file, parsed, and its `[policy]` (its defaults where it has none).
+    Base {
+        path: PathBuf,
+        table: toml::Table,
+        policy: PolicyParams,
+    },
+    Room {
+        size: [u32; 3],
+        density: f64,
+    },
 }
 
 impl Source {
     /// Reads and parses a base scenario file (it is validated per run, with its UAVs replaced).
-    pub fn base(path: &Path, policy: Option<PolicyKind>) -> Result<Self> {
+    pub fn base(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("--base {}: cannot read the file", path.display()))?;
         let table: toml::Table =
             toml::from_str(&text).with_context(|| format!("--base {}: not a TOML scenario file", path.display()))?;
+        let policy = match table.get("policy") {
+            None => PolicyParams::default(),
+            Some(v) => v
+                .clone()
+                .try_into::<PolicyParams>()
+                .with_context(|| format!("--base {}: its [policy] table", path.display()))?,
+        };
         Ok(Source::Base { path: path.to_path_buf(), table, policy })
     }
 
-    /// A short description for messages and the results' header.
+    /// The policy and temporary-goal reading a batch runs when `--policy` and
+    /// `--temporary-goal` are not given: the base file's, or the paper's rules with goal + e1.
+    pub fn default_policy(&self) -> (PolicyKind, TemporaryGoal) {
+        match self {
+            Source::Base { policy, .. } => (policy.kind, policy.temporary_goal),
+            Source::Room { .. } => {
+                let paper = PolicyParams::default();
+                (paper.kind, paper.temporary_goal)
+            }
+        }
+    }
+
+    /// A short description for messages and the results' header (the variants are said apart).
     pub fn describe(&self) -> String {
         match self {
             Source::Base { path, .. } => format!("base scenario {}", path.display()),
-            Source::Room { size, density, policy } => format!(
-                "generated rooms of {}×{}×{} cells, obstacle density {density}, policy {}",
-                size[0],
-                size[1],
-                size[2],
-                policy_name(*policy)
-            ),
+            Source::Room { size, density } => {
+                format!("generated rooms of {}×{}×{} cells, obstacle density {density}", size[0], size[1], size[2])
+            }
         }
     }
 }
 
-/// The scenario text of the run with `uavs` UAVs and `seed`, validated.
-pub fn scenario_text(source: &Source, uavs: u32, seed: u64) -> Result<String> {
+/// The scenario text of `job` (its variant, UAV count and seed), validated.
+pub fn scenario_text(source: &Source, job: &Job) -> Result<String> {
     let text = match source {
-        Source::Base { path, table, policy } => from_base(path, table, *policy, uavs, seed)?,
-        Source::Room { size, density, policy } => generated(*size, *density, *policy, uavs, seed)?,
+        Source::Base { path, table, .. } => from_base(path, table, job)?,
+        Source::Room { size, density } => generated(*size, *density, job)?,
     };
-    Scenario::from_toml_str(&text).with_context(|| format!("the scenario for {uavs} UAVs and seed {seed}"))?;
+    Scenario::from_toml_str(&text).with_context(|| {
+        format!("the scenario for {} UAVs and seed {} (policy {})", job.uavs, job.seed, job.variant)
+    })?;
     Ok(text)
 }
 
-fn from_base(path: &Path, table: &toml::Table, policy: Option<PolicyKind>, uavs: u32, seed: u64) -> Result<String> {
+fn from_base(path: &Path, table: &toml::Table, job: &Job) -> Result<String> {
+    let (uavs, seed) = (job.uavs, job.seed);
     let mut t = table.clone();
     let name = t.get("name").and_then(|v| v.as_str()).unwrap_or("unnamed").to_owned();
-    t.insert("name".into(), format!("{name}-{uavs}u-seed{seed}").into());
+    t.insert("name".into(), format!("{name}-{}", job.name()).into());
     t.insert("seed".into(), toml::Value::Integer(seed as i64));
     t.remove("uav");
     let mut random = toml::Table::new();
     random.insert("uavs".into(), toml::Value::Integer(uavs as i64));
     t.insert("random".into(), random.into());
-    if let Some(kind) = policy {
-        let entry = t.entry("policy").or_insert_with(|| toml::Table::new().into());
-        let Some(policy_table) = entry.as_table_mut() else {
-            bail!("--base {}: `policy` is not a table", path.display());
-        };
-        policy_table.insert("kind".into(), policy_name(kind).into());
-    }
+    let entry = t.entry("policy").or_insert_with(|| toml::Table::new().into());
+    let Some(policy_table) = entry.as_table_mut() else {
+        bail!("--base {}: `policy` is not a table", path.display());
+    };
+    policy_table.insert("kind".into(), policy_name(job.variant.kind).into());
+    match job.variant.temporary_goal {
+        Some(reading) => policy_table.insert("temporary_goal".into(), reading.as_str().into()),
+        None => policy_table.remove("temporary_goal"),
+    };
     let body = toml::to_string(&t).context("writing the scenario as TOML")?;
     Ok(format!(
-        "# launch batch: {} with seed {seed} and {uavs} random UAVs (its [[uav]] tables, if any, dropped)\n{body}",
-        path.display()
+        "# launch batch: {} with seed {seed} and {uavs} random UAVs (its [[uav]] tables, if any, dropped), policy {}\n{body}",
+        path.display(),
+        job.variant
     ))
 }
 
@@ -128,9 +162,18 @@ struct RandomTable {
 #[derive(Serialize)]
 struct PolicyTable {
     kind: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    temporary_goal: Option<&'static str>,
 }
 
-fn generated(size: [u32; 3], density: f64, policy: PolicyKind, uavs: u32, seed: u64) -> Result<String> {
+impl PolicyTable {
+    fn of(variant: Variant) -> Self {
+        Self { kind: policy_name(variant.kind), temporary_goal: variant.temporary_goal.map(TemporaryGoal::as_str) }
+    }
+}
+
+fn generated(size: [u32; 3], density: f64, job: &Job) -> Result<String> {
+    let (uavs, seed) = (job.uavs, job.seed);
     let obstacles = random_obstacles(size, density, seed);
     let free = obstacles.free_count();
     if free < 2 * uavs as usize {
@@ -141,19 +184,20 @@ fn generated(size: [u32; 3], density: f64, policy: PolicyKind, uavs: u32, seed: 
         );
     }
     let file = GeneratedFile {
-        name: format!("room{}x{}x{}-d{density}-{uavs}u-seed{seed}", size[0], size[1], size[2]),
+        name: format!("room{}x{}x{}-d{density}-{}", size[0], size[1], size[2], job.name()),
         seed,
         room: RoomTable { size, cell: 1.0 },
         obstacle: x_runs(&obstacles),
         random: RandomTable { uavs },
-        policy: PolicyTable { kind: policy_name(policy) },
+        policy: PolicyTable::of(job.variant),
     };
     let body = toml::to_string(&file).context("writing the scenario as TOML")?;
     let blocked = obstacles.room().cell_count() - free;
     Ok(format!(
         "# launch batch: a generated room, obstacle density {density} asked, {blocked} of {} cells blocked (isolated \
-         pockets included), seed {seed}, {uavs} random UAVs\n{body}",
-        obstacles.room().cell_count()
+         pockets included), seed {seed}, {uavs} random UAVs, policy {}\n{body}",
+        obstacles.room().cell_count(),
+        job.variant
     ))
 }
 
@@ -247,13 +291,22 @@ mod tests {
         &filled == o
     }
 
+    const PAPER: Variant = Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Goal) };
+
+    /// A run of a batch of one variant, the paper's rules with goal + e1.
+    fn job(uavs: u32, seed: u64) -> Job {
+        Job { variant: PAPER, uavs, seed, tagged: false }
+    }
+
+    fn room(size: [u32; 3], density: f64) -> Source {
+        Source::Room { size, density }
+    }
+
     #[test]
     fn generated_rooms_are_valid_connected_and_repeatable() {
         for seed in 0..40 {
             for density in [0.0, 0.1, 0.3] {
-                let text =
-                    scenario_text(&Source::Room { size: [8, 7, 5], density, policy: PolicyKind::Paper }, 4, seed)
-                        .unwrap();
+                let text = scenario_text(&room([8, 7, 5], density), &job(4, seed)).unwrap();
                 let s = Scenario::from_toml_str(&text).unwrap();
                 assert_eq!(s.uav_count(), 4);
                 assert_eq!(s.seed, seed);
@@ -261,9 +314,7 @@ mod tests {
                 let asked = (density * s.room.cell_count() as f64).round() as usize;
                 let blocked = s.room.cell_count() - s.obstacles.free_count();
                 assert!(blocked >= asked, "at least the cells drawn are blocked: {blocked} < {asked}");
-                let again =
-                    scenario_text(&Source::Room { size: [8, 7, 5], density, policy: PolicyKind::Paper }, 4, seed)
-                        .unwrap();
+                let again = scenario_text(&room([8, 7, 5], density), &job(4, seed)).unwrap();
                 assert_eq!(text, again);
             }
         }
@@ -271,8 +322,9 @@ mod tests {
 
     #[test]
     fn the_map_depends_on_the_seed_not_on_the_uav_count() {
-        let source = Source::Room { size: [10, 10, 4], density: 0.2, policy: PolicyKind::Paper };
-        let map = |uavs, seed| Scenario::from_toml_str(&scenario_text(&source, uavs, seed).unwrap()).unwrap().obstacles;
+        let source = room([10, 10, 4], 0.2);
+        let map =
+            |uavs, seed| Scenario::from_toml_str(&scenario_text(&source, &job(uavs, seed)).unwrap()).unwrap().obstacles;
         assert_eq!(map(2, 3), map(6, 3));
         assert_ne!(map(2, 3), map(2, 4));
     }
@@ -290,21 +342,68 @@ mod tests {
 
     #[test]
     fn a_room_too_full_for_the_uavs_is_refused_naming_the_seed() {
-        let e = scenario_text(&Source::Room { size: [3, 3, 1], density: 0.5, policy: PolicyKind::Paper }, 3, 11)
-            .unwrap_err()
-            .to_string();
+        let e = scenario_text(&room([3, 3, 1], 0.5), &job(3, 11)).unwrap_err().to_string();
         assert!(e.contains("seed 11") && e.contains("3 UAVs need 6"), "{e}");
     }
 
     #[test]
     fn a_base_file_keeps_its_room_and_takes_the_seed_and_uavs() {
         let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/goal_swap.toml"));
-        let source = Source::base(path, Some(PolicyKind::Paper)).unwrap();
+        let source = Source::base(path).unwrap();
+        assert_eq!(source.default_policy(), (PolicyKind::Paper, TemporaryGoal::Goal), "no [policy]: the paper's");
         let base = Scenario::load(path).unwrap();
-        let s = Scenario::from_toml_str(&scenario_text(&source, 3, 42).unwrap()).unwrap();
-        assert_eq!((s.seed, s.uav_count()), (42, 3));
+        let s = Scenario::from_toml_str(&scenario_text(&source, &job(3, 42)).unwrap()).unwrap();
+        assert_eq!((s.seed, s.uav_count(), s.name.as_str()), (42, 3, "goal_swap-3u-seed42"));
         assert_eq!((s.room, &s.obstacles, &s.sim), (base.room, &base.obstacles, &base.sim));
-        let e = scenario_text(&source, 10_000, 1).unwrap_err();
+        let e = scenario_text(&source, &job(10_000, 1)).unwrap_err();
         assert!(format!("{e:#}").contains("random.uavs"), "{e:#}");
+    }
+
+    /// Each variant sets `kind` and (the paper's only) `temporary_goal`; the base file's other
+    /// `[policy]` keys stay, and its policy is the batch's default.
+    #[test]
+    fn the_variant_sets_the_policy_and_keeps_the_other_keys() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("base.toml");
+        std::fs::write(
+            &path,
+            "name = \"b\"\n[room]\nsize = [6, 5, 3]\n[random]\nuavs = 2\n\
+             [policy]\nkind = \"pibt\"\nmax_wait = 4\nturn_time = 0.5\nstuck_after = 9\ntemporary_goal = \"position\"\n",
+        )
+        .unwrap();
+        let source = Source::base(&path).unwrap();
+        assert_eq!(source.default_policy(), (PolicyKind::Pibt, TemporaryGoal::Position));
+        let variants = [
+            PAPER,
+            Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Position) },
+            Variant { kind: PolicyKind::Pibt, temporary_goal: None },
+        ];
+        for variant in variants {
+            let job = Job { variant, uavs: 2, seed: 5, tagged: true };
+            let text = scenario_text(&source, &job).unwrap();
+            let s = Scenario::from_toml_str(&text).unwrap();
+            assert_eq!(s.name, format!("b-{variant}-2u-seed5"));
+            assert_eq!(s.policy.kind, variant.kind);
+            assert_eq!((s.policy.max_wait, s.policy.turn_time, s.policy.stuck_after), (4, 0.5, 9), "{text}");
+            let table: toml::Table = toml::from_str(&text).unwrap();
+            let written = table["policy"].get("temporary_goal").and_then(|v| v.as_str());
+            assert_eq!(written, variant.temporary_goal.map(TemporaryGoal::as_str), "{text}");
+            if let Some(reading) = variant.temporary_goal {
+                assert_eq!(s.policy.temporary_goal, reading);
+            }
+        }
+        let pibt = Job { variant: variants[2], uavs: 2, seed: 5, tagged: true };
+        let text = scenario_text(&room([6, 6, 2], 0.1), &pibt).unwrap();
+        let table: toml::Table = toml::from_str(&text).unwrap();
+        assert_eq!(table["policy"].as_table().unwrap().len(), 1, "pibt: kind alone: {text}");
+        let s = Scenario::from_toml_str(&text).unwrap();
+        assert_eq!((s.policy.kind, s.name.as_str()), (PolicyKind::Pibt, "room6x6x2-d0.1-pibt-2u-seed5"));
+        let position = Job { variant: variants[1], ..pibt };
+        let s = Scenario::from_toml_str(&scenario_text(&room([6, 6, 2], 0.1), &position).unwrap()).unwrap();
+        assert_eq!((s.policy.kind, s.policy.temporary_goal), (PolicyKind::Paper, TemporaryGoal::Position));
+
+        std::fs::write(&path, "[room]\nsize = [6, 5, 3]\n[policy]\nkind = \"greedy\"\n").unwrap();
+        let e = format!("{:#}", Source::base(&path).unwrap_err());
+        assert!(e.contains("[policy]") && e.contains("greedy"), "{e}");
     }
 }

@@ -1,15 +1,22 @@
-//! `launch batch`: many runs of random scenarios (every UAV count × every seed), several at a
-//! time, each its own `launch run`, then the tables of how they went and a plot of the success
-//! rate against the UAV count.
+//! `launch batch`: many runs of random scenarios (every variant × every UAV count × every
+//! seed), several at a time, each its own `launch run`, then the tables of how they went and a
+//! plot of the success rate against the UAV count.
+//!
+//! A variant is a coordination policy (`--policy paper,pibt`) and, for the paper's rules, a
+//! reading of its temporary goal (`--temporary-goal goal,position`): `paper`,
+//! `paper-position`, `pibt` (see `plan`). Every variant runs the same seeds.
 //!
 //! What `--out` holds afterwards:
-//! - `runs/<N>u-seed<S>/`: each run's folder (`scenario.toml`, `summary.json`, `launch.log`, …).
+//! - `runs/<N>u-seed<S>/` (a batch of one variant) or `runs/<variant>-<N>u-seed<S>/` (several):
+//!   each run's folder (`scenario.toml`, `summary.json`, `launch.log`, …).
 //!   A run that did not succeed keeps everything (`trajectory.csv`, `run.mcap`, `logs/`) so it
 //!   can be replayed (`launch run runs/…/scenario.toml`) and drawn (`launch plot runs/…`); a
 //!   successful one drops the bulky `trajectory.csv` and `run.mcap` unless `--keep all` (a
 //!   lockstep replay rewrites the trajectory bit for bit).
-//! - `batch.csv`: one row per run; `results.csv` and `results.md`: one row per UAV count;
-//!   `batch.json`: both, as `--json` prints them; `success_vs_uavs.{png,svg}`.
+//! - `batch.csv`: one row per run; `results.csv` and `results.md`: one row per variant and UAV
+//!   count (`results.md` ends, with several variants, with their makespans on the seeds every
+//!   variant solved); `batch.json`: all three, as `--json` prints them;
+//!   `success_vs_uavs.{png,svg}`: one curve per variant.
 //!
 //! Every input is checked, and every scenario drawn and validated, before anything is written;
 //! an `--out` holding an earlier batch is refused unless `--force`.
@@ -19,16 +26,19 @@
 //!
 //! # Layout
 //! - `args`: the flags' parsers.
+//! - `plan`: the variants and the jobs, and the runs' names.
 //! - `generate`: the scenario text of each run (from a base file or a generated room).
 //! - `runner`: the pool of `launch run` processes.
 //! - `record`: one run's row, from its summary and trajectory.
-//! - `table`: the per-UAV-count rows and the CSV and Markdown forms.
+//! - `table`: the per-variant-and-count rows, the common-seed makespans, the CSV and Markdown
+//!   forms.
 //! - `output`: the output folder and atomic writes.
 //! - `progress`: the bar or the plain lines on stderr.
 
 mod args;
 mod generate;
 mod output;
+mod plan;
 mod progress;
 mod record;
 mod runner;
@@ -42,16 +52,17 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde::Serialize;
-use swarm_common::params::PolicyKind;
+use swarm_common::params::{PolicyKind, TemporaryGoal};
 use swarm_common::run_folder::write_atomic;
 
 use crate::run::Engine;
 use args::SeedRange;
 use generate::{scenario_text, Source};
 use output::Keep;
+use plan::Job;
 use record::{Outcome, RunRecord};
-use runner::{Job, Runner};
-use table::Group;
+use runner::Runner;
+use table::{CommonSeeds, Group};
 
 #[derive(Debug, Args)]
 pub struct BatchArgs {
@@ -72,9 +83,15 @@ pub struct BatchArgs {
     /// [default: 0.1].
     #[arg(long, value_parser = args::parse_density)]
     pub density: Option<f64>,
-    /// Coordination policy, `[policy] kind` [default: the base file's, or paper].
-    #[arg(long, value_parser = args::parse_policy)]
-    pub policy: Option<PolicyKind>,
+    /// Coordination policies, `[policy] kind`, comma-separated (e.g. paper,pibt): each runs
+    /// every UAV count on the same seeds [default: the base file's, or paper].
+    #[arg(long, value_delimiter = ',', value_parser = args::parse_policy)]
+    pub policy: Vec<PolicyKind>,
+    /// The paper policy's readings of its temporary goal, `[policy] temporary_goal`,
+    /// comma-separated (goal: goal + e1; position: the UAV's own cell + e1): each is a variant
+    /// of the paper policy; other policies run once [default: the base file's, or goal].
+    #[arg(long, value_delimiter = ',', value_parser = args::parse_temporary_goal)]
+    pub temporary_goal: Vec<TemporaryGoal>,
     /// Runs at a time [default: the number of cores].
     #[arg(long, value_parser = parse_jobs)]
     pub jobs: Option<usize>,
@@ -114,11 +131,15 @@ struct BatchJson<'a> {
     command: &'a str,
     source: &'a str,
     seeds: String,
+    /// The variants, in the batch's order.
+    policies: &'a [plan::Variant],
     jobs: usize,
     wall_time_s: f64,
     /// Runs finished and planned, when the batch was interrupted.
     interrupted: Option<(usize, usize)>,
     groups: &'a [Group],
+    /// With several variants: their makespans on the seeds every variant solved.
+    common_seeds: &'a [CommonSeeds],
     runs: &'a [RunRecord],
 }
 
@@ -126,25 +147,29 @@ pub fn run(args: BatchArgs) -> Result<i32> {
     let started = Instant::now();
     let command = command_line();
     let (source, flags) = match &args.base {
-        Some(path) => (Source::base(path, args.policy)?, format!("--base {}", path.display())),
+        Some(path) => (Source::base(path)?, format!("--base {}", path.display())),
         None => {
             let size = args.room.unwrap_or([12, 12, 12]);
             let density = args.density.unwrap_or(0.1);
             let flags = format!("--room {},{},{} --density {density}", size[0], size[1], size[2]);
-            (Source::Room { size, density, policy: args.policy.unwrap_or(PolicyKind::Paper) }, flags)
+            (Source::Room { size, density }, flags)
         }
     };
+    let (default_kind, default_reading) = source.default_policy();
+    let variants = plan::variants(&args.policy, &args.temporary_goal, default_kind, default_reading)?;
+    let several = variants.len() > 1;
     let mut counts = args.uavs.clone();
     counts.sort_unstable();
     if let Some(w) = counts.windows(2).find(|w| w[0] == w[1]) {
         bail!("--uavs lists {} twice: give each UAV count once", w[0]);
     }
-    // Seed by seed, every count for each: an interrupted batch still has rows for every count.
-    let jobs: Vec<Job> =
-        args.seeds.iter().flat_map(|seed| counts.iter().map(move |&uavs| Job { uavs, seed })).collect();
+    let jobs: Vec<Job> = plan::jobs(&variants, &counts, args.seeds);
     // Every scenario is drawn and validated before anything is written.
     for job in &jobs {
-        scenario_text(&source, job.uavs, job.seed).with_context(|| format!("{flags} --uavs {}", job.uavs))?;
+        scenario_text(&source, job).with_context(|| {
+            let policy = if several { format!(" (policy {})", job.variant) } else { String::new() };
+            format!("{flags} --uavs {}{policy}", job.uavs)
+        })?;
     }
     let replace = output::check(&args.out, args.force)?;
     let workers = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -158,8 +183,14 @@ pub fn run(args: BatchArgs) -> Result<i32> {
     }
     let chatty = !args.quiet && !args.json;
     if chatty {
+        let policies = if several {
+            format!("{} variants ({}) × ", variants.len(), plan::names(&variants))
+        } else {
+            format!("policy {}, ", variants[0])
+        };
         eprintln!(
-            "batch: {} runs ({} UAV count{} × {} seeds, {}), {workers} at a time, lockstep, {} engine; results in {}",
+            "batch: {} runs ({policies}{} UAV count{} × {} seeds, {}), {workers} at a time, lockstep, {} engine; results \
+             in {}",
             jobs.len(),
             counts.len(),
             if counts.len() == 1 { "" } else { "s" },
@@ -179,18 +210,21 @@ pub fn run(args: BatchArgs) -> Result<i32> {
         interrupted: &interrupted,
     };
     let mut records = runner.run_all(&jobs, workers, &mut progress);
-    records.sort_by_key(|r| (r.uavs, r.seed));
+    // By variant (in the batch's order), UAV count, then seed.
+    records.sort_by_key(|r| (variants.iter().position(|&v| v == r.policy), r.uavs, r.seed));
     progress.finish();
     let wall_time_s = started.elapsed().as_secs_f64();
 
     let counted = records.iter().filter(|r| r.status != Outcome::Interrupted).count();
     let was_interrupted = interrupted.load(Ordering::SeqCst) || counted < jobs.len();
-    let groups = table::groups(&records);
+    let groups = table::groups(&records, &variants);
+    let common_seeds = if several { table::common_seeds(&records, &variants) } else { Vec::new() };
     let description = source.describe();
     let seeds = format!("{} ({} seed{})", args.seeds, args.seeds.len(), if args.seeds.len() == 1 { "" } else { "s" });
     let cx = table::Context {
         command: &command,
         source: &description,
+        variants: &variants,
         seeds: &seeds,
         jobs: workers,
         wall_time_s,
@@ -200,14 +234,16 @@ pub fn run(args: BatchArgs) -> Result<i32> {
         command: &command,
         source: &description,
         seeds: args.seeds.to_string(),
+        policies: &variants,
         jobs: workers,
         wall_time_s,
         interrupted: cx.interrupted,
         groups: &groups,
+        common_seeds: &common_seeds,
         runs: &records,
     };
     let json_text = serde_json::to_string_pretty(&json)? + "\n";
-    let markdown = table::results_md(&groups, &records, &cx);
+    let markdown = table::results_md(&groups, &common_seeds, &records, &cx);
     write_atomic(&args.out.join("batch.csv"), table::batch_csv(&records).as_bytes())?;
     write_atomic(&args.out.join("results.csv"), table::results_csv(&groups).as_bytes())?;
     write_atomic(&args.out.join("results.md"), markdown.as_bytes())?;
@@ -215,9 +251,11 @@ pub fn run(args: BatchArgs) -> Result<i32> {
     let points: Vec<crate::plot::SuccessPoint> = groups
         .iter()
         .map(|g| crate::plot::SuccessPoint {
+            variant: g.policy.to_string(),
             uavs: g.uavs,
             runs: g.runs,
             success_rate: g.rate(Outcome::Run(swarm_common::summary::Status::Success)),
+            success_ci95: g.success_ci95,
         })
         .collect();
     let mut written: Vec<&str> = vec!["batch.csv", "results.csv", "results.md", "batch.json"];
@@ -255,4 +293,41 @@ fn command_line() -> String {
         }
     }
     words.join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        batch: BatchArgs,
+    }
+
+    fn parse(flags: &[&str]) -> Result<BatchArgs, String> {
+        let args = ["launch", "--uavs", "2", "--seeds", "0..2", "--out", "o"].iter().chain(flags);
+        Cli::try_parse_from(args).map(|c| c.batch).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn policies_and_temporary_goals_are_comma_separated_lists() {
+        let a = parse(&["--policy", "paper,pibt", "--temporary-goal", "goal,position"]).unwrap();
+        assert_eq!(a.policy, [PolicyKind::Paper, PolicyKind::Pibt]);
+        assert_eq!(a.temporary_goal, [TemporaryGoal::Goal, TemporaryGoal::Position]);
+        let a = parse(&["--policy", "pibt"]).unwrap();
+        assert_eq!((a.policy, a.temporary_goal), (vec![PolicyKind::Pibt], vec![]));
+        let a = parse(&[]).unwrap();
+        assert!(a.policy.is_empty() && a.temporary_goal.is_empty(), "not given: the base file's");
+    }
+
+    #[test]
+    fn unknown_words_are_refused_naming_the_flag_and_the_words_it_takes() {
+        let e = parse(&["--policy", "paper,greedy"]).unwrap_err();
+        assert!(e.contains("--policy") && e.contains("greedy") && e.contains("`paper`") && e.contains("`pibt`"), "{e}");
+        let e = parse(&["--temporary-goal", "sideways"]).unwrap_err();
+        assert!(e.contains("--temporary-goal") && e.contains("`goal`") && e.contains("`position`"), "{e}");
+    }
 }

@@ -4,6 +4,8 @@ use anyhow::Result;
 use serde::Serialize;
 use swarm_common::summary::{Status, Summary};
 
+use super::plan::{describe, Job, Variant};
+
 /// How a run ended: a status of the run itself, or no run at all.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
@@ -27,6 +29,8 @@ impl Outcome {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunRecord {
     pub uavs: u32,
+    /// The run's variant (`paper`, `paper-position`, `pibt`).
+    pub policy: Variant,
     pub seed: u64,
     #[serde(serialize_with = "outcome_name")]
     pub status: Outcome,
@@ -48,6 +52,9 @@ pub struct RunRecord {
     pub wall_time_s: f64,
     /// The run's folder, relative to the batch's `--out`.
     pub folder: String,
+    /// Whether the policy's liveness guarantee applies to the run's scenario (`summary.json`
+    /// `policy.guarantee.applies`); `None` for a policy without one, or without a summary.
+    pub guarantee: Option<bool>,
 }
 
 fn outcome_name<S: serde::Serializer>(o: &Outcome, s: S) -> Result<S::Ok, S::Error> {
@@ -55,11 +62,12 @@ fn outcome_name<S: serde::Serializer>(o: &Outcome, s: S) -> Result<S::Ok, S::Err
 }
 
 impl RunRecord {
-    /// A run that produced no summary.
-    pub fn failed(uavs: u32, seed: u64, status: Outcome, reason: String, wall_time_s: f64, folder: String) -> Self {
+    /// A run of `job` that produced no summary.
+    pub fn failed(job: &Job, status: Outcome, reason: String, wall_time_s: f64) -> Self {
         Self {
-            uavs,
-            seed,
+            uavs: job.uavs,
+            policy: job.variant,
+            seed: job.seed,
             status,
             reason,
             makespan_s: None,
@@ -71,17 +79,20 @@ impl RunRecord {
             min_separation_m: None,
             sim_time_s: None,
             wall_time_s,
-            folder,
+            folder: job.folder(),
+            guarantee: None,
         }
     }
 
-    /// The row of a run that wrote `summary.json`.
-    pub fn from_summary(s: &Summary, cell: f64, wall_time_s: f64, folder: String) -> Self {
+    /// The row of a run of `job` that wrote `summary.json`.
+    pub fn from_summary(s: &Summary, job: &Job, cell: f64, wall_time_s: f64) -> Self {
         let all_arrived = s.uavs.iter().all(|u| u.reached);
+        // `arrival_time_s` is each UAV's final arrival, the one it stayed for.
         let makespan_s = (s.status == Status::Success && all_arrived)
             .then(|| s.uavs.iter().filter_map(|u| u.arrival_time_s).fold(0.0, f64::max));
         Self {
             uavs: s.uavs.len() as u32,
+            policy: job.variant,
             seed: s.seed,
             status: Outcome::Run(s.status),
             reason: s.reason.clone(),
@@ -94,11 +105,18 @@ impl RunRecord {
             min_separation_m: s.min_separation_m,
             sim_time_s: Some(s.sim_time_s),
             wall_time_s,
-            folder,
+            folder: job.folder(),
+            guarantee: s.policy.guarantee.as_ref().map(|g| g.applies),
         }
     }
 
     pub fn succeeded(&self) -> bool {
         self.status == Outcome::Run(Status::Success)
+    }
+
+    /// How messages name the run: `pibt, 5 UAVs, seed 3`, the variant only when `tagged` (the
+    /// batch has several).
+    pub fn describe(&self, tagged: bool) -> String {
+        describe(self.policy, self.uavs, self.seed, tagged)
     }
 }

@@ -15,24 +15,11 @@ use swarm_common::scenario::Scenario;
 use swarm_common::summary::Summary;
 
 use super::generate::{scenario_text, Source};
-use super::output::{slim, Keep, RUNS_DIR};
+use super::output::{slim, Keep};
+use super::plan::Job;
 use super::progress::Progress;
 use super::record::{Outcome, RunRecord};
 use crate::run::Engine;
-
-/// One run of the batch.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Job {
-    pub uavs: u32,
-    pub seed: u64,
-}
-
-impl Job {
-    /// The run's folder, relative to `--out`.
-    pub fn folder(&self) -> String {
-        format!("{RUNS_DIR}/{}u-seed{}", self.uavs, self.seed)
-    }
-}
 
 pub struct Runner<'a> {
     pub exe: PathBuf,
@@ -74,26 +61,18 @@ impl Runner<'_> {
     }
 
     fn run_one(&self, job: Job) -> RunRecord {
-        let folder = job.folder();
         let started = Instant::now();
-        match self.try_run(job, &folder) {
+        match self.try_run(&job) {
             Ok(record) => record,
-            Err(e) => RunRecord::failed(
-                job.uavs,
-                job.seed,
-                Outcome::Error,
-                format!("{e:#}"),
-                started.elapsed().as_secs_f64(),
-                folder,
-            ),
+            Err(e) => RunRecord::failed(&job, Outcome::Error, format!("{e:#}"), started.elapsed().as_secs_f64()),
         }
     }
 
-    fn try_run(&self, job: Job, folder: &str) -> Result<RunRecord> {
-        let dir = self.out.join(folder);
+    fn try_run(&self, job: &Job) -> Result<RunRecord> {
+        let dir = self.out.join(job.folder());
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let scenario = dir.join(SCENARIO_FILE);
-        let text = scenario_text(self.source, job.uavs, job.seed)?;
+        let text = scenario_text(self.source, job)?;
         let cell = Scenario::from_toml_str(&text)?.room.cell;
         write_atomic(&scenario, text.as_bytes())?;
         let log_path = dir.join("launch.log");
@@ -107,16 +86,16 @@ impl Runner<'_> {
         let Some(summary) = written_summary(&dir, status) else {
             let outcome = if interrupted { Outcome::Interrupted } else { Outcome::Error };
             let reason = format!("launch run failed ({status}): {}", error_line(&log_path));
-            return Ok(RunRecord::failed(job.uavs, job.seed, outcome, reason, wall, folder.to_owned()));
+            return Ok(RunRecord::failed(job, outcome, reason, wall));
         };
-        let mut record = RunRecord::from_summary(&summary, cell, wall, folder.to_owned());
+        let mut record = RunRecord::from_summary(&summary, job, cell, wall);
         if interrupted && !record.succeeded() {
             record.status = Outcome::Interrupted;
         }
         if screening && !interrupted && !record.succeeded() {
             if let Err(e) = self.replay_with_trajectory(&scenario, &dir, &log_path, &summary) {
                 let reason = format!("{e:#}");
-                return Ok(RunRecord::failed(job.uavs, job.seed, Outcome::Error, reason, wall, folder.to_owned()));
+                return Ok(RunRecord::failed(job, Outcome::Error, reason, wall));
             }
         }
         if record.succeeded() && self.keep == Keep::Failed {

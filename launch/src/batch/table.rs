@@ -1,26 +1,32 @@
-//! The batch's tables: one row per UAV count from the runs' records, and their CSV, Markdown
-//! and JSON forms. Pure functions of the records.
+//! The batch's tables: one row per variant and UAV count from the runs' records, the makespans
+//! of the variants compared on the seeds they all solved, and their CSV, Markdown and JSON
+//! forms. Pure functions of the records.
 
 use std::fmt::Write;
 
 use serde::Serialize;
 use swarm_common::summary::Status;
 
+use super::plan::{names, Variant};
 use super::record::{Outcome, RunRecord};
 
-/// The statuses a table counts, in column order; the rates of a row add up to 1.
-pub const OUTCOMES: [Outcome; 6] = [
+/// The statuses a table counts, in column order: the run's statuses in [`Status::ALL`] order,
+/// then `error`; the rates of a row add up to 1.
+pub const OUTCOMES: [Outcome; 7] = [
     Outcome::Run(Status::Success),
     Outcome::Run(Status::Deadlock),
     Outcome::Run(Status::Collision),
     Outcome::Run(Status::Timeout),
     Outcome::Run(Status::Aborted),
+    Outcome::Run(Status::Livelock),
     Outcome::Error,
 ];
 
-/// One UAV count of a batch.
+/// One variant and UAV count of a batch.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Group {
+    /// The variant (`paper`, `paper-position`, `pibt`).
+    pub policy: Variant,
     pub uavs: u32,
     /// Runs counted (interrupted ones are not).
     pub runs: u32,
@@ -29,6 +35,7 @@ pub struct Group {
     pub collision: u32,
     pub timeout: u32,
     pub aborted: u32,
+    pub livelock: u32,
     pub error: u32,
     /// Wilson score interval of the success rate, 95 %.
     pub success_ci95: [f64; 2],
@@ -53,6 +60,7 @@ impl Group {
             Outcome::Run(Status::Collision) => self.collision,
             Outcome::Run(Status::Timeout) => self.timeout,
             Outcome::Run(Status::Aborted) => self.aborted,
+            Outcome::Run(Status::Livelock) => self.livelock,
             Outcome::Error => self.error,
             Outcome::Interrupted => 0,
         }
@@ -67,21 +75,26 @@ impl Group {
     }
 }
 
-/// One row per UAV count that has a counted run, ascending; interrupted runs are left out.
-pub fn groups(records: &[RunRecord]) -> Vec<Group> {
+/// One row per variant and UAV count that has a counted run: the variants in the batch's
+/// order, the counts ascending within each; interrupted runs are left out.
+pub fn groups(records: &[RunRecord], variants: &[Variant]) -> Vec<Group> {
     let mut counts: Vec<u32> = records.iter().map(|r| r.uavs).collect();
     counts.sort_unstable();
     counts.dedup();
-    counts
-        .into_iter()
-        .map(|uavs| {
-            let rows: Vec<&RunRecord> =
-                records.iter().filter(|r| r.uavs == uavs && r.status != Outcome::Interrupted).collect();
+    variants
+        .iter()
+        .flat_map(|&policy| counts.iter().map(move |&uavs| (policy, uavs)))
+        .map(|(policy, uavs)| {
+            let rows: Vec<&RunRecord> = records
+                .iter()
+                .filter(|r| r.policy == policy && r.uavs == uavs && r.status != Outcome::Interrupted)
+                .collect();
             let n = |o: Outcome| rows.iter().filter(|r| r.status == o).count() as u32;
             let ok: Vec<&&RunRecord> = rows.iter().filter(|r| r.succeeded()).collect();
             let mut makespans: Vec<f64> = ok.iter().filter_map(|r| r.makespan_s).collect();
             let success = n(Outcome::Run(Status::Success));
             Group {
+                policy,
                 uavs,
                 runs: rows.len() as u32,
                 success,
@@ -89,6 +102,7 @@ pub fn groups(records: &[RunRecord]) -> Vec<Group> {
                 collision: n(Outcome::Run(Status::Collision)),
                 timeout: n(Outcome::Run(Status::Timeout)),
                 aborted: n(Outcome::Run(Status::Aborted)),
+                livelock: n(Outcome::Run(Status::Livelock)),
                 error: n(Outcome::Error),
                 success_ci95: wilson(success, rows.len() as u32),
                 makespan_mean_s: mean(makespans.iter().copied()),
@@ -102,6 +116,55 @@ pub fn groups(records: &[RunRecord]) -> Vec<Group> {
             }
         })
         .filter(|g| g.runs > 0)
+        .collect()
+}
+
+/// One UAV count of the comparison on common seeds: the seeds at that count that every
+/// variant solved (its run succeeded, with a makespan), and each variant's median makespan
+/// over them. Comparing medians over each variant's own successes would favour a variant that
+/// fails the hard seeds; over the common seeds every variant flies the same scenarios.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CommonSeeds {
+    pub uavs: u32,
+    /// How many seeds every variant solved at this count.
+    pub seeds: u32,
+    /// One per variant, in the batch's order; `None` when no seed is common.
+    pub makespan_median_s: Vec<VariantMedian>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VariantMedian {
+    pub policy: Variant,
+    pub makespan_median_s: Option<f64>,
+}
+
+/// The comparison on common seeds, one row per UAV count that has a counted run, ascending.
+pub fn common_seeds(records: &[RunRecord], variants: &[Variant]) -> Vec<CommonSeeds> {
+    let mut counts: Vec<u32> = records.iter().filter(|r| r.status != Outcome::Interrupted).map(|r| r.uavs).collect();
+    counts.sort_unstable();
+    counts.dedup();
+    let makespan = |policy: Variant, uavs: u32, seed: u64| {
+        records
+            .iter()
+            .find(|r| r.policy == policy && r.uavs == uavs && r.seed == seed && r.succeeded())
+            .and_then(|r| r.makespan_s)
+    };
+    counts
+        .into_iter()
+        .map(|uavs| {
+            let mut seeds: Vec<u64> = records.iter().filter(|r| r.uavs == uavs).map(|r| r.seed).collect();
+            seeds.sort_unstable();
+            seeds.dedup();
+            seeds.retain(|&seed| variants.iter().all(|&v| makespan(v, uavs, seed).is_some()));
+            let makespan_median_s = variants
+                .iter()
+                .map(|&policy| {
+                    let mut values: Vec<f64> = seeds.iter().filter_map(|&seed| makespan(policy, uavs, seed)).collect();
+                    VariantMedian { policy, makespan_median_s: median(&mut values) }
+                })
+                .collect();
+            CommonSeeds { uavs, seeds: seeds.len() as u32, makespan_median_s }
+        })
         .collect()
 }
 
@@ -145,10 +208,21 @@ fn csv_field(s: &str) -> String {
 }
 
 pub const BATCH_CSV_HEADER: &str =
-    "uavs,seed,status,makespan_s,sum_path_length_m,sum_grid_path_m,waits,temporary_goals,\
-collisions,min_separation_m,sim_time_s,wall_time_s,folder,reason";
+    "uavs,policy,seed,status,makespan_s,sum_path_length_m,sum_grid_path_m,waits,temporary_goals,\
+collisions,min_separation_m,sim_time_s,wall_time_s,folder,reason,guarantee";
 
-/// `batch.csv`: one row per run, ordered by UAV count, then seed.
+/// The `guarantee` column: whether the policy's guarantee applies to the run's scenario, empty
+/// for a policy without one (or a run without a summary).
+fn guarantee_word(applies: Option<bool>) -> &'static str {
+    match applies {
+        Some(true) => "applies",
+        Some(false) => "does not apply",
+        None => "",
+    }
+}
+
+/// `batch.csv`: one row per run, in the order given (the batch's: by variant, UAV count, then
+/// seed).
 pub fn batch_csv(records: &[RunRecord]) -> String {
     let mut out = format!("{BATCH_CSV_HEADER}\n");
     let num = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
@@ -156,8 +230,9 @@ pub fn batch_csv(records: &[RunRecord]) -> String {
     for r in records {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{},{}",
             r.uavs,
+            r.policy,
             r.seed,
             r.status.as_str(),
             num(r.makespan_s),
@@ -170,18 +245,19 @@ pub fn batch_csv(records: &[RunRecord]) -> String {
             num(r.sim_time_s),
             r.wall_time_s,
             csv_field(&r.folder),
-            csv_field(&r.reason)
+            csv_field(&r.reason),
+            guarantee_word(r.guarantee)
         );
     }
     out
 }
 
-pub const RESULTS_CSV_HEADER: &str = "uavs,runs,success,deadlock,collision,timeout,aborted,error,success_rate,\
-deadlock_rate,collision_rate,timeout_rate,aborted_rate,error_rate,success_ci95_low,success_ci95_high,makespan_mean_s,\
-makespan_median_s,sum_path_length_mean_m,sum_grid_path_mean_m,waits_mean,temporary_goals_mean,min_separation_m,\
-wall_time_mean_s";
+pub const RESULTS_CSV_HEADER: &str = "policy,uavs,runs,success,deadlock,collision,timeout,aborted,livelock,error,\
+success_rate,deadlock_rate,collision_rate,timeout_rate,aborted_rate,livelock_rate,error_rate,success_ci95_low,\
+success_ci95_high,makespan_mean_s,makespan_median_s,sum_path_length_mean_m,sum_grid_path_mean_m,waits_mean,\
+temporary_goals_mean,min_separation_m,wall_time_mean_s";
 
-/// `results.csv`: one row per UAV count.
+/// `results.csv`: one row per variant and UAV count.
 pub fn results_csv(groups: &[Group]) -> String {
     let mut out = format!("{RESULTS_CSV_HEADER}\n");
     for g in groups {
@@ -189,7 +265,8 @@ pub fn results_csv(groups: &[Group]) -> String {
         let rates: Vec<String> = OUTCOMES.iter().map(|&o| format!("{:.4}", g.rate(o))).collect();
         let _ = writeln!(
             out,
-            "{},{},{},{},{:.4},{:.4},{},{},{},{},{},{},{},{:.3}",
+            "{},{},{},{},{},{:.4},{:.4},{},{},{},{},{},{},{},{:.3}",
+            g.policy,
             g.uavs,
             g.runs,
             counts.join(","),
@@ -214,6 +291,8 @@ pub struct Context<'a> {
     /// The command as typed, for anyone to reproduce the table.
     pub command: &'a str,
     pub source: &'a str,
+    /// The batch's variants, in its order.
+    pub variants: &'a [Variant],
     pub seeds: &'a str,
     pub jobs: usize,
     pub wall_time_s: f64,
@@ -224,14 +303,22 @@ pub struct Context<'a> {
 /// Most runs that did not succeed listed by name under the table.
 const LISTED_FAILURES: usize = 30;
 
-/// `results.md`: the command, the table and the runs that did not succeed.
-pub fn results_md(groups: &[Group], records: &[RunRecord], cx: &Context) -> String {
+/// `results.md`: the command, the table (with a `policy` column first when the batch has
+/// several variants), the runs that did not succeed and, with several variants, the makespans
+/// on the seeds every variant solved.
+pub fn results_md(groups: &[Group], common: &[CommonSeeds], records: &[RunRecord], cx: &Context) -> String {
     let mut out = String::new();
+    let several = cx.variants.len() > 1;
     let runs: u32 = groups.iter().map(|g| g.runs).sum();
     let _ = writeln!(out, "`{}`\n", cx.command);
+    let policies = if several {
+        format!("variants {}, each on the same seeds", names(cx.variants))
+    } else {
+        format!("policy {}", names(cx.variants))
+    };
     let _ = writeln!(
         out,
-        "{}; seeds {}; {runs} runs in {:.1} s of wall time with {} parallel job{}, lockstep.\n",
+        "{}; {policies}; seeds {}; {runs} runs in {:.1} s of wall time with {} parallel job{}, lockstep.\n",
         cx.source,
         cx.seeds,
         cx.wall_time_s,
@@ -241,31 +328,31 @@ pub fn results_md(groups: &[Group], records: &[RunRecord], cx: &Context) -> Stri
     if let Some((done, planned)) = cx.interrupted {
         let _ = writeln!(out, "**Interrupted**: {done} of {planned} runs finished; the table counts only those.\n");
     }
-    out.push_str(
-        "| UAVs | runs | success [95 % CI] | deadlock | collision | timeout | aborted | error | makespan mean / median \
-         [s] | path length [m] | waits | temp. goals | min separation [m] |\n",
+    let (policy_head, policy_rule) = if several { ("| policy ", "|---") } else { ("", "") };
+    let _ = writeln!(
+        out,
+        "{policy_head}| UAVs | runs | success [95 % CI] | deadlock | collision | timeout | aborted | livelock | error | \
+         makespan mean / median [s] | path length [m] | waits | temp. goals | min separation [m] |"
     );
-    out.push_str("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    let _ = writeln!(out, "{policy_rule}|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let pct = |r: f64| format!("{:.1} %", 100.0 * r).replace(".0 %", " %");
+    let dash = |v: Option<f64>, d: usize| v.map_or("–".into(), |v| format!("{v:.d$}"));
     for g in groups {
         let makespan = match (g.makespan_mean_s, g.makespan_median_s) {
             (Some(a), Some(b)) => format!("{a:.1} / {b:.1}"),
             _ => "–".into(),
         };
-        let dash = |v: Option<f64>, d: usize| v.map_or("–".into(), |v| format!("{v:.d$}"));
+        let others: Vec<String> = OUTCOMES[1..].iter().map(|&o| pct(g.rate(o))).collect();
+        let policy = if several { format!("| {} ", g.policy) } else { String::new() };
         let _ = writeln!(
             out,
-            "| {} | {} | {} [{}, {}] | {} | {} | {} | {} | {} | {makespan} | {} | {} | {} | {} |",
+            "{policy}| {} | {} | {} [{}, {}] | {} | {makespan} | {} | {} | {} | {} |",
             g.uavs,
             g.runs,
             pct(g.rate(OUTCOMES[0])),
             pct(g.success_ci95[0]),
             pct(g.success_ci95[1]),
-            pct(g.rate(OUTCOMES[1])),
-            pct(g.rate(OUTCOMES[2])),
-            pct(g.rate(OUTCOMES[3])),
-            pct(g.rate(OUTCOMES[4])),
-            pct(g.rate(OUTCOMES[5])),
+            others.join(" | "),
             dash(g.sum_path_length_mean_m, 1),
             dash(g.waits_mean, 2),
             dash(g.temporary_goals_mean, 2),
@@ -283,18 +370,23 @@ pub fn results_md(groups: &[Group], records: &[RunRecord], cx: &Context) -> Stri
     if !failed.is_empty() {
         let _ = writeln!(out, "\nRuns that did not succeed ({}), each folder kept for replay:\n", failed.len());
         for r in failed.iter().take(LISTED_FAILURES) {
-            let _ = writeln!(
-                out,
-                "- {} UAVs, seed {}: {} — {} (`{}`)",
-                r.uavs,
-                r.seed,
-                r.status.as_str(),
-                r.reason,
-                r.folder
-            );
+            let _ = writeln!(out, "- {}: {} — {} (`{}`)", r.describe(several), r.status.as_str(), r.reason, r.folder);
         }
         if failed.len() > LISTED_FAILURES {
             let _ = writeln!(out, "- … and {} more, see batch.csv", failed.len() - LISTED_FAILURES);
+        }
+    }
+    if several && !common.is_empty() {
+        out.push_str(
+            "\nMakespan on the seeds every variant solved: at each UAV count, the seeds whose runs succeeded under \
+             every variant, and each variant's median makespan [s] over those seeds (the same scenarios for all).\n\n",
+        );
+        let heads: Vec<String> = cx.variants.iter().map(Variant::to_string).collect();
+        let _ = writeln!(out, "| UAVs | seeds | {} |", heads.join(" | "));
+        let _ = writeln!(out, "|---:|---:|{}", "---:|".repeat(heads.len()));
+        for row in common {
+            let medians: Vec<String> = row.makespan_median_s.iter().map(|m| dash(m.makespan_median_s, 1)).collect();
+            let _ = writeln!(out, "| {} | {} | {} |", row.uavs, row.seeds, medians.join(" | "));
         }
     }
     out
@@ -302,11 +394,26 @@ pub fn results_md(groups: &[Group], records: &[RunRecord], cx: &Context) -> Stri
 
 #[cfg(test)]
 mod tests {
+    use swarm_common::params::{PolicyKind, TemporaryGoal};
+
+    use super::super::plan::Job;
     use super::*;
 
-    fn record(uavs: u32, seed: u64, status: Outcome, makespan: Option<f64>, waits: Option<u32>) -> RunRecord {
-        let mut r =
-            RunRecord::failed(uavs, seed, status, "why, \"quoted\"".into(), 1.5, format!("runs/{uavs}u-seed{seed}"));
+    const PAPER: Variant = Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Goal) };
+    const POSITION: Variant = Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Position) };
+    const PIBT: Variant = Variant { kind: PolicyKind::Pibt, temporary_goal: None };
+
+    fn run(
+        variant: Variant,
+        tagged: bool,
+        uavs: u32,
+        seed: u64,
+        status: Outcome,
+        makespan: Option<f64>,
+        waits: Option<u32>,
+    ) -> RunRecord {
+        let job = Job { variant, uavs, seed, tagged };
+        let mut r = RunRecord::failed(&job, status, "why, \"quoted\"".into(), 1.5);
         r.makespan_s = makespan;
         r.waits = waits;
         r.sum_path_length_m = makespan.map(|m| m * 2.0);
@@ -314,24 +421,36 @@ mod tests {
         r
     }
 
+    /// A run of a batch of one variant, the paper's.
+    fn record(uavs: u32, seed: u64, status: Outcome, makespan: Option<f64>, waits: Option<u32>) -> RunRecord {
+        run(PAPER, false, uavs, seed, status, makespan, waits)
+    }
+
+    const OK: Outcome = Outcome::Run(Status::Success);
+
     fn sample() -> Vec<RunRecord> {
-        let ok = Outcome::Run(Status::Success);
         vec![
-            record(2, 0, ok, Some(10.0), Some(1)),
-            record(2, 1, ok, Some(20.0), Some(0)),
+            record(2, 0, OK, Some(10.0), Some(1)),
+            record(2, 1, OK, Some(20.0), Some(0)),
             record(2, 2, Outcome::Run(Status::Deadlock), None, Some(9)),
             record(2, 3, Outcome::Error, None, None),
             record(2, 4, Outcome::Interrupted, None, None),
-            record(4, 0, ok, Some(30.0), Some(2)),
+            record(4, 0, OK, Some(30.0), Some(2)),
         ]
     }
 
     #[test]
+    fn the_columns_are_every_status_then_error() {
+        let expected: Vec<Outcome> = Status::ALL.iter().map(|&s| Outcome::Run(s)).chain([Outcome::Error]).collect();
+        assert_eq!(OUTCOMES.to_vec(), expected);
+    }
+
+    #[test]
     fn groups_count_rates_that_add_up() {
-        let g = groups(&sample());
+        let g = groups(&sample(), &[PAPER]);
         assert_eq!(g.len(), 2);
         let two = &g[0];
-        assert_eq!((two.uavs, two.runs, two.success, two.deadlock, two.error), (2, 4, 2, 1, 1));
+        assert_eq!((two.policy, two.uavs, two.runs, two.success, two.deadlock, two.error), (PAPER, 2, 4, 2, 1, 1));
         assert_eq!(OUTCOMES.iter().map(|&o| two.rate(o)).sum::<f64>(), 1.0);
         assert_eq!((two.makespan_mean_s, two.makespan_median_s), (Some(15.0), Some(15.0)));
         assert_eq!(two.sum_path_length_mean_m, Some(30.0));
@@ -349,6 +468,18 @@ mod tests {
         assert_eq!(wilson(0, 0), [0.0, 1.0]);
     }
 
+    fn context<'a>(variants: &'a [Variant]) -> Context<'a> {
+        Context {
+            command: "launch batch",
+            source: "s",
+            variants,
+            seeds: "0..5",
+            jobs: 2,
+            wall_time_s: 3.0,
+            interrupted: None,
+        }
+    }
+
     #[test]
     fn tables_have_a_row_per_run_and_per_count() {
         let records = sample();
@@ -356,23 +487,134 @@ mod tests {
         let lines: Vec<&str> = csv.lines().collect();
         assert_eq!(lines.len(), 1 + records.len());
         assert_eq!(lines[0], BATCH_CSV_HEADER);
-        assert!(lines[1].starts_with("2,0,success,10,20.000,"), "{}", lines[1]);
-        assert!(lines[1].ends_with(",runs/2u-seed0,\"why, \"\"quoted\"\"\""), "{}", lines[1]);
-        let g = groups(&records);
+        assert!(lines[1].starts_with("2,paper,0,success,10,20.000,"), "{}", lines[1]);
+        assert!(lines[1].ends_with(",runs/2u-seed0,\"why, \"\"quoted\"\"\","), "no guarantee: {}", lines[1]);
+        let g = groups(&records, &[PAPER]);
         let results = results_csv(&g);
         assert_eq!(results.lines().count(), 3);
         assert_eq!(results.lines().nth(1).unwrap().split(',').count(), RESULTS_CSV_HEADER.split(',').count());
-        let cx = Context {
-            command: "launch batch",
-            source: "s",
-            seeds: "0..5",
-            jobs: 2,
-            wall_time_s: 3.0,
-            interrupted: None,
-        };
-        let md = results_md(&g, &records, &cx);
-        assert!(md.contains("| 2 | 4 | 50 % [15 %, 85 %] | 25 % | 0 % | 0 % | 0 % | 25 % | 15.0 / 15.0 |"), "{md}");
-        assert!(md.contains("Runs that did not succeed (2)"), "{md}");
+        assert!(results.lines().nth(1).unwrap().starts_with("paper,2,4,2,1,0,0,0,0,1,0.5000,"), "{results}");
+        let md = results_md(&g, &common_seeds(&records, &[PAPER]), &records, &context(&[PAPER]));
+        assert!(md.contains("s; policy paper; seeds 0..5; 5 runs in 3.0 s"), "{md}");
+        assert!(
+            md.contains(
+                "\n| UAVs | runs | success [95 % CI] | deadlock | collision | timeout | aborted | livelock | error |"
+            ),
+            "one variant: no policy column: {md}"
+        );
+        assert!(
+            md.contains("| 2 | 4 | 50 % [15 %, 85 %] | 25 % | 0 % | 0 % | 0 % | 0 % | 25 % | 15.0 / 15.0 |"),
+            "{md}"
+        );
+        assert!(md.contains("Runs that did not succeed (2)") && md.contains("- 2 UAVs, seed 2: deadlock"), "{md}");
         assert!(!md.contains("seed 4"), "interrupted runs are not listed: {md}");
+        assert!(!md.contains("every variant solved"), "one variant: no comparison: {md}");
+        for line in md.lines().filter(|l| l.starts_with('|')) {
+            assert_eq!(line.matches('|').count(), 15, "every row has the header's columns: {line}");
+        }
+    }
+
+    #[test]
+    fn the_guarantee_column_says_whether_it_applies() {
+        let mut records = vec![record(2, 0, OK, Some(1.0), Some(0)), record(2, 1, OK, Some(1.0), Some(0))];
+        records[0].guarantee = Some(true);
+        records[1].guarantee = Some(false);
+        let csv = batch_csv(&records);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert!(lines[1].ends_with("\",applies") && lines[2].ends_with("\",does not apply"), "{csv}");
+    }
+
+    /// Three variants on seeds 0..4 of 2 UAVs and seed 0 of 3: the records in the batch's order.
+    fn several() -> Vec<RunRecord> {
+        let deadlock = Outcome::Run(Status::Deadlock);
+        let livelock = Outcome::Run(Status::Livelock);
+        let mut records = Vec::new();
+        // (seed, paper, paper-position, pibt): makespans, None where the run failed.
+        let table = [
+            (0, Some(10.0), Some(12.0), Some(8.0)),
+            (1, Some(20.0), None, Some(18.0)),
+            (2, Some(30.0), Some(33.0), Some(26.0)),
+            (3, None, Some(40.0), Some(44.0)),
+        ];
+        for (variant, pick) in [(PAPER, 1), (POSITION, 2), (PIBT, 3)] {
+            for &(seed, a, b, c) in &table {
+                let makespan = [a, b, c][pick - 1];
+                let failure = if variant == PIBT { livelock } else { deadlock };
+                records.push(run(variant, true, 2, seed, makespan.map_or(failure, |_| OK), makespan, Some(0)));
+            }
+            records.push(run(variant, true, 3, 0, if variant == PIBT { livelock } else { OK }, None, Some(1)));
+        }
+        records[4].makespan_s = Some(50.0);
+        records[9].makespan_s = Some(55.0);
+        records
+    }
+
+    #[test]
+    fn several_variants_have_a_row_per_variant_and_count() {
+        let records = several();
+        let variants = [PAPER, POSITION, PIBT];
+        let g = groups(&records, &variants);
+        let keys: Vec<(String, u32, u32, u32)> =
+            g.iter().map(|g| (g.policy.to_string(), g.uavs, g.runs, g.success)).collect();
+        let expected =
+            [("paper", 2, 4, 3), ("paper", 3, 1, 1), ("paper-position", 2, 4, 3), ("paper-position", 3, 1, 1)];
+        let mut expected: Vec<(String, u32, u32, u32)> =
+            expected.iter().map(|&(v, u, r, s)| (v.to_owned(), u, r, s)).collect();
+        expected.extend([("pibt".to_owned(), 2, 4, 4), ("pibt".to_owned(), 3, 1, 0)]);
+        assert_eq!(keys, expected);
+        assert_eq!((g[5].livelock, g[5].rate(Outcome::Run(Status::Livelock))), (1, 1.0));
+
+        let csv = batch_csv(&records);
+        assert!(csv.lines().nth(1).unwrap().starts_with("2,paper,0,success,"), "{csv}");
+        assert!(
+            csv.lines().any(|l| l.starts_with("3,pibt,0,livelock,") && l.contains(",runs/pibt-3u-seed0,")),
+            "{csv}"
+        );
+        let results = results_csv(&g);
+        let policies: Vec<&str> = results.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+        assert_eq!(policies, ["paper", "paper", "paper-position", "paper-position", "pibt", "pibt"]);
+        let json = serde_json::to_value(&g[2]).unwrap();
+        assert_eq!((json["policy"].as_str(), json["livelock"].as_u64()), (Some("paper-position"), Some(0)));
+
+        let md = results_md(&g, &common_seeds(&records, &variants), &records, &context(&variants));
+        assert!(md.contains("; variants paper, paper-position, pibt, each on the same seeds;"), "{md}");
+        assert!(md.contains("\n| policy | UAVs | runs | success"), "{md}");
+        assert!(md.contains("\n| paper-position | 2 | 4 | 75 % ["), "{md}");
+        assert!(
+            md.contains("\n| pibt | 3 | 1 | 0 % [0 %, 79.3 %] | 0 % | 0 % | 0 % | 0 % | 100 % | 0 % | – |"),
+            "{md}"
+        );
+        assert!(md.contains("- pibt, 3 UAVs, seed 0: livelock"), "failures name the variant: {md}");
+        for line in md.lines().filter(|l| l.starts_with("| p") || l.starts_with("|---|")) {
+            assert_eq!(line.matches('|').count(), 16, "{line}");
+        }
+    }
+
+    #[test]
+    fn makespans_are_compared_on_the_seeds_every_variant_solved() {
+        let records = several();
+        let variants = [PAPER, POSITION, PIBT];
+        let common = common_seeds(&records, &variants);
+        assert_eq!(common.len(), 2);
+        // 2 UAVs: seeds 0 and 2 are solved by all three (1 fails paper-position, 3 fails paper).
+        assert_eq!((common[0].uavs, common[0].seeds), (2, 2));
+        let medians: Vec<Option<f64>> = common[0].makespan_median_s.iter().map(|m| m.makespan_median_s).collect();
+        assert_eq!(medians, [Some(20.0), Some(22.5), Some(17.0)]);
+        // 3 UAVs: pibt solved none, so no seed is common.
+        assert_eq!((common[1].uavs, common[1].seeds), (3, 0));
+        assert!(common[1].makespan_median_s.iter().all(|m| m.makespan_median_s.is_none()));
+        // Two of the three: seed 1 joins (paper and pibt solved it), seed 3 does not.
+        let pair = common_seeds(&records, &[PAPER, PIBT]);
+        assert_eq!(pair[0].seeds, 3);
+        assert_eq!(pair[0].makespan_median_s[1].makespan_median_s, Some(18.0));
+
+        let md = results_md(&groups(&records, &variants), &common, &records, &context(&variants));
+        let tail = &md[md.find("Makespan on the seeds every variant solved").expect("the comparison")..];
+        assert!(
+            tail.contains("| UAVs | seeds | paper | paper-position | pibt |\n|---:|---:|---:|---:|---:|\n"),
+            "{tail}"
+        );
+        assert!(tail.contains("| 2 | 2 | 20.0 | 22.5 | 17.0 |\n| 3 | 0 | – | – | – |\n"), "{tail}");
+        assert!(tail.ends_with("| 3 | 0 | – | – | – |\n"), "the comparison ends the file: {tail}");
     }
 }

@@ -16,20 +16,43 @@ const BATCH_TIMEOUT: Duration = Duration::from_secs(300);
 /// One CSV row, by column name.
 type Row = BTreeMap<String, String>;
 
-/// A CSV file's rows (no field of these files holds a comma except the last one of batch.csv,
-/// `reason`, which is kept whole).
+/// A CSV file's rows. Fields are split at commas outside quotes, and a quoted field (batch.csv's
+/// `reason` may hold commas and quotes) is unquoted (RFC 4180; no field of these files holds a
+/// line break).
 fn csv(path: &Path) -> Result<Vec<Row>> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut lines = text.lines();
-    let header: Vec<String> = lines.next().context("empty csv")?.split(',').map(str::to_owned).collect();
+    let header = fields(lines.next().context("empty csv")?);
     lines
         .map(|line| {
-            let fields: Vec<&str> = line.splitn(header.len(), ',').collect();
+            let fields = fields(line);
             assert_eq!(fields.len(), header.len(), "{}: {line}", path.display());
-            Ok(header.iter().cloned().zip(fields.iter().map(|f| f.to_string())).collect())
+            Ok(header.iter().cloned().zip(fields).collect())
         })
         .collect()
 }
+
+/// The fields of one CSV line.
+fn fields(line: &str) -> Vec<String> {
+    let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                field.push('"');
+                chars.next();
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => fields.push(std::mem::take(&mut field)),
+            (c, _) => field.push(c),
+        }
+    }
+    fields.push(field);
+    fields
+}
+
+/// The statuses results.csv counts, in its column order; their shares add up to 1.
+const OUTCOMES: [&str; 7] = ["success", "deadlock", "collision", "timeout", "aborted", "livelock", "error"];
 
 fn num(row: &Row, key: &str) -> f64 {
     row[key].parse().unwrap_or_else(|_| panic!("{key} = `{}` is not a number", row[key]))
@@ -85,6 +108,9 @@ fn a_small_batch_writes_one_row_per_run_and_per_uav_count() -> Result<()> {
     let runs = csv(&out.join("batch.csv"))?;
     let keys: Vec<(u32, u64)> = runs.iter().map(|r| (r["uavs"].parse().unwrap(), r["seed"].parse().unwrap())).collect();
     assert_eq!(keys, vec![(1, 0), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2)], "one row per run, by UAV count then seed");
+    // One variant: the paper's, and the folders keep the names they had before variants.
+    assert!(runs.iter().all(|r| r["policy"] == "paper" && r["guarantee"].is_empty()), "{runs:?}");
+    assert!(runs.iter().all(|r| r["folder"] == format!("runs/{}u-seed{}", r["uavs"], r["seed"])), "{runs:?}");
     let all_succeeded = runs.iter().all(|r| r["status"] == "success");
     assert_eq!(o.status.code(), Some(if all_succeeded { 0 } else { 1 }));
     for r in &runs {
@@ -117,11 +143,10 @@ fn a_small_batch_writes_one_row_per_run_and_per_uav_count() -> Result<()> {
     let results = csv(&out.join("results.csv"))?;
     assert_eq!(results.iter().map(|r| r["uavs"].as_str()).collect::<Vec<_>>(), ["1", "2"]);
     for g in &results {
-        assert_eq!(g["runs"], "3");
-        let outcomes = ["success", "deadlock", "collision", "timeout", "aborted", "error"];
-        let counted: f64 = outcomes.iter().map(|k| num(g, k)).sum();
+        assert_eq!((g["policy"].as_str(), g["runs"].as_str()), ("paper", "3"));
+        let counted: f64 = OUTCOMES.iter().map(|k| num(g, k)).sum();
         assert_eq!(counted, 3.0, "{g:?}");
-        let rates: f64 = outcomes.iter().map(|k| num(g, &format!("{k}_rate"))).sum();
+        let rates: f64 = OUTCOMES.iter().map(|k| num(g, &format!("{k}_rate"))).sum();
         assert!((rates - 1.0).abs() < 1e-3, "rates add up to 1: {rates}");
         let successes = runs.iter().filter(|r| r["uavs"] == g["uavs"] && r["status"] == "success").count();
         assert_eq!(num(g, "success"), successes as f64);
@@ -254,6 +279,138 @@ fn an_in_process_batch_writes_the_trajectory_of_the_runs_that_keep_it() -> Resul
         flown.add(&rows);
         assert_eq!(sum.flown_m.to_bits(), flown.total().to_bits());
         assert_eq!(r["sum_path_length_m"], format!("{:.3}", flown.total()));
+    }
+    Ok(())
+}
+
+/// `--policy paper,pibt --temporary-goal goal,position` on the same seeds: three variants
+/// (paper, paper-position, pibt), each run in a folder named after its variant, with a row per
+/// run in batch.csv and a row per variant in results.csv. Whether the runs succeed is the
+/// policies' business; this checks the batch's structure.
+#[test]
+fn a_batch_of_several_policies_runs_each_variant_on_the_same_seeds() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    // goal_swap's small room, its two [[uav]] tables replaced by 2 random UAVs; a short limit so
+    // that a run that cannot finish ends soon.
+    let base = dir.path().join("goal_swap.toml");
+    std::fs::write(&base, std::fs::read_to_string(scenario("goal_swap.toml"))? + "\n[sim]\nmax_time = 120.0\n")?;
+    let out = dir.path().join("batch");
+    let o = launch(
+        &[
+            "batch",
+            "--base",
+            s(&base),
+            "--uavs",
+            "2",
+            "--seeds",
+            "0..2",
+            "--policy",
+            "paper,pibt",
+            "--temporary-goal",
+            "goal,position",
+            "--engine",
+            "inproc",
+            "--out",
+            s(&out),
+        ],
+        BATCH_TIMEOUT,
+    )?;
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{:?}: {stderr}", o.status);
+    assert!(
+        stderr.contains("3 variants (paper, paper-position, pibt) × 1 UAV count × 2 seeds"),
+        "the progress names the variants: {stderr}"
+    );
+
+    let variants = ["paper", "paper-position", "pibt"];
+    let runs = csv(&out.join("batch.csv"))?;
+    let keys: Vec<(&str, &str, &str)> =
+        runs.iter().map(|r| (r["policy"].as_str(), r["uavs"].as_str(), r["seed"].as_str())).collect();
+    let expected: Vec<(&str, &str, &str)> = variants.iter().flat_map(|&v| [(v, "2", "0"), (v, "2", "1")]).collect();
+    assert_eq!(keys, expected, "one row per run, by variant, then seed");
+    let header = std::fs::read_to_string(out.join("batch.csv"))?;
+    assert!(header.starts_with("uavs,policy,seed,status,"), "the policy column follows uavs");
+    for r in &runs {
+        let folder = format!("runs/{}-2u-seed{}", r["policy"], r["seed"]);
+        assert_eq!(r["folder"], folder, "{r:?}");
+        let dir = out.join(&folder);
+        let scenario = Scenario::load(&dir.join(SCENARIO_FILE))?;
+        let (kind, reading) = (scenario.policy.kind, scenario.policy.temporary_goal);
+        let kind_word = serde_json::to_value(kind)?;
+        assert_eq!(kind_word, if r["policy"] == "pibt" { "pibt" } else { "paper" }, "{folder}");
+        if r["policy"].starts_with("paper") {
+            let reading_word = if r["policy"] == "paper" { "goal" } else { "position" };
+            assert_eq!(reading.as_str(), reading_word, "{folder}");
+        }
+        // The same seed gives every variant the same scenario but for its [policy].
+        let paper = Scenario::load(&out.join(format!("runs/paper-2u-seed{}", r["seed"])).join(SCENARIO_FILE))?;
+        assert_eq!((&scenario.uavs, &scenario.obstacles), (&paper.uavs, &paper.obstacles), "{folder}");
+        let sum = summary(&dir)?;
+        assert_eq!(sum.status.as_str(), r["status"], "{folder}");
+        assert_eq!(sum.policy.kind, kind, "{folder}");
+        let guarantee = match sum.policy.guarantee.map(|g| g.applies) {
+            Some(true) => "applies",
+            Some(false) => "does not apply",
+            None => "",
+        };
+        assert_eq!(r["guarantee"], guarantee, "{folder}");
+    }
+    let on_disk: Vec<String> = {
+        let mut names: Vec<String> = std::fs::read_dir(out.join("runs"))?
+            .map(|e| Ok(e?.file_name().to_string_lossy().into_owned()))
+            .collect::<Result<_>>()?;
+        names.sort();
+        names
+    };
+    assert_eq!(
+        on_disk,
+        [
+            "paper-2u-seed0",
+            "paper-2u-seed1",
+            "paper-position-2u-seed0",
+            "paper-position-2u-seed1",
+            "pibt-2u-seed0",
+            "pibt-2u-seed1"
+        ]
+    );
+
+    let results = csv(&out.join("results.csv"))?;
+    assert_eq!(results.iter().map(|g| g["policy"].as_str()).collect::<Vec<_>>(), variants, "a row per variant");
+    for g in &results {
+        assert_eq!((g["uavs"].as_str(), g["runs"].as_str()), ("2", "2"), "{g:?}");
+        let counted: f64 = OUTCOMES.iter().map(|k| num(g, k)).sum();
+        assert_eq!(counted, 2.0, "{g:?}");
+        let successes = runs.iter().filter(|r| r["policy"] == g["policy"] && r["status"] == "success").count();
+        assert_eq!(num(g, "success"), successes as f64, "{g:?}");
+    }
+    let md = std::fs::read_to_string(out.join("results.md"))?;
+    assert!(md.contains("variants paper, paper-position, pibt, each on the same seeds"), "{md}");
+    for v in variants {
+        assert_eq!(md.lines().filter(|l| l.starts_with(&format!("| {v} | 2 | 2 | "))).count(), 1, "{md}");
+    }
+    assert!(
+        md.contains("Makespan on the seeds every variant solved") && md.contains("| UAVs | seeds | paper |"),
+        "{md}"
+    );
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("batch.json"))?)?;
+    assert_eq!(json["groups"].as_array().map(Vec::len), Some(3));
+    assert_eq!(json["runs"].as_array().map(Vec::len), Some(6));
+    for ext in ["png", "svg"] {
+        assert!(out.join(format!("success_vs_uavs.{ext}")).exists());
+    }
+
+    // Runs that cannot finish: the line for each names its variant, and so does results.md.
+    let short = dir.path().join("short");
+    std::fs::write(&base, std::fs::read_to_string(scenario("goal_swap.toml"))? + "\n[sim]\nmax_time = 1.0\n")?;
+    let args = ["batch", "--base", s(&base), "--uavs", "2", "--seeds", "0", "--policy", "paper,pibt", "--engine"];
+    let o = launch(&[&args[..], &["inproc", "--out", s(&short)]].concat(), BATCH_TIMEOUT)?;
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    let md = std::fs::read_to_string(short.join("results.md"))?;
+    for v in ["paper", "pibt"] {
+        let line = format!("{v}, 2 UAVs, seed 0: timeout");
+        assert!(stderr.contains(&line), "expected `{line}` in: {stderr}");
+        assert!(md.contains(&format!("- {line}")) && md.contains(&format!("(`runs/{v}-2u-seed0`)")), "{md}");
     }
     Ok(())
 }

@@ -1,8 +1,8 @@
 //! The two engines give the same run: `launch run --engine inproc` (the world's tick and every
 //! agent in one process) writes the `trajectory.csv`, `events.csv` and `summary.json` (timing
 //! fields aside) of `launch run --engine bus` (a world and one agent process per UAV over
-//! zenoh), byte for byte: for every scenario file, for random seeds through `launch batch`,
-//! and for an agent lost at a given tick.
+//! zenoh), byte for byte: for every scenario file, for random seeds through `launch batch`
+//! under both policies, and for an agent lost at a given tick.
 
 use std::path::Path;
 use std::time::Duration;
@@ -112,6 +112,8 @@ fn random_seeds_run_the_same_on_both_engines_through_launch_batch() -> Result<()
             "8,8,4",
             "--density",
             "0.1",
+            "--policy",
+            "paper,pibt",
             "--keep",
             "all",
             "--jobs",
@@ -141,7 +143,7 @@ fn random_seeds_run_the_same_on_both_engines_through_launch_batch() -> Result<()
             .with_context(|| format!("batch run {}", name.to_string_lossy()))?;
         runs += 1;
     }
-    assert_eq!(runs, 6, "3 seeds × 2 UAV counts");
+    assert_eq!(runs, 12, "3 seeds × 2 UAV counts × 2 policies");
     Ok(())
 }
 

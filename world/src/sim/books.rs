@@ -30,6 +30,8 @@ pub(super) struct UavBook {
     pub(super) arrival_time: Option<f64>,
     pub(super) first_arrival: Option<f64>,
     pub(super) arrivals: u32,
+    /// The obstacle cells its observations have carried so far: one bit per room cell.
+    pub(super) sent_obstacles: Vec<u64>,
     pub(super) command: Option<Command>,
     pub(super) intent: Option<(Intent, u64)>,
     pub(super) stuck: Option<StuckReason>,
@@ -50,6 +52,17 @@ pub(super) struct UavBook {
 }
 
 impl UavBook {
+    /// Marks the obstacle cell of room index `i` as sent; true when it was not before.
+    pub(super) fn send_obstacle(&mut self, i: usize) -> bool {
+        let (word, bit) = (i / 64, 1u64 << (i % 64));
+        if word >= self.sent_obstacles.len() {
+            self.sent_obstacles.resize(word + 1, 0);
+        }
+        let new = self.sent_obstacles[word] & bit == 0;
+        self.sent_obstacles[word] |= bit;
+        new
+    }
+
     pub(super) fn new(u: &UavSetup) -> Self {
         UavBook {
             start: u.start,
@@ -59,6 +72,7 @@ impl UavBook {
             arrival_time: None,
             first_arrival: None,
             arrivals: 0,
+            sent_obstacles: Vec::new(),
             command: None,
             intent: None,
             stuck: None,

@@ -136,11 +136,23 @@ impl WorldSim {
 
     /// Every UAV's observation at the current tick: its state, and what lies within its
     /// sensing range, with the intents of the UAVs in range (the only way claims travel).
-    pub fn observations(&self) -> Vec<Observation> {
-        let states = self.fleet.states();
-        let positions: Vec<Vector3<f64>> = states.iter().map(|s| s.x).collect();
+    /// An obstacle cell a UAV is sent for the first time is progress (`progress`): that UAV
+    /// is still exploring.
+    pub fn observations(&mut self) -> Vec<Observation> {
+        let positions: Vec<Vector3<f64>> = self.fleet.states().iter().map(|s| s.x).collect();
         let perceptions = self.sensing.perceive(&positions, &self.obstacle_columns);
         let time = self.time();
+        let room = self.room;
+        let mut learned = false;
+        for (p, book) in perceptions.iter().zip(&mut self.books) {
+            for i in p.obstacles.iter().filter_map(|&c| room.index(c)) {
+                learned |= book.send_obstacle(i);
+            }
+        }
+        if learned {
+            self.progress.learned(time);
+        }
+        let states = self.fleet.states();
         perceptions
             .into_iter()
             .enumerate()

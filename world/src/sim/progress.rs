@@ -1,8 +1,9 @@
 //! Whether the swarm is still getting anywhere (docs/coordination.md §8), for every policy:
 //! progress is a UAV coming closer to its goal than it has ever been (steps over the true map,
-//! so arriving for the first time counts), or more UAVs on their goals at once than ever
-//! before. Both measures only grow and are bounded, so a run that never succeeds stops making
-//! progress after a while. Between two progresses the tracker remembers each joint
+//! so arriving for the first time counts), more UAVs on their goals at once than ever before,
+//! or a UAV being sent an obstacle cell it had not been sent before (it is still exploring, and
+//! may be right to turn back). All three only grow and are bounded, so a run that never
+//! succeeds stops making progress after a while. Between two progresses the tracker remembers each joint
 //! configuration (every UAV's occupied cell) it has seen: one that comes back again and again
 //! is a livelock, and the UAVs that moved between its sightings are the ones cycling.
 
@@ -82,6 +83,13 @@ impl Progress {
                 (0..moves.len()).filter(|&i| moves[i] > sighting.moves[i]).map(|i| i as UavId).collect::<Vec<_>>();
             self.most_repeated = Some((sighting.count, cycling));
         }
+    }
+
+    /// Some UAV was sent an obstacle cell it had not been sent before.
+    pub(super) fn learned(&mut self, time: f64) {
+        self.last_progress_time = time;
+        self.seen.clear();
+        self.most_repeated = None;
     }
 
     pub(super) fn last_progress_time(&self) -> f64 {
