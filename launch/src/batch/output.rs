@@ -80,6 +80,10 @@ pub enum Keep {
     /// run.mcap and keep the rest (scenario.toml, summary.json, events.csv, logs/, launch.log):
     /// replaying the scenario in lockstep writes the same trajectory.csv again, bit for bit.
     Failed,
+    /// No run keeps trajectory.csv or run.mcap, not even one that did not succeed (replay its
+    /// scenario.toml to get them): for large batches, where a failed run of 80 UAVs leaves
+    /// hundreds of megabytes. In-process, no run writes them at all.
+    None,
 }
 
 /// The bulky files of a run's folder: the paper scenario (seed 7) writes 23 MB of

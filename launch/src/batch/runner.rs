@@ -78,7 +78,7 @@ impl Runner<'_> {
         let log_path = dir.join("launch.log");
         // Screening in-process writes no trajectory.csv for a run whose folder will not keep it;
         // a run that fails is run again with it (lockstep gives the same run).
-        let screening = self.engine == Engine::Inproc && self.keep == Keep::Failed;
+        let screening = self.engine == Engine::Inproc && self.keep != Keep::All;
         let started = Instant::now();
         let status = self.launch_run(&scenario, &dir, &log_path, screening)?;
         let wall = started.elapsed().as_secs_f64();
@@ -92,13 +92,13 @@ impl Runner<'_> {
         if interrupted && !record.succeeded() {
             record.status = Outcome::Interrupted;
         }
-        if screening && !interrupted && !record.succeeded() {
+        if screening && self.keep == Keep::Failed && !interrupted && !record.succeeded() {
             if let Err(e) = self.replay_with_trajectory(&scenario, &dir, &log_path, &summary) {
                 let reason = format!("{e:#}");
                 return Ok(RunRecord::failed(job, Outcome::Error, reason, wall));
             }
         }
-        if record.succeeded() && self.keep == Keep::Failed {
+        if (record.succeeded() && self.keep == Keep::Failed) || self.keep == Keep::None {
             slim(&dir)?;
         }
         Ok(record)

@@ -280,6 +280,18 @@ fn an_in_process_batch_writes_the_trajectory_of_the_runs_that_keep_it() -> Resul
         assert_eq!(sum.flown_m.to_bits(), flown.total().to_bits());
         assert_eq!(r["sum_path_length_m"], format!("{:.3}", flown.total()));
     }
+
+    // `--keep none`: the same failed runs, and no folder keeps (or ever wrote) a trajectory.
+    let none = dir.path().join("none");
+    let args = ["batch", "--base", s(&base), "--uavs", "2", "--seeds", "0..2", "--engine", "inproc", "--keep", "none"];
+    let o = launch(&[&args[..], &["--out", s(&none)]].concat(), BATCH_TIMEOUT)?;
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    for r in &csv(&none.join("batch.csv"))? {
+        assert_eq!(r["status"], "timeout", "{r:?}");
+        let folder = none.join(&r["folder"]);
+        assert!(!folder.join(TRAJECTORY_FILE).exists() && !folder.join(TRAJECTORY_PARTIAL_FILE).exists());
+        assert!(summary(&folder)?.flown_m > 0.0);
+    }
     Ok(())
 }
 
