@@ -61,7 +61,7 @@ fn reachable(obstacles: &Occupancy, from: Cell) -> usize {
 #[test]
 fn every_shipped_scenario_loads() {
     let all = load_all();
-    for name in ["paper", "crossing", "narrow_gap", "goal_swap", "lee_recovery"] {
+    for name in ["paper", "crossing", "narrow_gap", "goal_swap", "lee_recovery", "corridor_swap"] {
         assert!(all.contains_key(name), "scenarios/{name}.toml is missing");
     }
     for s in all.values() {

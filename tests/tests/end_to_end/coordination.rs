@@ -75,3 +75,41 @@ fn twenty_uavs_seed_14_the_paper_policy_reports_a_livelock_naming_the_cycling_ua
     ensure!(pibt.collisions.is_empty() && pibt.min_separation_m.unwrap() >= 0.9);
     Ok(())
 }
+
+/// scenarios/corridor_swap.toml as a user runs it, over the bus (a world and four agent
+/// processes on loopback): PIBT swaps the corridor's ends; the same file under the paper's rules
+/// ends as a deadlock.
+#[test]
+fn the_corridor_swap_succeeds_over_the_bus_with_pibt_and_deadlocks_under_the_paper_rules() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("bus");
+    let run = run_id("corridor-swap");
+    let file = scenario("corridor_swap.toml");
+    let args =
+        ["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", &run, "--quiet", "--no-record"];
+    let output = launch(&args, TIMEOUT)?;
+    ensure!(output.status.code() == Some(0), "launch run: {}", String::from_utf8_lossy(&output.stderr));
+    let s = summary(&out)?;
+    ensure!(s.status == Status::Success && s.collisions.is_empty(), "{} ({})", s.status, s.reason);
+    ensure!(s.uavs.iter().all(|u| u.reached && u.arrival_time_s.is_some() && u.first_arrival_s.is_some()));
+    let text = std::fs::read_to_string(&file)?;
+    ensure!(text.contains("kind = \"pibt\""), "corridor_swap.toml flies PIBT");
+    let paper = dir.path().join("paper.toml");
+    std::fs::write(&paper, text.replace("kind = \"pibt\"", "kind = \"paper\""))?;
+    let out = dir.path().join("paper");
+    let args = [
+        "run",
+        paper.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--engine",
+        "inproc",
+        "--quiet",
+        "--no-record",
+    ];
+    let output = launch(&args, TIMEOUT)?;
+    ensure!(output.status.code() == Some(1), "launch run (paper): {}", String::from_utf8_lossy(&output.stderr));
+    let s = summary(&out)?;
+    ensure!(s.status == Status::Deadlock, "{} ({})", s.status, s.reason);
+    Ok(())
+}
