@@ -13,7 +13,9 @@
 //!    priority (inheritance) and may not stay, nor step into the server's cell (no swap).
 //! 2. **Candidates**: the face neighbours of c, plus c itself when not pushed, ordered by
 //!    distance to the goal over the map it knows (breadth-first on the local map; unknown cells
-//!    count as free), then free cells before held ones, then the fixed face order.
+//!    count as free), then away from the cell straight on from the server (a pushed UAV steps
+//!    aside rather than ahead of its pusher), then free cells before held ones, then a hash of
+//!    (UAV, tick, cell) standing in for PIBT's random tie-break.
 //! 3. The first candidate that is usable decides:
 //!    - c itself: stay;
 //!    - a cell nobody holds, that no neighbour ranking above proposes or requests: **propose**
