@@ -118,8 +118,10 @@ pub struct SimParams {
     pub control_hz: f64,
     /// The run ends as a timeout after this much simulated time [s]. Default 600.
     pub max_time: f64,
-    /// The run ends as a deadlock when no UAV has entered a new cell for this long [s]
-    /// of simulated time while some have not arrived. Default 60.
+    /// The run ends as a deadlock (or a livelock, when the UAVs kept cycling) when there has
+    /// been no progress for this long [s] of simulated time: no UAV closer to its goal than
+    /// ever, no more UAVs on their goals at once than ever, no obstacle newly sensed
+    /// (docs/coordination.md §8). Default 60.
     pub deadlock_time: f64,
     /// A UAV occupies a cell once its distance to the centre is below this [m] (and its
     /// speed below 0.1 m/s). Default 0.05.
