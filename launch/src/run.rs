@@ -222,9 +222,10 @@ fn run_inproc(
     let chatty = !args.quiet && !args.json;
     if chatty {
         eprintln!(
-            "running {} ({} UAVs, lockstep) in this process as run {run_id}",
+            "running {} ({} UAVs, policy {}, lockstep) in this process as run {run_id}",
             args.scenario.display(),
-            scenario.uav_count()
+            scenario.uav_count(),
+            crate::batch::policy_name(scenario.policy.kind)
         );
     }
     let progress = Progress::new(chatty, scenario.sim.max_time);
@@ -376,9 +377,10 @@ fn run_bus(
     }
     if chatty {
         eprintln!(
-            "running {} ({} UAVs, {}) as run {run_id}; world listening on {}; logs in {}",
+            "running {} ({} UAVs, policy {}, {}) as run {run_id}; world listening on {}; logs in {}",
             args.scenario.display(),
             n,
+            crate::batch::policy_name(scenario.policy.kind),
             if args.realtime { "real time" } else { "lockstep" },
             listening.join(", "),
             logs.display()

@@ -36,6 +36,7 @@
 //! - `progress`: the bar or the plain lines on stderr.
 
 mod args;
+pub(crate) use args::policy_name;
 mod generate;
 mod output;
 mod plan;
