@@ -111,6 +111,28 @@ impl Coordinator {
     }
 }
 
+/// The first half of the commit check both policies make (docs/coordination.md §5): every
+/// neighbour that sends intents has one from the tick before `tick` at least, and none older
+/// than the proposal's tick `proposed`. Then two UAVs that commit in the same tick have both
+/// seen each other's proposals of that previous tick. An older intent (a late command in real
+/// time, a missed lockstep deadline) cannot tell whether the neighbour has since proposed the
+/// same cell, so it blocks the commit.
+pub(crate) fn intents_fresh(neighbours: &[NeighbourView], me: UavId, proposed: u64, tick: u64) -> bool {
+    let needed = proposed.max(tick.saturating_sub(1));
+    neighbours.iter().filter(|n| n.id != me).all(|n| n.intent.is_none() || n.intent_tick >= needed)
+}
+
+/// The second half: some neighbour is in `cell`, holds it, or proposes it and outranks `intent`,
+/// the claim this UAV published (as `me`).
+pub(crate) fn contested(neighbours: &[NeighbourView], me: UavId, intent: &Intent, cell: Cell) -> bool {
+    neighbours.iter().filter(|n| n.id != me).any(|n| {
+        n.cell == Some(cell)
+            || n.intent.is_some_and(|i| {
+                i.held_cells().any(|c| c == cell) || (i.proposal == Some(cell) && i.outranks(n.id, intent, me))
+            })
+    })
+}
+
 /// One sensed neighbour, as the world relayed it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NeighbourView {

@@ -71,7 +71,7 @@ use swarm_common::grid::{Cell, Room};
 use swarm_common::intent::{Intent, Mode, StuckReason, UavId};
 use swarm_common::params::{PolicyParams, TemporaryGoal};
 
-use super::{CoordEvent, CoordInput, CoordOutput, CoordStats, Policy};
+use super::{contested, intents_fresh, CoordEvent, CoordInput, CoordOutput, CoordStats, Policy};
 use crate::astar::Planner;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -247,27 +247,13 @@ impl Paper {
         input: &CoordInput,
         events: &mut Vec<CoordEvent>,
     ) {
-        let others = || input.neighbours.iter().filter(|n| n.id != self.id);
-        // Every neighbour's intent must be from the previous tick at least (and not older than
-        // the proposal): then two UAVs that commit at the same tick have both seen each other's
-        // proposals of that previous tick, and only the higher-ranked one goes. An older intent
-        // (a late command in real time, a missed lockstep deadline) cannot tell whether the
-        // neighbour has since proposed the same cell, so it blocks the commit.
-        let needed = t0.max(input.tick.saturating_sub(1));
-        let fresh = others().all(|n| n.intent.is_none() || n.intent_tick >= needed);
-        if !fresh {
+        if !intents_fresh(input.neighbours, self.id, t0, input.tick) {
             if input.time >= proposed_at + self.policy.turn_time {
                 self.wait(cell, input, events);
             }
             return;
         }
-        let me = self.intent();
-        let contested = others().any(|n| {
-            n.cell == Some(next)
-                || n.intent.is_some_and(|i| {
-                    i.held_cells().any(|c| c == next) || (i.proposal == Some(next) && i.outranks(n.id, &me, self.id))
-                })
-        });
+        let contested = contested(input.neighbours, self.id, &self.intent(), next);
         if contested || self.first_step(cell, input) != Some(next) {
             self.wait(cell, input, events);
         } else {

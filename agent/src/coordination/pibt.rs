@@ -62,7 +62,7 @@ use swarm_common::grid::{Cell, Room};
 use swarm_common::intent::{Intent, Mode, Priority, Push, StuckReason, UavId};
 use swarm_common::params::PolicyParams;
 
-use super::{CoordEvent, CoordInput, CoordOutput, CoordStats, NeighbourView, Policy};
+use super::{contested, intents_fresh, CoordEvent, CoordInput, CoordOutput, CoordStats, NeighbourView, Policy};
 use crate::local_map::LocalMap;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -352,15 +352,8 @@ impl Pibt {
 
     /// The paper's commit check (docs/coordination.md §5), with the intent published last tick.
     fn may_commit(&self, x: Cell, published: &Intent, input: &CoordInput) -> bool {
-        let needed = self.proposed_at.max(input.tick.saturating_sub(1));
-        input.neighbours.iter().filter(|n| n.id != self.id).all(|n| {
-            let fresh = n.intent.is_none() || n.intent_tick >= needed;
-            let contested = n.cell == Some(x)
-                || n.intent.is_some_and(|i| {
-                    i.held_cells().any(|c| c == x) || (i.proposal == Some(x) && i.outranks(n.id, published, self.id))
-                });
-            fresh && !contested
-        })
+        intents_fresh(input.neighbours, self.id, self.proposed_at, input.tick)
+            && !contested(input.neighbours, self.id, published, x)
     }
 
     fn commit(
