@@ -2,8 +2,6 @@
 //! and whether the graph is biconnected, the condition under which PIBT's guarantee holds
 //! (docs/coordination.md §10).
 
-use std::collections::VecDeque;
-
 use crate::grid::{Cell, Occupancy, Room};
 
 /// Step counts from every cell to one goal over the cells a map calls free.
@@ -21,20 +19,47 @@ impl DistanceField {
     /// Breadth-first from `goal` through the cells of `room` that `free` accepts (the goal
     /// itself always counts as free).
     pub fn new(room: Room, goal: Cell, free: impl Fn(Cell) -> bool) -> Self {
-        let mut steps = vec![Self::UNREACHABLE; room.cell_count()];
-        let mut queue = VecDeque::new();
-        if let Some(g) = room.index(goal) {
-            steps[g] = 0;
-            queue.push_back(goal);
-        }
-        while let Some(c) = queue.pop_front() {
-            let d = steps[room.index(c).expect("queued cells are in the room")];
-            for n in c.neighbours6() {
-                let Some(i) = room.index(n) else { continue };
-                if steps[i] == Self::UNREACHABLE && free(n) {
-                    steps[i] = d + 1;
-                    queue.push_back(n);
+        let n = room.cell_count();
+        let mut steps = vec![Self::UNREACHABLE; n];
+        let Some(g) = room.index(goal) else { return Self { room, goal, steps } };
+        // Linear indices throughout (x fastest): a cell's face neighbours are ±1, ±nx, ±nx·ny
+        // away. `free` is asked once per cell; breadth-first distances do not depend on the
+        // order neighbours are visited in.
+        let [nx, ny, nz] = room.size.map(|s| s as usize);
+        let layer = nx * ny;
+        let open: Vec<bool> = (0..n).map(|i| i == g || free(room.cell_at_index(i))).collect();
+        let mut queue: Vec<u32> = Vec::with_capacity(n);
+        steps[g] = 0;
+        queue.push(g as u32);
+        let mut head = 0;
+        while let Some(&i) = queue.get(head) {
+            head += 1;
+            let i = i as usize;
+            let d = steps[i] + 1;
+            let (x, y, z) = (i % nx, (i / nx) % ny, i / layer);
+            let mut visit = |j: usize| {
+                if open[j] && steps[j] == Self::UNREACHABLE {
+                    steps[j] = d;
+                    queue.push(j as u32);
                 }
+            };
+            if x + 1 < nx {
+                visit(i + 1);
+            }
+            if x > 0 {
+                visit(i - 1);
+            }
+            if y + 1 < ny {
+                visit(i + nx);
+            }
+            if y > 0 {
+                visit(i - nx);
+            }
+            if z + 1 < nz {
+                visit(i + layer);
+            }
+            if z > 0 {
+                visit(i - layer);
             }
         }
         Self { room, goal, steps }
@@ -196,7 +221,42 @@ mod tests {
         assert_eq!(biconnectivity(&map([2, 1, 1], &[])), Biconnectivity::TooSmall);
     }
 
+    use std::collections::VecDeque;
+
     proptest! {
+        /// The distances are those of a breadth-first search over `Cell::neighbours6`, written
+        /// the plain way, from any goal (blocked or not) of any map.
+        #[test]
+        fn distances_are_those_of_a_plain_breadth_first_search(
+            size in (1_u32..=6, 1_u32..=6, 1_u32..=4),
+            blocked in prop::collection::vec((0i32..6, 0i32..6, 0i32..4), 0..40),
+            goal in (0i32..6, 0i32..6, 0i32..4),
+        ) {
+            let o = map([size.0, size.1, size.2], &blocked.into_iter().map(|(i, j, k)| Cell::new(i, j, k)).collect::<Vec<_>>());
+            let room = *o.room();
+            let goal = Cell::new(goal.0, goal.1, goal.2);
+            let mut expected = vec![DistanceField::UNREACHABLE; room.cell_count()];
+            if let Some(g) = room.index(goal) {
+                expected[g] = 0;
+                let mut queue = VecDeque::from([goal]);
+                while let Some(c) = queue.pop_front() {
+                    let d = expected[room.index(c).unwrap()];
+                    for n in c.neighbours6() {
+                        if let Some(i) = room.index(n) {
+                            if expected[i] == DistanceField::UNREACHABLE && o.is_free(n) {
+                                expected[i] = d + 1;
+                                queue.push_back(n);
+                            }
+                        }
+                    }
+                }
+            }
+            let field = DistanceField::new(room, goal, |c| o.is_free(c));
+            for c in room.cells() {
+                prop_assert_eq!(field.steps(c), expected[room.index(c).unwrap()], "cell {}", c);
+            }
+        }
+
         #[test]
         fn cut_cells_are_exactly_the_cells_whose_removal_disconnects(
             size in (1_u32..=5, 1_u32..=5, 1_u32..=3),

@@ -61,13 +61,24 @@ fn reachable(obstacles: &Occupancy, from: Cell) -> usize {
 #[test]
 fn every_shipped_scenario_loads() {
     let all = load_all();
-    for name in ["paper", "crossing", "narrow_gap", "goal_swap", "lee_recovery", "corridor_swap"] {
+    for name in ["paper", "crossing", "narrow_gap", "goal_swap", "lee_recovery", "corridor_swap", "swarm_1000"] {
         assert!(all.contains_key(name), "scenarios/{name}.toml is missing");
     }
     for s in all.values() {
         assert_eq!(reachable(&s.obstacles, s.uavs[0].start), s.obstacles.free_count(), "{}: connected", s.name);
         assert!(s.notes.is_empty(), "{}: a shipped scenario loads as written: {:?}", s.name, s.notes);
     }
+}
+
+#[test]
+fn swarm_1000_is_a_thousand_uavs_in_a_100_by_100_by_20_room_a_tenth_obstacles() {
+    let s = scenario("swarm_1000");
+    assert_eq!((s.room.size, s.room.cell, s.uav_count(), s.obstacle_density), ([100, 100, 20], 1.0, 1000, Some(0.1)));
+    let blocked = s.room.cell_count() - s.obstacles.free_count();
+    eprintln!("swarm_1000: {blocked} of {} cells blocked", s.room.cell_count());
+    // 20 000 drawn, plus the pockets they cut off.
+    assert!((20_000..21_000).contains(&blocked), "{blocked} cells blocked");
+    assert_eq!((s.sim.dt, s.sim.control_hz), (0.001, 100.0), "1 kHz physics, 100 Hz control");
 }
 
 #[test]

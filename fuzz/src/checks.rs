@@ -182,7 +182,12 @@ fn check_scenario(text: &str, s: &Scenario) {
     }
     if room.cell_count() <= FULL_OCCUPANCY_CHECK_CELLS {
         for c in room.cells() {
-            assert_eq!(s.obstacles.is_blocked(c), s.obstacle_boxes.iter().any(|b| b.contains(c)), "cell {c}");
+            let boxed = s.obstacle_boxes.iter().any(|b| b.contains(c));
+            match s.obstacle_density {
+                None => assert_eq!(s.obstacles.is_blocked(c), boxed, "cell {c}"),
+                // Drawn cells and filled pockets come on top of the boxes.
+                Some(_) => assert!(!boxed || s.obstacles.is_blocked(c), "cell {c} of a box is free"),
+            }
         }
     }
 

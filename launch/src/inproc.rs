@@ -20,10 +20,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
+use rayon::prelude::*;
 use swarm_agent::onboard::Onboard;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
-use swarm_common::protocol::{self, AgentConfig, AgentToWorld, JoinReply, WorldToAgent};
+use swarm_common::protocol::{self, AgentConfig, AgentToWorld, JoinReply, Observation, WorldToAgent};
 use swarm_common::run_folder;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::Summary;
@@ -54,7 +55,14 @@ pub struct InprocOptions<'a> {
     pub progress: &'a dyn Fn(f64, u32, u32),
     /// Called once with the live view's URL when it listens.
     pub live_view: &'a dyn Fn(&str),
+    /// Threads for the agents' decisions and the world's per-UAV work (1: this thread only).
+    /// The run's files are the same bytes for any number.
+    pub threads: usize,
 }
+
+/// The fewest agents one thread takes at a time: a decision costs microseconds, so smaller
+/// shares would cost more to hand out than they save.
+const AGENTS_PER_SHARE: usize = 16;
 
 /// The configuration the world's join reply gives agent `id`, through the wire's encoding.
 fn joined(scenario: &Scenario, id: UavId) -> Result<AgentConfig> {
@@ -76,9 +84,28 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         .with_context(|| format!("reading scenario {}", opts.scenario_path.display()))?;
     run_folder::write_scenario(opts.out, &text)?;
 
-    let mut agents: Vec<Option<Onboard>> =
-        (0..n as UavId).map(|id| joined(scenario, id).map(|c| Some(Onboard::new(c)))).collect::<Result<_>>()?;
-    let mut sim = WorldSim::new(scenario);
+    // One thread: everything on this one, as before threads existed. More: a pool of that many,
+    // for the agents' decisions and the world's per-UAV work.
+    let pool = match opts.threads {
+        0 => bail!("--threads 0: give at least 1"),
+        1 => None,
+        t => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .thread_name(|i| format!("inproc-{i}"))
+                .build()
+                .context("starting the in-process engine's threads")?,
+        ),
+    };
+    let agent = |id: UavId| joined(scenario, id).map(|c| Some(Onboard::new(c)));
+    let mut agents: Vec<Option<Onboard>> = match &pool {
+        Some(pool) => pool.install(|| (0..n as UavId).into_par_iter().map(agent).collect::<Result<_>>())?,
+        None => (0..n as UavId).map(agent).collect::<Result<_>>()?,
+    };
+    let mut sim = match &pool {
+        Some(pool) => pool.install(|| WorldSim::new_parallel(scenario)),
+        None => WorldSim::new(scenario),
+    };
     let mut clock = Clock::new(ClockMode::Lockstep, n);
     let mut files = RunFiles::start(scenario, opts.out, &opts.record, opts.trajectory).await?;
     if let Some(addr) = files.live_addr() {
@@ -90,8 +117,6 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
     let startup_s = opts.launched_at.elapsed().as_secs_f64();
     let first_tick = Instant::now();
     let mut last_progress = Instant::now();
-    // Every message of the run is encoded into this one buffer.
-    let mut message = Vec::new();
 
     while sim.ending().is_none() {
         if opts.interrupted.load(Ordering::SeqCst) {
@@ -99,7 +124,10 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
             break;
         }
         let tick = sim.tick();
-        let observations = sim.observations();
+        let observations = match &pool {
+            Some(pool) => pool.install(|| sim.observations()),
+            None => sim.observations(),
+        };
         let started = Instant::now();
         let alive = |id: UavId, agents: &[Option<Onboard>]| agents[id as usize].is_some();
         let mut expected = engine::expected(&sim, |id| alive(id, &agents));
@@ -109,14 +137,41 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         for &id in &lost {
             agents[id as usize] = None;
         }
-        for (id, (observation, &flies)) in observations.into_iter().zip(&expected).enumerate() {
-            let Some(agent) = agents[id].as_mut().filter(|_| flies) else { continue };
-            protocol::encode_into(&WorldToAgent::Observation(observation), &mut message);
-            let command = match protocol::decode::<WorldToAgent>(&message) {
-                Ok(WorldToAgent::Observation(obs)) if obs.id == id as UavId => agent.on_observation(&obs),
-                other => bail!("UAV {id}: the observation does not come back as sent: {other:?}"),
-            };
-            protocol::encode_into(&AgentToWorld::Command(command), &mut message);
+        // Every flying agent's answer, as the bytes it would publish: each agent reads only its
+        // own observation and changes only itself, so they may run on any thread in any order.
+        let answer = |id: usize, agent: &mut Option<Onboard>, observation: Observation, flies: bool| {
+            let agent = agent.as_mut().filter(|_| flies)?;
+            let message = protocol::encode(&WorldToAgent::Observation(observation));
+            Some(match protocol::decode::<WorldToAgent>(&message) {
+                Ok(WorldToAgent::Observation(obs)) if obs.id == id as UavId => {
+                    Ok(protocol::encode(&AgentToWorld::Command(agent.on_observation(&obs))))
+                }
+                other => Err(format!("UAV {id}: the observation does not come back as sent: {other:?}")),
+            })
+        };
+        let answers: Vec<Option<Result<Vec<u8>, String>>> = match &pool {
+            Some(pool) => pool.install(|| {
+                agents
+                    .par_iter_mut()
+                    .zip(observations)
+                    .zip(&expected)
+                    .enumerate()
+                    .with_min_len(AGENTS_PER_SHARE)
+                    .map(|(id, ((agent, observation), &flies))| answer(id, agent, observation, flies))
+                    .collect()
+            }),
+            None => agents
+                .iter_mut()
+                .zip(observations)
+                .zip(&expected)
+                .enumerate()
+                .map(|(id, ((agent, observation), &flies))| answer(id, agent, observation, flies))
+                .collect(),
+        };
+        // The world takes them in id order, as the bus world takes them in arrival order.
+        for (id, answer) in answers.into_iter().enumerate() {
+            let Some(message) = answer else { continue };
+            let message = message.map_err(anyhow::Error::msg)?;
             match engine::arrival(&message, Some(id as UavId), n, limits) {
                 Arrival::Command(c) => {
                     engine::take_command(c, tick, &mut sim, &mut clock, &mut rejects);
@@ -139,7 +194,10 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         }
         stats.rtts_us.push(started.elapsed().as_secs_f64() * 1e6);
         stats.late_commands += clock.late_at(tick, &expected);
-        let rows = sim.advance();
+        let rows = match &pool {
+            Some(pool) => pool.install(|| sim.advance()),
+            None => sim.advance(),
+        };
         files.tick(rows, &sim)?;
         if last_progress.elapsed() > Duration::from_millis(200) {
             last_progress = Instant::now();

@@ -106,6 +106,11 @@ pub struct RunArgs {
     /// trajectory. Only with `--engine inproc`.
     #[arg(long)]
     pub no_trajectory: bool,
+    /// Threads of the in-process engine, for the agents' decisions and the world's per-UAV
+    /// work [default: every core]. The run's files are the same bytes for any number. Only with
+    /// `--engine inproc` (`launch batch` gives each run 1 and runs several at a time).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub threads: Option<u16>,
 }
 
 /// Where the world listens unless told otherwise: a port the OS picks, which it reports.
@@ -148,6 +153,12 @@ impl RunArgs {
                 bail!(
                     "--no-trajectory only applies to `--engine inproc`: over the bus the world writes trajectory.csv \
                      as the run goes (drop --no-trajectory, or add --engine inproc)"
+                );
+            }
+            if self.threads.is_some() {
+                bail!(
+                    "--threads only applies to `--engine inproc`: over the bus every UAV's agent is a process of \
+                     its own (drop --threads, or add --engine inproc)"
                 );
             }
             return Ok(());
@@ -242,6 +253,7 @@ fn run_inproc(
         interrupted,
         progress: &|t, arrived, uavs| progress.update(t, arrived, uavs),
         live_view: &|url| eprintln!("live view on {url}: in Foxglove, open a connection → Foxglove WebSocket → {url}"),
+        threads: args.threads.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), usize::from),
     };
     let summary = runtime.block_on(crate::inproc::run(scenario, opts));
     progress.finish();

@@ -97,6 +97,10 @@ pub(super) struct UavFile {
 #[serde(deny_unknown_fields)]
 pub(super) struct RandomFile {
     pub uavs: u32,
+    /// The fraction of the room's cells drawn as obstacles from the seed, in [0, 1), added to
+    /// the `[[obstacle]]` boxes; isolated pockets are filled (`random::obstacles`).
+    #[serde(default)]
+    pub obstacles: Option<f64>,
 }
 
 /// `attitude` as written, in one of three forms. What each must satisfy is checked in

@@ -50,12 +50,19 @@
 //!    that 32- and 64-bit targets agree) and swap entries i and j.
 //! 4. UAV i starts at entry i and goes to entry N + i, at rest at the cell's centre, level.
 //!
+//! With `[random] obstacles = d` (a fraction in [0, 1)), obstacles are drawn first, with the
+//! same seed on ChaCha stream 1 ([`random::OBSTACLE_STREAM`]): k = round(d × cells) cells are
+//! the first k steps of a Fisher–Yates shuffle of all the room's cell indices, blocked on top
+//! of the `[[obstacle]]` boxes; then every free cell outside the largest 6-connected free
+//! region (ties: the one holding the lowest index) is blocked too, so every goal can be
+//! reached from every start. The UAVs are drawn from the free cells that remain.
+//!
 //! The 2N cells are thus a uniform draw without replacement: all starts and goals are
 //! distinct, so a random scenario never contains the start-on-another's-goal stalemate (write
 //! `[[uav]]` tables for that, as `scenarios/goal_swap.toml` does).
 
 mod file;
-mod random;
+pub mod random;
 mod uavs;
 mod validate;
 
@@ -86,7 +93,9 @@ pub struct Scenario {
     /// The `[[obstacle]]` boxes as written, in file order (error messages and viewers name
     /// them by index).
     pub obstacle_boxes: Vec<ObstacleBox>,
-    /// The union of the boxes: the ground truth the world senses from.
+    /// `[random] obstacles`: the fraction of cells drawn as obstacles besides the boxes.
+    pub obstacle_density: Option<f64>,
+    /// The union of the boxes and the drawn cells: the ground truth the world senses from.
     pub obstacles: Occupancy,
     /// One per UAV; `uavs[i].id == i`.
     pub uavs: Vec<UavSetup>,
@@ -195,7 +204,12 @@ impl Scenario {
             }
         }
         let room = validate::room(&file.room)?;
-        let obstacles = validate::obstacles(&room, &file.obstacle)?;
+        let mut obstacles = validate::obstacles(&room, &file.obstacle)?;
+        let obstacle_density = file.random.as_ref().and_then(|r| r.obstacles);
+        if let Some(density) = obstacle_density {
+            validate::obstacle_density(density)?;
+            random::add_random_obstacles(&mut obstacles, density, file.seed);
+        }
         validate::vehicle(&room, &file.vehicle)?;
         validate::controller(&file.controller)?;
         validate::sim(&room, &file.sim)?;
@@ -209,6 +223,7 @@ impl Scenario {
             seed: file.seed,
             room,
             obstacle_boxes: file.obstacle,
+            obstacle_density,
             obstacles,
             uavs,
             vehicle: file.vehicle,

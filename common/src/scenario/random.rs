@@ -1,10 +1,81 @@
-//! The seeded draw behind `[random] uavs = N`: a partial Fisher–Yates shuffle of the free
-//! cells, as the procedure in the [module docs](super) states it (it is part of the file format).
+//! The seeded draws behind `[random]`: `uavs = N`, a partial Fisher–Yates shuffle of the free
+//! cells, and `obstacles = d`, a partial shuffle of all cells, as the procedures in the
+//! [module docs](super) state them (they are part of the file format).
+
+use std::collections::VecDeque;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::grid::{Cell, Occupancy};
+use crate::grid::{Cell, Occupancy, Room};
+
+/// The ChaCha stream of the obstacle draw; the UAVs' draw uses stream 0 of the same seed, so
+/// the two are independent.
+pub const OBSTACLE_STREAM: u64 = 1;
+
+/// `occupancy` with round(density × cells) cells of its room drawn as obstacles from `seed`
+/// (the first k steps of a Fisher–Yates shuffle of the cell indices, on [`OBSTACLE_STREAM`]),
+/// and every free cell outside the largest 6-connected free region blocked too.
+pub fn add_random_obstacles(occupancy: &mut Occupancy, density: f64, seed: u64) {
+    let room = *occupancy.room();
+    let n = room.cell_count();
+    let k = ((density * n as f64).round() as usize).min(n);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(OBSTACLE_STREAM);
+    let mut cells: Vec<u32> = (0..n as u32).collect();
+    for i in 0..k {
+        let j = rng.gen_range(i as u64..n as u64) as usize;
+        cells.swap(i, j);
+    }
+    cells[..k].iter().for_each(|&i| occupancy.block(room.cell_at_index(i as usize)));
+    keep_largest_free_region(occupancy);
+}
+
+/// A room of `size` 1 m cells with obstacles drawn as [`add_random_obstacles`] draws them.
+pub fn random_obstacles(size: [u32; 3], density: f64, seed: u64) -> Occupancy {
+    let mut occupancy = Occupancy::empty(Room { size, cell: 1.0 });
+    add_random_obstacles(&mut occupancy, density, seed);
+    occupancy
+}
+
+/// Blocks every free cell outside the largest 6-connected free region (ties: the one holding
+/// the lowest cell index).
+pub fn keep_largest_free_region(occupancy: &mut Occupancy) {
+    let room = *occupancy.room();
+    const NONE: u32 = u32::MAX;
+    let mut region = vec![NONE; room.cell_count()];
+    let mut sizes: Vec<usize> = Vec::new();
+    let mut queue = VecDeque::new();
+    for first in 0..room.cell_count() {
+        if region[first] != NONE || occupancy.is_blocked(room.cell_at_index(first)) {
+            continue;
+        }
+        let label = sizes.len() as u32;
+        region[first] = label;
+        queue.push_back(first);
+        let mut size = 0;
+        while let Some(i) = queue.pop_front() {
+            size += 1;
+            for c in room.cell_at_index(i).neighbours6() {
+                if let Some(j) = room.index(c) {
+                    if region[j] == NONE && occupancy.is_free(c) {
+                        region[j] = label;
+                        queue.push_back(j);
+                    }
+                }
+            }
+        }
+        sizes.push(size);
+    }
+    // The first region of the largest size: `max_by_key` would pick the last.
+    let Some(largest) = sizes.iter().copied().max() else { return };
+    let keep = sizes.iter().position(|&s| s == largest).expect("the maximum is in the list") as u32;
+    for (i, &r) in region.iter().enumerate() {
+        if r != NONE && r != keep {
+            occupancy.block(room.cell_at_index(i));
+        }
+    }
+}
 
 /// `count` (start, goal) pairs; the caller has checked that 2·count ≤ the number of free cells.
 pub(super) fn draw_starts_and_goals(obstacles: &Occupancy, count: usize, seed: u64) -> Vec<(Cell, Cell)> {

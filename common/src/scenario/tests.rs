@@ -241,6 +241,40 @@ fn exactly_one_source_of_uavs_must_be_given() {
 }
 
 #[test]
+fn random_obstacles_are_drawn_from_the_seed_on_top_of_the_boxes_and_leave_one_free_region() {
+    let file = |seed: u64, density: &str| {
+        format!(
+            "seed = {seed}\n[room]\nsize = [9, 8, 3]\n[[obstacle]]\nmin = [0, 0, 0]\nmax = [2, 2, 3]\n\
+             [random]\nuavs = 4\nobstacles = {density}\n"
+        )
+    };
+    let s = parse(&file(3, "0.2")).unwrap();
+    assert_eq!(s.obstacle_density, Some(0.2));
+    let room = s.room;
+    let blocked = room.cells().filter(|&c| s.obstacles.is_blocked(c)).count();
+    // 43 drawn (round(0.2 × 216)), on top of the 12-cell box, some of them in it, plus pockets.
+    assert!((43..=216).contains(&blocked), "{blocked} blocked");
+    assert!(s.obstacle_boxes[0].cells().all(|c| s.obstacles.is_blocked(c)), "the box stays");
+    // The same text gives the same room; another seed another one.
+    assert_eq!(parse(&file(3, "0.2")).unwrap().obstacles, s.obstacles);
+    assert_ne!(parse(&file(4, "0.2")).unwrap().obstacles, s.obstacles);
+    // One 6-connected free region: filling pockets again changes nothing.
+    let mut filled = s.obstacles.clone();
+    random::keep_largest_free_region(&mut filled);
+    assert_eq!(filled, s.obstacles);
+    for u in &s.uavs {
+        assert!(s.obstacles.is_free(u.start) && s.obstacles.is_free(u.goal));
+    }
+    // Without boxes it is the draw `random_obstacles` makes (which `launch batch` writes out).
+    let plain = parse("seed = 5\n[room]\nsize = [9, 8, 3]\n[random]\nuavs = 2\nobstacles = 0.3\n").unwrap();
+    assert_eq!(plain.obstacles, random::random_obstacles([9, 8, 3], 0.3, 5));
+    assert_eq!(parse(&file(3, "0")).unwrap().obstacles, parse(&file(3, "0.0")).unwrap().obstacles);
+    for bad in ["1.0", "-0.1", "nan", "1.5"] {
+        assert_invalid(parse(&file(3, bad)), "random.obstacles", &["outside [0, 1)", "fraction"]);
+    }
+}
+
+#[test]
 fn there_must_be_enough_free_cells() {
     let small = "[room]\nsize = [1, 1, 3]\ncell = 1.0\n[[obstacle]]\nmin = [0, 0, 2]\nmax = [1, 1, 3]\n";
     let three = uavs(&[([0, 0, 0], [0, 0, 1]), ([0, 0, 1], [0, 0, 0]), ([0, 0, 0], [0, 0, 0])]);

@@ -69,6 +69,17 @@ const AXES: [&str; 3] = ["x", "y", "z"];
 const MAX_EXTENT_M: f64 = 1e6;
 const MAX_MASS_KG: f64 = 1e6;
 
+/// `[random] obstacles`: a fraction of the room's cells, in [0, 1).
+pub(super) fn obstacle_density(density: f64) -> Result<(), ScenarioError> {
+    if !(0.0..1.0).contains(&density) {
+        return Err(ScenarioError::invalid(
+            "random.obstacles",
+            format!("{density} is outside [0, 1): it is the fraction of the room's cells drawn as obstacles"),
+        ));
+    }
+    Ok(())
+}
+
 /// Checks every box and returns their union.
 pub(super) fn obstacles(room: &Room, boxes: &[ObstacleBox]) -> Result<Occupancy, ScenarioError> {
     let mut occupancy = Occupancy::empty(*room);

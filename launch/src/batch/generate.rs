@@ -17,7 +17,7 @@
 //! # The generated obstacles
 //! 1. k = round(density × cells) cells are drawn without replacement: the first k steps of a
 //!    Fisher–Yates shuffle of the cell indices (x fastest), with
-//!    `ChaCha8Rng::seed_from_u64(seed)` on stream [`OBSTACLE_STREAM`] (the `[random]` draw of the
+//!    `ChaCha8Rng::seed_from_u64(seed)` on stream [`OBSTACLE_STREAM`](swarm_common::scenario::random::OBSTACLE_STREAM) (the `[random]` draw of the
 //!    UAVs uses stream 0 of the same seed, so the two are independent).
 //! 2. Free cells not 6-connected to the largest free region (ties: the one holding the lowest
 //!    cell index) are blocked too, so that every goal can be reached from every start: a failure
@@ -27,22 +27,17 @@
 //!
 //! The same seed gives the same room for every UAV count, so counts are compared on equal maps.
 
-use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use swarm_common::grid::{Cell, Occupancy, Room};
+use swarm_common::grid::{Cell, Occupancy};
 use swarm_common::params::{PolicyKind, PolicyParams, TemporaryGoal};
+use swarm_common::scenario::random::random_obstacles;
 use swarm_common::scenario::{ObstacleBox, Scenario};
 
 use super::args::policy_name;
 use super::plan::{Job, Variant};
-
-/// The ChaCha stream of the obstacle draw.
-pub const OBSTACLE_STREAM: u64 = 1;
 
 /// Where a batch's scenarios come from.
 #[derive(Debug, Clone)]
@@ -201,62 +196,6 @@ fn generated(size: [u32; 3], density: f64, job: &Job) -> Result<String> {
     ))
 }
 
-/// The obstacle map of a generated room (steps 1 and 2 of the module docs).
-pub fn random_obstacles(size: [u32; 3], density: f64, seed: u64) -> Occupancy {
-    let room = Room { size, cell: 1.0 };
-    let n = room.cell_count();
-    let k = ((density * n as f64).round() as usize).min(n);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(OBSTACLE_STREAM);
-    let mut cells: Vec<u32> = (0..n as u32).collect();
-    for i in 0..k {
-        let j = rng.gen_range(i as u64..n as u64) as usize;
-        cells.swap(i, j);
-    }
-    let mut occupancy = Occupancy::empty(room);
-    cells[..k].iter().for_each(|&i| occupancy.block(room.cell_at_index(i as usize)));
-    keep_largest_free_region(&mut occupancy);
-    occupancy
-}
-
-/// Blocks every free cell outside the largest 6-connected free region.
-fn keep_largest_free_region(occupancy: &mut Occupancy) {
-    let room = *occupancy.room();
-    const NONE: u32 = u32::MAX;
-    let mut region = vec![NONE; room.cell_count()];
-    let mut sizes: Vec<usize> = Vec::new();
-    let mut queue = VecDeque::new();
-    for first in 0..room.cell_count() {
-        if region[first] != NONE || occupancy.is_blocked(room.cell_at_index(first)) {
-            continue;
-        }
-        let label = sizes.len() as u32;
-        region[first] = label;
-        queue.push_back(first);
-        let mut size = 0;
-        while let Some(i) = queue.pop_front() {
-            size += 1;
-            for c in room.cell_at_index(i).neighbours6() {
-                if let Some(j) = room.index(c) {
-                    if region[j] == NONE && occupancy.is_free(c) {
-                        region[j] = label;
-                        queue.push_back(j);
-                    }
-                }
-            }
-        }
-        sizes.push(size);
-    }
-    // The first region of the largest size: `max_by_key` would pick the last.
-    let Some(largest) = sizes.iter().copied().max() else { return };
-    let keep = sizes.iter().position(|&s| s == largest).expect("the maximum is in the list") as u32;
-    for (i, &r) in region.iter().enumerate() {
-        if r != NONE && r != keep {
-            occupancy.block(room.cell_at_index(i));
-        }
-    }
-}
-
 /// The blocked cells as boxes, one per maximal run along x.
 fn x_runs(occupancy: &Occupancy) -> Vec<ObstacleBox> {
     let [sx, sy, sz] = occupancy.room().size.map(|s| s as i32);
@@ -283,6 +222,8 @@ fn x_runs(occupancy: &Occupancy) -> Vec<ObstacleBox> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarm_common::grid::Room;
+    use swarm_common::scenario::random::keep_largest_free_region;
 
     /// Whether the free cells form one 6-connected region (filling pockets changes nothing).
     fn connected(o: &Occupancy) -> bool {

@@ -140,7 +140,8 @@ impl Runner<'_> {
             .arg("--quiet")
             .args(["--engine", self.engine.flag()])
             // Screening in-process writes no recording: replaying the run makes the same one.
-            .args(if self.engine == Engine::Inproc { &["--no-record"][..] } else { &[] })
+            // Several runs go at once, one core each.
+            .args(if self.engine == Engine::Inproc { &["--no-record", "--threads", "1"][..] } else { &[] })
             .args(if screening { &["--no-trajectory"][..] } else { &[] })
             .stdin(Stdio::null())
             .stdout(Stdio::from(log.try_clone()?))

@@ -20,6 +20,9 @@ const TIMING: [&str; 6] = ["wall_time_s", "startup_s", "tick_rtt_us", "achieved_
 /// observation that waited (the agent repeats its command for a repeated tick).
 const TRANSPORT_REJECTS: [&str; 2] = ["duplicate", "stale_tick"];
 
+/// Scenario files with more UAVs than this are compared across thread counts, not engines.
+const BUS_UAVS: usize = 64;
+
 fn run(scenario: &Path, out: &Path, engine: &str, extra: &[&str]) -> Result<()> {
     let run = run_id(&format!("engines-{engine}"));
     let mut args = vec![
@@ -87,6 +90,11 @@ fn every_scenario_file_runs_the_same_on_both_engines() -> Result<()> {
     files.sort();
     ensure!(files.len() >= 5, "scenarios/ holds {files:?}");
     for scenario in &files {
+        if swarm_common::scenario::Scenario::load(scenario)?.uav_count() > BUS_UAVS {
+            // A thousand agent processes are not for a test: see the threads test below.
+            eprintln!("{}: more than {BUS_UAVS} UAVs, in-process only", scenario.display());
+            continue;
+        }
         let name = scenario.file_stem().unwrap().to_string_lossy().into_owned();
         let (bus, inproc) = (dir.path().join(format!("{name}-bus")), dir.path().join(format!("{name}-inproc")));
         run(scenario, &bus, "bus", &[])?;
@@ -158,5 +166,38 @@ fn an_agent_lost_at_a_given_tick_runs_the_same_on_both_engines() -> Result<()> {
     let events = std::fs::read_to_string(inproc.join(EVENTS_FILE))?;
     ensure!(events.contains("\n4,1,lost,"), "UAV 1 is lost at tick 400 (t = 4 s):\n{events}");
     ensure!(events.contains(",1,failsafe,"), "and its failsafe takes over:\n{events}");
+    Ok(())
+}
+
+/// The in-process engine's threads change nothing: the files of a run are the same bytes with
+/// 1, 2 and 3 threads, for a swarm large enough that the agents and the physics are shared out
+/// (hundreds of UAVs, a room with obstacles drawn from the seed), and for the first seconds of
+/// `scenarios/swarm_1000.toml` itself.
+#[test]
+fn the_inproc_engine_gives_the_same_bytes_for_any_number_of_threads() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let crowd = dir.path().join("crowd.toml");
+    std::fs::write(
+        &crowd,
+        "name = \"crowd\"\nseed = 3\n[room]\nsize = [24, 24, 5]\n[random]\nuavs = 200\nobstacles = 0.1\n\
+         [sim]\nmax_time = 8\n",
+    )?;
+    let thousand = dir.path().join("swarm_1000.toml");
+    let text = std::fs::read_to_string(repo().join("scenarios/swarm_1000.toml"))?;
+    std::fs::write(&thousand, format!("{text}\n[sim]\nmax_time = 1\n"))?;
+    for (scenario, threads) in [(&crowd, &["1", "2", "3"][..]), (&thousand, &["1", "2"][..])] {
+        let name = scenario.file_stem().unwrap().to_string_lossy().into_owned();
+        let out = |t: &str| dir.path().join(format!("{name}-{t}"));
+        for t in threads {
+            run(scenario, &out(t), "inproc", &["--threads", t])?;
+        }
+        let rows = std::fs::read_to_string(out("1").join(TRAJECTORY_FILE))?.lines().count();
+        let events = std::fs::read_to_string(out("1").join(EVENTS_FILE))?.lines().count();
+        ensure!(rows > 1000, "{name}: {rows} trajectory rows");
+        for t in &threads[1..] {
+            assert_same_run(&out("1"), &out(t)).with_context(|| format!("{name}: 1 thread against {t}"))?;
+        }
+        eprintln!("{name}: {rows} trajectory rows and {events} events, the same bytes on {threads:?} threads");
+    }
     Ok(())
 }

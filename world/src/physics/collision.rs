@@ -63,6 +63,17 @@ pub fn detect(positions: &[Vector3<f64>], radius: f64, obstacles: &Occupancy) ->
         }
     };
     neighbour_grid::for_each_pair_within(positions, reach, push);
+    with_static_contacts(pairs, positions, radius, obstacles)
+}
+
+/// The UAV pairs closer than 2r (`pairs`, any order) as collisions, sorted, then every UAV's
+/// obstacle and wall contacts, as [`detect`] orders them.
+fn with_static_contacts(
+    mut pairs: Vec<(usize, usize, f64)>,
+    positions: &[Vector3<f64>],
+    radius: f64,
+    obstacles: &Occupancy,
+) -> Vec<Collision> {
     pairs.sort_unstable_by_key(|&(a, b, _)| (a, b));
     let mut found: Vec<Collision> =
         pairs.into_iter().map(|(a, b, distance)| Collision::Uavs { a, b, distance }).collect();
@@ -169,6 +180,59 @@ pub fn min_separation(positions: &[Vector3<f64>]) -> Option<f64> {
         }
         bucket *= 2.0;
     }
+}
+
+/// What [`detect`] and [`min_separation`] say after each physics sub-step of one control tick,
+/// from every sub-step's positions at once: `steps[s]` are the positions after sub-step s, and
+/// `start` those the tick started from. The answers are those of calling the two at each
+/// sub-step, bit for bit, found with one neighbour search instead of two per sub-step.
+///
+/// Why the pairs searched are enough: let D be the farthest any UAV gets from its start within
+/// the tick. A pair's distance then changes by at most 2D, so the closest pair at any sub-step
+/// is at most d₀ + 2D apart (d₀: the closest at the start), and a pair at most T = max(2r,
+/// d₀ + 2D) apart at some sub-step was at most T + 2D apart at the start. Only the pairs that
+/// close at the start are measured at each sub-step; the distance of each is computed as the
+/// per-sub-step search computes it. With a non-finite position anywhere, or few UAVs, it falls
+/// back to the two calls per sub-step.
+pub fn sweep_tick(
+    start: &[Vector3<f64>],
+    steps: &[Vec<Vector3<f64>>],
+    radius: f64,
+    obstacles: &Occupancy,
+) -> Vec<(Vec<Collision>, Option<f64>)> {
+    let finite = |p: &Vector3<f64>| p.x.is_finite() && p.y.is_finite() && p.z.is_finite();
+    let all_finite = start.iter().all(finite) && steps.iter().all(|ps| ps.iter().all(finite));
+    let per_step = || steps.iter().map(|ps| (detect(ps, radius, obstacles), min_separation(ps))).collect();
+    if start.len() <= FEW || !all_finite {
+        return per_step();
+    }
+    let reach = 2.0 * radius;
+    let drift = steps.iter().flat_map(|ps| ps.iter().zip(start).map(|(p, p0)| (p - p0).norm())).fold(0.0, f64::max);
+    let Some(closest) = min_separation(start) else { return per_step() };
+    let within = reach.max(closest + 2.0 * drift) + 2.0 * drift;
+    // Widened by a hair, so that rounding in the bound cannot drop a pair.
+    let within = within * (1.0 + 1e-9) + 1e-9;
+    if !within.is_finite() {
+        return per_step();
+    }
+    let mut candidates: Vec<(u32, u32)> = Vec::new();
+    NeighbourGrid::new(start, within).for_each_pair_within(within, |a, b, _| candidates.push((a as u32, b as u32)));
+    steps
+        .iter()
+        .map(|ps| {
+            let mut nearest = f64::INFINITY;
+            let mut pairs = Vec::new();
+            for &(a, b) in &candidates {
+                let (a, b) = (a as usize, b as usize);
+                let d = (ps[a] - ps[b]).norm();
+                nearest = nearest.min(d);
+                if d < reach {
+                    pairs.push((a, b, d));
+                }
+            }
+            (with_static_contacts(pairs, ps, radius, obstacles), Some(nearest))
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -358,6 +422,37 @@ mod tests {
     }
 
     proptest! {
+        /// A tick's sweep says what a search at every sub-step says: the same contacts in the
+        /// same order and the same closest approach, bit for bit, for swarms that drift apart,
+        /// together and through each other.
+        #[test]
+        fn a_ticks_sweep_equals_a_search_at_every_sub_step(
+            starts in prop::collection::vec((0.0..12.0f64, 0.0..12.0f64, 0.0..6.0f64), 17..60),
+            velocities in prop::collection::vec((-8.0..8.0f64, -8.0..8.0f64, -8.0..8.0f64), 60),
+            steps in 1usize..12,
+            r in 0.1..0.6f64,
+        ) {
+            let room = Room { size: [12, 12, 6], cell: 1.0 };
+            let mut occ = Occupancy::empty(room);
+            for c in [Cell::new(3, 3, 1), Cell::new(8, 2, 4), Cell::new(5, 9, 0)] {
+                occ.block(c);
+            }
+            let start: Vec<Vector3<f64>> = starts.iter().map(|&(x, y, z)| Vector3::new(x, y, z)).collect();
+            let trail: Vec<Vec<Vector3<f64>>> = (1..=steps)
+                .map(|s| {
+                    start.iter().zip(&velocities).map(|(p, &(u, v, w))| p + Vector3::new(u, v, w) * (0.01 * s as f64)).collect()
+                })
+                .collect();
+            let expected: Vec<(Vec<Collision>, Option<f64>)> =
+                trail.iter().map(|ps| (detect(ps, r, &occ), min_separation(ps))).collect();
+            let swept = sweep_tick(&start, &trail, r, &occ);
+            prop_assert_eq!(swept.len(), expected.len());
+            for (s, (got, want)) in swept.iter().zip(&expected).enumerate() {
+                prop_assert_eq!(&got.0, &want.0, "contacts after sub-step {}", s);
+                prop_assert_eq!(got.1.map(f64::to_bits), want.1.map(f64::to_bits), "closest after sub-step {}", s);
+            }
+        }
+
         /// Points near cell faces and corners too, where the test of a sphere well inside its
         /// free cell must not skip a contact.
         #[test]

@@ -9,6 +9,10 @@ use crate::physics::dynamics::BodyParams;
 use crate::physics::integrator::step;
 use crate::physics::mixer::{Actuation, Mixer};
 
+/// The fewest UAVs one thread steps at a time in [`Fleet::step_held_parallel`]: one step
+/// takes about a microsecond, so smaller shares would cost more to hand out than they save.
+pub const PARALLEL_CHUNK: usize = 64;
+
 /// One vehicle's fixed parts: its rotors and its mass properties.
 #[derive(Debug, Clone, PartialEq)]
 struct Vehicle {
@@ -131,6 +135,26 @@ impl Fleet {
             }
         }
     }
+
+    /// [`Fleet::step_held`] with the UAVs shared out over the threads of the rayon pool it is
+    /// called from, [`PARALLEL_CHUNK`] UAVs or more at a time. Each UAV's step reads and writes
+    /// only its own state, so the states are the same bits as [`Fleet::step_held`]'s for any
+    /// number of threads.
+    pub fn step_held_parallel(&mut self, actuations: &[Actuation], dt: f64) {
+        use rayon::prelude::*;
+        assert_eq!(actuations.len(), self.len(), "one actuation per UAV");
+        self.states
+            .par_iter_mut()
+            .zip(&self.vehicles)
+            .zip(&self.active)
+            .zip(actuations)
+            .with_min_len(PARALLEL_CHUNK)
+            .for_each(|(((state, vehicle), &active), act)| {
+                if active {
+                    *state = step(state, &act.applied, &vehicle.body, dt);
+                }
+            });
+    }
 }
 
 #[cfg(test)]
@@ -202,6 +226,43 @@ mod tests {
         assert!(!fleet.is_state_finite(1) && fleet.is_state_finite(0));
         fleet.set_active(1, false);
         assert!(fleet.non_finite().is_empty(), "only active UAVs are reported");
+    }
+
+    #[test]
+    fn stepping_in_parallel_gives_the_same_bits_for_any_thread_count() {
+        let v = VehicleParams::default();
+        let n = 3 * PARALLEL_CHUNK + 5;
+        let starts: Vec<RigidBodyState> = (0..n)
+            .map(|i| {
+                let mut s = RigidBodyState::at_rest(Vector3::new(i as f64, 0.5 * i as f64, 1.0));
+                s.omega = Vector3::new(0.01 * i as f64, -0.02, 0.03);
+                s
+            })
+            .collect();
+        let commands: Vec<Wrench> = (0..n)
+            .map(|i| Wrench {
+                thrust: (0.9 + 0.001 * i as f64) * v.mass * GRAVITY,
+                moment: Vector3::new(0.01, 0.0, -0.01),
+            })
+            .collect();
+        let mut serial = Fleet::new(starts.clone(), &v);
+        serial.set_active(7, false);
+        let acts = serial.actuate(&commands);
+        for _ in 0..10 {
+            serial.step_held(&acts, 1e-3);
+        }
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut fleet = Fleet::new(starts.clone(), &v);
+            fleet.set_active(7, false);
+            pool.install(|| {
+                for _ in 0..10 {
+                    fleet.step_held_parallel(&acts, 1e-3);
+                }
+            });
+            assert_eq!(fleet, serial, "{threads} threads");
+        }
+        assert_eq!(*serial.state(7), starts[7], "the inactive UAV stays frozen");
     }
 
     #[test]

@@ -51,12 +51,20 @@ impl WorldSim {
         }
     }
 
-    pub(super) fn check_collisions(&mut self, time: f64) {
-        let positions: Vec<Vector3<f64>> = self.fleet.states().iter().map(|s| s.x).collect();
-        if let Some(d) = collision::min_separation(&positions) {
+    /// The contacts and the closest approach after each physics sub-step of the tick that
+    /// started at `time` from `start` (`steps[s]`: every UAV's position after sub-step s).
+    pub(super) fn check_collisions(&mut self, time: f64, start: &[Vector3<f64>], steps: &[Vec<Vector3<f64>>]) {
+        let swept = collision::sweep_tick(start, steps, self.radius, &self.obstacles);
+        for (s, (found, nearest)) in swept.into_iter().enumerate() {
+            self.record_contacts(time + (s + 1) as f64 * self.sim.dt, found, nearest);
+        }
+    }
+
+    fn record_contacts(&mut self, time: f64, found: Vec<collision::Collision>, nearest: Option<f64>) {
+        if let Some(d) = nearest {
             self.min_separation = Some(self.min_separation.map_or(d, |m: f64| m.min(d)));
         }
-        for c in collision::detect(&positions, self.radius, &self.obstacles) {
+        for c in found {
             let record = match c {
                 Collision::Uavs { a, b, distance } => CollisionRecord {
                     time_s: time,

@@ -72,10 +72,23 @@ pub struct WorldSim {
     events: Vec<EventRecord>,
     /// Largest thrust [N] and moment [N·m] a command may ask for (see [`COMMAND_LIMIT_FACTOR`]).
     command_limits: (f64, f64),
+    /// Share the per-UAV work (physics steps, sensing) out over the rayon pool the caller runs
+    /// in ([`WorldSim::set_parallel`]).
+    parallel: bool,
 }
 
 impl WorldSim {
     pub fn new(scenario: &Scenario) -> Self {
+        Self::build(scenario, false)
+    }
+
+    /// [`WorldSim::new`] with [`WorldSim::set_parallel`] on, its own set-up (one distance field
+    /// per UAV) shared out too: call it inside the rayon pool the run's ticks will use.
+    pub fn new_parallel(scenario: &Scenario) -> Self {
+        Self::build(scenario, true)
+    }
+
+    fn build(scenario: &Scenario, parallel: bool) -> Self {
         let states: Vec<RigidBodyState> = scenario.uavs.iter().map(|u| u.initial).collect();
         let books = scenario.uavs.iter().map(UavBook::new).collect();
         let mut sim = Self {
@@ -95,6 +108,7 @@ impl WorldSim {
             progress: Progress::new(
                 &scenario.obstacles,
                 &scenario.uavs.iter().map(|u| (u.start, u.goal)).collect::<Vec<_>>(),
+                parallel,
             ),
             policy: guarantee::report(scenario),
             ending: None,
@@ -103,9 +117,18 @@ impl WorldSim {
             heading: Vector3::from(scenario.controller.heading).normalize(),
             events: Vec::new(),
             command_limits: command_limits(&scenario.vehicle),
+            parallel,
         };
         sim.update_occupancy();
         sim
+    }
+
+    /// With `true`, the per-UAV work of a tick (physics steps, sensing) is shared out over the
+    /// threads of the rayon pool the caller runs in; worth it from a few hundred UAVs. Each
+    /// UAV's share touches only its own state, so the run is the same bits for any number of
+    /// threads, and for `false`.
+    pub fn set_parallel(&mut self, parallel: bool) {
+        self.parallel = parallel;
     }
 
     pub fn tick(&self) -> u64 {
@@ -140,7 +163,11 @@ impl WorldSim {
     /// is still exploring.
     pub fn observations(&mut self) -> Vec<Observation> {
         let positions: Vec<Vector3<f64>> = self.fleet.states().iter().map(|s| s.x).collect();
-        let perceptions = self.sensing.perceive(&positions, &self.obstacle_columns);
+        let perceptions = if self.parallel {
+            self.sensing.perceive_parallel(&positions, &self.obstacle_columns)
+        } else {
+            self.sensing.perceive(&positions, &self.obstacle_columns)
+        };
         let time = self.time();
         let room = self.room;
         let mut learned = false;
@@ -279,12 +306,21 @@ impl WorldSim {
         // The rotors' answer to each command, held over the tick's steps; a UAV that faults
         // at a step is not integrated after it.
         let actuations = self.fleet.actuate(&commands);
+        // Every sub-step's positions, for the contacts of the whole tick at once: they change
+        // nothing the next sub-step integrates, only what is reported.
+        let mut positions = Vec::with_capacity(steps as usize);
         for step in 0..steps {
-            self.fleet.step_held(&actuations, self.sim.dt);
+            if self.parallel {
+                self.fleet.step_held_parallel(&actuations, self.sim.dt);
+            } else {
+                self.fleet.step_held(&actuations, self.sim.dt);
+            }
             let t = time + (step + 1) as f64 * self.sim.dt;
             self.check_faults(t, &start_states);
-            self.check_collisions(t);
+            positions.push(self.fleet.states().iter().map(|s| s.x).collect::<Vec<_>>());
         }
+        let start: Vec<Vector3<f64>> = start_states.iter().map(|s| s.x).collect();
+        self.check_collisions(time, &start, &positions);
         for (book, a) in self.books.iter_mut().zip(&actuations) {
             book.saturated_ticks += a.saturated as u64;
             book.reversed_ticks += a.reversed as u64;

@@ -36,10 +36,17 @@ pub(super) struct Progress {
 }
 
 impl Progress {
-    pub(super) fn new(obstacles: &Occupancy, starts_and_goals: &[(Cell, Cell)]) -> Self {
+    /// With `parallel`, the distance fields are computed on the threads of the rayon pool the
+    /// caller runs in.
+    pub(super) fn new(obstacles: &Occupancy, starts_and_goals: &[(Cell, Cell)], parallel: bool) -> Self {
+        use rayon::prelude::*;
         let room = *obstacles.room();
-        let fields: Vec<DistanceField> =
-            starts_and_goals.iter().map(|&(_, g)| DistanceField::new(room, g, |c| obstacles.is_free(c))).collect();
+        let field = |&(_, g): &(Cell, Cell)| DistanceField::new(room, g, |c| obstacles.is_free(c));
+        let fields: Vec<DistanceField> = if parallel {
+            starts_and_goals.par_iter().map(field).collect()
+        } else {
+            starts_and_goals.iter().map(field).collect()
+        };
         let best = starts_and_goals.iter().zip(&fields).map(|(&(s, _), f)| f.steps(s)).collect();
         Self {
             fields,
@@ -118,7 +125,7 @@ mod tests {
         let room = Room { size: [6, 3, 1], cell: 1.0 };
         let map = Occupancy::empty(room);
         // UAV 0 heads for [5,0,0]; UAV 1 sits on its goal.
-        let mut p = Progress::new(&map, &[(c(0, 0, 0), c(5, 0, 0)), (c(0, 2, 0), c(0, 2, 0))]);
+        let mut p = Progress::new(&map, &[(c(0, 0, 0), c(5, 0, 0)), (c(0, 2, 0), c(0, 2, 0))], false);
         p.observe(1.0, &[c(1, 0, 0), c(0, 2, 0)], &[0], 1);
         assert_eq!(p.last_progress_time(), 1.0);
         // Back and forth between [1,0,0] and [1,1,0]: never closer than 4 steps.
@@ -143,7 +150,7 @@ mod tests {
     fn more_uavs_on_their_goals_at_once_is_progress_a_return_to_as_many_is_not() {
         let room = Room { size: [4, 1, 1], cell: 1.0 };
         let map = Occupancy::empty(room);
-        let mut p = Progress::new(&map, &[(c(0, 0, 0), c(1, 0, 0)), (c(3, 0, 0), c(2, 0, 0))]);
+        let mut p = Progress::new(&map, &[(c(0, 0, 0), c(1, 0, 0)), (c(3, 0, 0), c(2, 0, 0))], false);
         p.observe(1.0, &[c(1, 0, 0), c(3, 0, 0)], &[0], 1);
         p.observe(2.0, &[c(1, 0, 0), c(2, 0, 0)], &[1], 2);
         assert_eq!(p.last_progress_time(), 2.0);

@@ -15,6 +15,7 @@ use std::ops::Range;
 use nalgebra::Vector3;
 use swarm_common::grid::{Cell, Occupancy, Room};
 
+use crate::physics::fleet::PARALLEL_CHUNK;
 use crate::physics::neighbour_grid;
 
 /// What one UAV perceives this tick. Plain data, sorted, so that runs are reproducible.
@@ -64,14 +65,41 @@ impl Sensing {
                 Perception { obstacles: scratch.clone(), neighbours: Vec::new() }
             })
             .collect();
+        self.add_neighbours(positions, &mut perceptions);
+        perceptions
+    }
+
+    /// [`Sensing::perceive`] with each UAV's obstacle cells gathered on the threads of the rayon
+    /// pool it is called from. Every UAV's list is its own, so the result is the same for any
+    /// number of threads.
+    pub fn perceive_parallel<O: ObstacleLookup + Sync>(
+        &self,
+        positions: &[Vector3<f64>],
+        obstacles: &O,
+    ) -> Vec<Perception> {
+        use rayon::prelude::*;
+        let mut perceptions: Vec<Perception> = positions
+            .par_iter()
+            .with_min_len(PARALLEL_CHUNK)
+            .map_init(Vec::new, |scratch, p| {
+                scratch.clear();
+                self.obstacles_near(p, obstacles, scratch);
+                Perception { obstacles: scratch.clone(), neighbours: Vec::new() }
+            })
+            .collect();
+        self.add_neighbours(positions, &mut perceptions);
+        perceptions
+    }
+
+    /// Every pair within range, each in the other's list, in ascending order.
+    fn add_neighbours(&self, positions: &[Vector3<f64>], perceptions: &mut [Perception]) {
         neighbour_grid::for_each_pair_within(positions, self.range, |a, b, _| {
             perceptions[a].neighbours.push(b);
             perceptions[b].neighbours.push(a);
         });
-        for p in &mut perceptions {
+        for p in perceptions {
             p.neighbours.sort_unstable();
         }
-        perceptions
     }
 
     /// Appends the obstacle cells seen from `position` to `seen`, in ascending order. Walks the
@@ -365,6 +393,9 @@ mod tests {
             let expected = brute_force(&positions, &occ, range);
             prop_assert_eq!(&Sensing::new(range).perceive(&positions, &occ), &expected);
             prop_assert_eq!(&Sensing::new(range).perceive(&positions, &ObstacleColumns::new(&occ)), &expected);
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+            let parallel = pool.install(|| Sensing::new(range).perceive_parallel(&positions, &ObstacleColumns::new(&occ)));
+            prop_assert_eq!(&parallel, &expected);
         }
     }
 }
