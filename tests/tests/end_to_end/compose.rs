@@ -2,12 +2,14 @@
 //! from the image `docker/build-offline.sh` builds with no registry. Containers change the
 //! transport, not the result: a lockstep run writes the same `trajectory.csv` bytes as
 //! `launch run` on loopback. An agent container killed or cut off from the network mid-run
-//! is the world failsafe's business. Every test brings its compose project down and checks
-//! that no container, network or volume of it is left.
+//! is the world failsafe's business. Across sites whose networks meet only through a chain of
+//! zenoh routers, the trajectory is the same again. Every test brings its compose project down
+//! and checks that no container, network or volume of it is left.
 //!
 //! Without a Docker engine these tests print why and pass, unless `SWARM_REQUIRE_DOCKER=1`
 //! (CI on the development machine), where a missing engine fails them.
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -197,6 +199,9 @@ impl Stack {
             .env("SWARM_USER", &self.user)
             .env("SWARM_RUN", &self.run)
             .env_remove("SWARM_UAVS")
+            .env_remove("SWARM_UAVS_A")
+            .env_remove("SWARM_UAVS_B")
+            .env_remove("SWARM_UAVS_C")
             .env_remove("SWARM_ROUTER_PORT")
             .env_remove("SWARM_JOIN_TIMEOUT")
             .env_remove("RUST_LOG");
@@ -207,8 +212,18 @@ impl Stack {
     /// The documented command (docs/containers.md), `up --exit-code-from world world`, with `uavs` agents; its
     /// output goes to `compose-up.log` beside the output folder.
     fn up(&self, uavs: usize) -> Result<Guard> {
-        let scale = format!("agent={uavs}");
-        let mut cmd = self.command(&["up", "--no-color", "--exit-code-from", "world", "--scale", &scale, "world"]);
+        self.up_scaled(&[("agent", uavs)])
+    }
+
+    /// [`Stack::up`] with `--scale service=N` for each agent service given.
+    fn up_scaled(&self, scales: &[(&str, usize)]) -> Result<Guard> {
+        let scales: Vec<String> = scales.iter().map(|(service, n)| format!("{service}={n}")).collect();
+        let mut args = vec!["up", "--no-color", "--exit-code-from", "world"];
+        for scale in &scales {
+            args.extend(["--scale", scale.as_str()]);
+        }
+        args.push("world");
+        let mut cmd = self.command(&args);
         Guard::spawn_logged(&format!("compose up ({})", self.project), &mut cmd, &self.up_log())
     }
 
@@ -444,6 +459,121 @@ fn through_the_router_overlay_an_agent_on_the_host_joins_the_containers_and_the_
 
     // The router is meant to outlive runs; `down` takes it away with the rest.
     assert_eq!(stack.containers("router")?.len(), 1);
+    let left = stack.down()?;
+    assert!(left.is_empty(), "left behind after down: {left:?}");
+    Ok(())
+}
+
+/// The compose networks (`swarm`, `site-b`, …) a container of the project is attached to.
+fn networks_of(stack: &Stack, id: &str) -> Result<BTreeSet<String>> {
+    let names = docker(&["inspect", "-f", "{{range $name, $_ := .NetworkSettings.Networks}}{{$name}} {{end}}", id])?;
+    let prefix = format!("{}_", stack.project);
+    names
+        .split_whitespace()
+        .map(|name| {
+            let network = name.strip_prefix(&prefix).map(str::to_owned);
+            network.with_context(|| format!("container {id} is on {name}, not a network of this project"))
+        })
+        .collect()
+}
+
+/// An agent in a container of its own on the project's `network`, trying `endpoint` for one
+/// second with the stack's run id: where a process on that site can get to.
+fn probe_from(stack: &Stack, network: &str, endpoint: &str) -> Result<Guard> {
+    let network = format!("{}_{network}", stack.project);
+    let args = ["run", "--rm", "--network", &network, IMAGE, "agent", "--run", &stack.run, "--endpoint", endpoint];
+    Guard::spawn(
+        &format!("probe of {endpoint} from {network}"),
+        Command::new("docker").args(args).args(["--join-timeout", "1"]),
+    )
+}
+
+#[test]
+fn across_sites_joined_only_by_a_chain_of_routers_the_trajectory_is_the_same_as_on_loopback() -> Result<()> {
+    let Some(compose) = docker_or_skip("compose sites") else { return Ok(()) };
+    ensure_image()?;
+    let dir = tempfile::tempdir()?;
+    let mut stack = Stack::new(compose, "compose-sites", dir.path())?;
+    stack.files.push(repo().join("docker/compose.sites.yml"));
+    let uavs = Scenario::load(&stack.scenario)?.uav_count();
+    // The world on site A, some agents two routers away (site B), the rest three (site C).
+    let (on_b, on_c) = (uavs / 2, uavs - uavs / 2);
+
+    let started = Instant::now();
+    let up = stack.up_scaled(&[("agent", 0), ("agent-b", on_b), ("agent-c", on_c)])?;
+    wait_for_clock(&stack.out, Duration::from_secs(120));
+    // While the world runs, a process on site C cannot reach it by name or by address, only
+    // through the routers: there, the world answers and refuses the join (every UAV flies).
+    let world = stack.containers("world")?;
+    ensure!(world.len() == 1, "world containers {world:?}");
+    let address = docker(&["inspect", "-f", "{{range .NetworkSettings.Networks}}{{.IPAddress}}{{end}}", &world[0]])?;
+    let probes = [
+        probe_from(&stack, "site-c", "tcp/world:7447")?,
+        probe_from(&stack, "site-c", &format!("tcp/{address}:7447"))?,
+        probe_from(&stack, "site-c", "tcp/router-c:7447")?,
+    ];
+    let [by_name, by_address, through_routers] =
+        probes.map(|probe| probe.wait(Duration::from_secs(60)).with_context(|| stack.logs()));
+    for (what, out) in [("by name", by_name?), ("by address", by_address?)] {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains("opening the agent's zenoh session"),
+            "an agent on site C reached the world {what} ({address}): {}\n{err}",
+            out.status
+        );
+    }
+    let out = through_routers?;
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.code() == Some(3) && err.contains("the run has started"),
+        "an agent on site C did not reach the world through the routers: {}\n{err}",
+        out.status
+    );
+
+    let code = finish(&stack, up)?;
+    let compose_wall = started.elapsed();
+    assert_eq!(code, 0, "world's exit code\n{}", stack.logs());
+    assert!(stack.containers("agent")?.is_empty(), "no agent on the world's site");
+    for (service, count) in [("agent-b", on_b), ("agent-c", on_c)] {
+        let agents = stack.exit_codes(service, Duration::from_secs(20))?;
+        assert_eq!(agents.len(), count, "{service} containers");
+        assert!(agents.iter().all(|(_, c)| *c == 0), "{service} exit codes {agents:?}\n{}", stack.logs());
+    }
+
+    // The topology is the one docker/compose.sites.yml draws: only the routers are on two
+    // networks, and each site's network holds its own containers and its routers.
+    let expected: [(&str, &[&str]); 6] = [
+        ("world", &["swarm"]),
+        ("agent-b", &["site-b"]),
+        ("agent-c", &["site-c"]),
+        ("router-a", &["swarm", "link-ab"]),
+        ("router-b", &["link-ab", "site-b", "link-bc"]),
+        ("router-c", &["link-bc", "site-c"]),
+    ];
+    for (service, networks) in expected {
+        let containers = stack.containers(service)?;
+        ensure!(!containers.is_empty(), "no {service} container");
+        for id in containers {
+            let expected: BTreeSet<String> = networks.iter().map(|n| (*n).to_owned()).collect();
+            assert_eq!(networks_of(&stack, &id)?, expected, "networks of {service} container {id}");
+        }
+    }
+
+    let s: Summary = summary(&stack.out)?;
+    assert_eq!(s.status, Status::Success, "{}", s.reason);
+    assert_eq!(s.clock, swarm_common::summary::ClockKind::Lockstep);
+    let (_, l, bytes) = same_files_as_on_loopback(&stack, dir.path())?;
+    eprintln!(
+        "across sites: {:.2} s from `up` to its exit (run {:.2} s wall, world start-up {:.2} s, tick p50/p99 \
+         {:.0}/{:.0} µs; loopback {:.0}/{:.0} µs); {bytes} identical trajectory bytes",
+        compose_wall.as_secs_f64(),
+        s.wall_time_s,
+        s.startup_s,
+        s.tick_rtt_us.p50,
+        s.tick_rtt_us.p99,
+        l.tick_rtt_us.p50,
+        l.tick_rtt_us.p99,
+    );
     let left = stack.down()?;
     assert!(left.is_empty(), "left behind after down: {left:?}");
     Ok(())
