@@ -21,29 +21,44 @@
 //! Every input is checked, and every scenario drawn and validated, before anything is written;
 //! an `--out` holding an earlier batch is refused unless `--force`.
 //!
+//! A batch can be split over several processes or machines: `--shard I/N` runs one share of
+//! the runs (`shard`) and leaves `shard.json` beside them (`manifest`); `launch batch merge`
+//! checks that N folders are the N shards of one batch and writes the tables the whole batch
+//! would have written, with every run's folder (`merge`).
+//!
 //! Exit code: 0 when every run succeeded, 1 when the tables are written but some run did not
-//! succeed (or the batch was interrupted), 2 on an error.
+//! succeed (or the batch was interrupted), 2 on an error. A shard exits 0 once its share has
+//! run, whatever the runs' statuses, so that a scheduler goes on to the merge, whose exit code
+//! is the batch's.
 //!
 //! # Layout
 //! - `args`: the flags' parsers.
 //! - `plan`: the variants and the jobs, and the runs' names.
+//! - `shard`: `--shard I/N` and which runs each shard runs.
 //! - `generate`: the scenario text of each run (from a base file or a generated room).
 //! - `runner`: the pool of `launch run` processes.
 //! - `record`: one run's row, from its summary and trajectory.
 //! - `table`: the per-variant-and-count rows, the common-seed makespans, the CSV and Markdown
 //!   forms.
+//! - `write`: the tables and the plot written into `--out`, and what is printed.
+//! - `manifest`: `shard.json` and `merge.json`, and what makes two shards of the same batch.
+//! - `merge`: `launch batch merge`.
 //! - `output`: the output folder and atomic writes.
 //! - `progress`: the bar or the plain lines on stderr.
 
 mod args;
 pub(crate) use args::policy_name;
 mod generate;
+mod manifest;
+mod merge;
 mod output;
 mod plan;
 mod progress;
 mod record;
 mod runner;
+mod shard;
 mod table;
+mod write;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -51,29 +66,31 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use clap::Args;
-use serde::Serialize;
+use clap::{Args, Subcommand};
 use swarm_common::params::{PolicyKind, TemporaryGoal};
-use swarm_common::run_folder::write_atomic;
 
 use crate::run::Engine;
 use args::SeedRange;
 use generate::{scenario_text, Source};
+use manifest::{BatchIdentity, ShardManifest, SourceIdentity};
 use output::Keep;
 use plan::Job;
-use record::{Outcome, RunRecord};
+use record::Outcome;
 use runner::Runner;
-use table::{CommonSeeds, Group};
+use shard::ShardSpec;
 
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct BatchArgs {
+    #[command(subcommand)]
+    pub command: Option<BatchCommand>,
     /// Base scenario file: its room, obstacles and parameters are kept; each run replaces only
     /// `seed` and the UAVs (`[random] uavs`). E.g. scenarios/paper.toml, the paper setting.
     #[arg(long, conflicts_with_all = ["room", "density"])]
     pub base: Option<PathBuf>,
     /// Seeds: `A..B` (B excluded, e.g. 0..100), `A..=B`, or one seed.
-    #[arg(long, value_parser = args::parse_seeds)]
-    pub seeds: SeedRange,
+    #[arg(long, required = true, value_parser = args::parse_seeds)]
+    pub seeds: Option<SeedRange>,
     /// UAV counts, comma-separated (e.g. 5,8,10): every count is run with every seed.
     #[arg(long, required = true, value_delimiter = ',', value_parser = args::parse_uav_count)]
     pub uavs: Vec<u32>,
@@ -101,9 +118,18 @@ pub struct BatchArgs {
     /// and writes no run.mcap (`launch run <run>/scenario.toml` replays a run with one).
     #[arg(long, value_enum, default_value_t = Engine::Bus)]
     pub engine: Engine,
+    /// Run only shard I of N of the batch, counted from 0 (0/N … N-1/N), e.g. one task of a
+    /// cluster job: SLURM `--array=0-(N-1)` with `--shard $SLURM_ARRAY_TASK_ID/N`, or a
+    /// Kubernetes Indexed Job with `--shard $(JOB_COMPLETION_INDEX)/N`. --out then holds this
+    /// shard's runs, tables of them alone and shard.json; `launch batch merge` makes the
+    /// batch's tables from the N shards' folders (docs/cluster.md). A shard exits 0 once its
+    /// share has run, whatever the runs' statuses (the merge's exit code tells), 1 when
+    /// interrupted, 2 on an error.
+    #[arg(long, value_name = "I/N", value_parser = shard::parse_shard)]
+    pub shard: Option<ShardSpec>,
     /// Output folder: runs/, batch.csv, results.csv, results.md, the success plot.
-    #[arg(long)]
-    pub out: PathBuf,
+    #[arg(long, required = true)]
+    pub out: Option<PathBuf>,
     /// Which run folders keep their bulky trajectory.csv and run.mcap.
     #[arg(long, value_enum, default_value_t = Keep::Failed)]
     pub keep: Keep,
@@ -118,6 +144,13 @@ pub struct BatchArgs {
     pub json: bool,
 }
 
+#[derive(Debug, Subcommand)]
+pub enum BatchCommand {
+    /// Combine the folders of a batch's shards (`launch batch --shard I/N`, every I of 0..N once)
+    /// into one --out with every run and the tables the whole batch, run unsharded, writes.
+    Merge(merge::MergeArgs),
+}
+
 fn parse_jobs(text: &str) -> Result<usize, String> {
     match text.trim().parse::<usize>() {
         Ok(0) => Err("0 jobs: at least 1 run must go at a time".into()),
@@ -126,27 +159,17 @@ fn parse_jobs(text: &str) -> Result<usize, String> {
     }
 }
 
-/// `batch.json`, and what `--json` prints.
-#[derive(Serialize)]
-struct BatchJson<'a> {
-    command: &'a str,
-    source: &'a str,
-    seeds: String,
-    /// The variants, in the batch's order.
-    policies: &'a [plan::Variant],
-    jobs: usize,
-    wall_time_s: f64,
-    /// Runs finished and planned, when the batch was interrupted.
-    interrupted: Option<(usize, usize)>,
-    groups: &'a [Group],
-    /// With several variants: their makespans on the seeds every variant solved.
-    common_seeds: &'a [CommonSeeds],
-    runs: &'a [RunRecord],
-}
-
 pub fn run(args: BatchArgs) -> Result<i32> {
+    if let Some(BatchCommand::Merge(merge)) = args.command {
+        return merge::run(merge);
+    }
     let started = Instant::now();
-    let command = command_line();
+    let started_unix_s = manifest::unix_now();
+    let (Some(seeds), Some(out)) = (args.seeds, args.out.clone()) else {
+        bail!("--seeds and --out are required: `launch batch --help` lists the flags");
+    };
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let command = write::command_line(&argv);
     let (source, flags) = match &args.base {
         Some(path) => (Source::base(path)?, format!("--base {}", path.display())),
         None => {
@@ -164,18 +187,45 @@ pub fn run(args: BatchArgs) -> Result<i32> {
     if let Some(w) = counts.windows(2).find(|w| w[0] == w[1]) {
         bail!("--uavs lists {} twice: give each UAV count once", w[0]);
     }
-    let jobs: Vec<Job> = plan::jobs(&variants, &counts, args.seeds);
-    // Every scenario is drawn and validated before anything is written.
-    for job in &jobs {
+    let all_jobs: Vec<Job> = plan::jobs(&variants, &counts, seeds);
+    // Every scenario is drawn and validated before anything is written, a shard's too: every
+    // shard of a bad batch refuses it.
+    for job in &all_jobs {
         scenario_text(&source, job).with_context(|| {
             let policy = if several { format!(" (policy {})", job.variant) } else { String::new() };
             format!("{flags} --uavs {}{policy}", job.uavs)
         })?;
     }
-    let replace = output::check(&args.out, args.force)?;
+    let jobs = match args.shard {
+        Some(shard) if shard.count as usize > all_jobs.len() => bail!(
+            "--shard {shard}: this batch has {} run{}, so some of {} shards would run none: split it into at most {} \
+             shards",
+            all_jobs.len(),
+            if all_jobs.len() == 1 { "" } else { "s" },
+            shard.count,
+            all_jobs.len()
+        ),
+        Some(shard) => shard::select(&all_jobs, &variants, shard),
+        None => all_jobs.clone(),
+    };
+    let identity = BatchIdentity {
+        source: match &source {
+            Source::Base { path, table, .. } => SourceIdentity::Base {
+                path: path.display().to_string(),
+                scenario: toml::to_string(table).context("writing the base scenario as TOML")?,
+            },
+            Source::Room { size, density } => SourceIdentity::Room { size: *size, density: *density },
+        },
+        seeds,
+        uavs: counts.clone(),
+        variants: variants.clone(),
+        engine: args.engine,
+        keep: args.keep,
+    };
+    let replace = output::check(&out, args.force)?;
     let workers = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let exe = std::env::current_exe().context("locating the launch executable")?;
-    output::prepare(&args.out, replace)?;
+    output::prepare(&out, replace)?;
 
     let interrupted = Arc::new(AtomicBool::new(false));
     {
@@ -189,27 +239,24 @@ pub fn run(args: BatchArgs) -> Result<i32> {
         } else {
             format!("policy {}, ", variants[0])
         };
+        let runs = match args.shard {
+            Some(shard) => format!("shard {shard}, {} of the batch's {} runs", jobs.len(), all_jobs.len()),
+            None => format!("{} runs", jobs.len()),
+        };
         eprintln!(
-            "batch: {} runs ({policies}{} UAV count{} × {} seeds, {}), {workers} at a time, lockstep, {} engine; results \
+            "batch: {runs} ({policies}{} UAV count{} × {} seeds, {}), {workers} at a time, lockstep, {} engine; results \
              in {}",
-            jobs.len(),
             counts.len(),
             if counts.len() == 1 { "" } else { "s" },
-            args.seeds.len(),
+            seeds.len(),
             source.describe(),
             args.engine.flag(),
-            args.out.display()
+            out.display()
         );
     }
     let mut progress = progress::Progress::new(chatty, &jobs);
-    let runner = Runner {
-        exe,
-        out: &args.out,
-        source: &source,
-        keep: args.keep,
-        engine: args.engine,
-        interrupted: &interrupted,
-    };
+    let runner =
+        Runner { exe, out: &out, source: &source, keep: args.keep, engine: args.engine, interrupted: &interrupted };
     let mut records = runner.run_all(&jobs, workers, &mut progress);
     // By variant (in the batch's order), UAV count, then seed.
     records.sort_by_key(|r| (variants.iter().position(|&v| v == r.policy), r.uavs, r.seed));
@@ -218,82 +265,50 @@ pub fn run(args: BatchArgs) -> Result<i32> {
 
     let counted = records.iter().filter(|r| r.status != Outcome::Interrupted).count();
     let was_interrupted = interrupted.load(Ordering::SeqCst) || counted < jobs.len();
-    let groups = table::groups(&records, &variants);
-    let common_seeds = if several { table::common_seeds(&records, &variants) } else { Vec::new() };
     let description = source.describe();
-    let seeds = format!("{} ({} seed{})", args.seeds, args.seeds.len(), if args.seeds.len() == 1 { "" } else { "s" });
-    let cx = table::Context {
-        command: &command,
-        source: &description,
-        variants: &variants,
-        seeds: &seeds,
-        jobs: workers,
-        wall_time_s,
-        interrupted: was_interrupted.then_some((counted, jobs.len())),
-    };
-    let json = BatchJson {
-        command: &command,
-        source: &description,
-        seeds: args.seeds.to_string(),
-        policies: &variants,
-        jobs: workers,
-        wall_time_s,
-        interrupted: cx.interrupted,
-        groups: &groups,
-        common_seeds: &common_seeds,
-        runs: &records,
-    };
-    let json_text = serde_json::to_string_pretty(&json)? + "\n";
-    let markdown = table::results_md(&groups, &common_seeds, &records, &cx);
-    write_atomic(&args.out.join("batch.csv"), table::batch_csv(&records).as_bytes())?;
-    write_atomic(&args.out.join("results.csv"), table::results_csv(&groups).as_bytes())?;
-    write_atomic(&args.out.join("results.md"), markdown.as_bytes())?;
-    write_atomic(&args.out.join("batch.json"), json_text.as_bytes())?;
-    let points: Vec<crate::plot::SuccessPoint> = groups
-        .iter()
-        .map(|g| crate::plot::SuccessPoint {
-            variant: g.policy.to_string(),
-            uavs: g.uavs,
-            runs: g.runs,
-            success_rate: g.rate(Outcome::Run(swarm_common::summary::Status::Success)),
-            success_ci95: g.success_ci95,
-        })
-        .collect();
-    let mut written: Vec<&str> = vec!["batch.csv", "results.csv", "results.md", "batch.json"];
-    if !points.is_empty() {
-        crate::plot::success_vs_uavs(&points, &args.out.join("success_vs_uavs"))
-            .context("drawing success_vs_uavs (the tables are written)")?;
-        written.extend(["success_vs_uavs.png", "success_vs_uavs.svg"]);
+    let written = write::tables(
+        &out,
+        &write::Tables {
+            command: &command,
+            source: &description,
+            seeds,
+            variants: &variants,
+            workers,
+            wall_time_s,
+            interrupted: was_interrupted.then_some((counted, jobs.len())),
+            shard: args.shard.map(|s| (s, all_jobs.len())),
+            records: &records,
+        },
+    )?;
+    if let Some(shard) = args.shard {
+        // Written last: a folder with shard.json is a shard that finished writing.
+        let manifest = ShardManifest {
+            format: manifest::FORMAT,
+            shard,
+            batch: identity,
+            batch_runs: all_jobs.len(),
+            command: argv,
+            source: description,
+            started_unix_s,
+            finished_unix_s: manifest::unix_now(),
+            workers,
+            interrupted: was_interrupted,
+            runs: records.clone(),
+        };
+        manifest::write(&out, manifest::SHARD_FILE, &manifest)?;
     }
 
     let succeeded = records.iter().filter(|r| r.succeeded()).count();
-    if args.json {
-        print!("{json_text}");
-    } else if args.quiet {
-        println!(
-            "batch: {succeeded} of {counted} runs succeeded{}; results in {}",
-            if was_interrupted { " (interrupted)" } else { "" },
-            args.out.display()
-        );
-    } else {
-        print!("\n{markdown}");
-        let paths: Vec<String> = written.iter().map(|f| args.out.join(f).display().to_string()).collect();
-        println!("\nwritten: {}", paths.join(", "));
-    }
-    Ok(if succeeded == jobs.len() { 0 } else { 1 })
-}
-
-/// The command as typed, with `launch` for the executable's path, quoting what needs it.
-fn command_line() -> String {
-    let mut words = vec!["launch".to_owned()];
-    for a in std::env::args().skip(1) {
-        if a.is_empty() || a.contains(|c: char| c.is_whitespace() || "'\"$`\\".contains(c)) {
-            words.push(format!("'{}'", a.replace('\'', "'\\''")));
-        } else {
-            words.push(a);
-        }
-    }
-    words.join(" ")
+    let line =
+        format!("{succeeded} of {counted} runs succeeded{}", if was_interrupted { " (interrupted)" } else { "" });
+    write::print("batch", &out, &written, (args.quiet, args.json), &line);
+    // A shard's exit code says whether it is ready to merge, so that a cluster's scheduler
+    // starts the merge (SLURM `afterok`) and retries no shard whose runs merely failed; the
+    // merge's exit code then says whether every run of the batch succeeded.
+    Ok(match args.shard {
+        Some(_) => i32::from(was_interrupted),
+        None => i32::from(succeeded != jobs.len()),
+    })
 }
 
 #[cfg(test)]
@@ -322,6 +337,24 @@ mod tests {
         assert_eq!((a.policy, a.temporary_goal), (vec![PolicyKind::Pibt], vec![]));
         let a = parse(&[]).unwrap();
         assert!(a.policy.is_empty() && a.temporary_goal.is_empty(), "not given: the base file's");
+    }
+
+    #[test]
+    fn a_shard_is_a_flag_and_a_merge_a_subcommand() {
+        let a = parse(&["--shard", "1/3"]).unwrap();
+        assert_eq!(a.shard, Some(ShardSpec { index: 1, count: 3 }));
+        assert_eq!(parse(&[]).unwrap().shard, None);
+        let e = parse(&["--shard", "3/3"]).unwrap_err();
+        assert!(e.contains("--shard <I/N>") && e.contains("out of range"), "{e}");
+        let m = Cli::try_parse_from(["launch", "merge", "a", "b", "--out", "o"]).unwrap().batch;
+        match m.command {
+            Some(BatchCommand::Merge(m)) => assert_eq!(m.shards, [PathBuf::from("a"), PathBuf::from("b")]),
+            None => panic!("no merge"),
+        }
+        assert!(Cli::try_parse_from(["launch", "merge", "--out", "o"]).is_err(), "at least one folder");
+        assert!(Cli::try_parse_from(["launch", "merge", "a"]).is_err(), "--out is required");
+        let e = Cli::try_parse_from(["launch", "--seeds", "0..2", "merge", "a", "--out", "o"]).err().unwrap();
+        assert!(e.to_string().contains("--seeds"), "a batch's flags and a merge do not mix: {e}");
     }
 
     #[test]

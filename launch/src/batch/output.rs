@@ -9,9 +9,18 @@ use swarm_common::run_folder::{RECORDING_FILE, TRAJECTORY_FILE};
 
 /// The folder of all runs, inside `--out`.
 pub const RUNS_DIR: &str = "runs";
-/// The files a batch writes at the top of `--out`.
-pub const BATCH_FILES: [&str; 6] =
-    ["batch.csv", "results.csv", "results.md", "batch.json", "success_vs_uavs.png", "success_vs_uavs.svg"];
+/// The files a batch writes at the top of `--out`: its tables and plot, and the manifest of a
+/// shard (`shard.json`) or of a merge (`merge.json`).
+pub const BATCH_FILES: [&str; 8] = [
+    "batch.csv",
+    "results.csv",
+    "results.md",
+    "batch.json",
+    "success_vs_uavs.png",
+    "success_vs_uavs.svg",
+    super::manifest::SHARD_FILE,
+    super::manifest::MERGE_FILE,
+];
 
 /// Checks `--out` before anything is written: it may be missing, empty, or (with `force`) hold
 /// an earlier batch. Returns whether it holds an earlier batch, which [`prepare`] then removes.

@@ -13,10 +13,10 @@
 use std::fmt;
 
 use anyhow::{bail, Result};
-use serde::{Serialize, Serializer};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use swarm_common::params::{PolicyKind, TemporaryGoal};
 
-use super::args::{policy_name, SeedRange};
+use super::args::{parse_policy, parse_temporary_goal, policy_name, SeedRange};
 use super::output::RUNS_DIR;
 
 /// The rules one part of a batch flies by: the scenario's `[policy] kind` and, for the paper's
@@ -52,6 +52,34 @@ impl fmt::Display for Variant {
 impl Serialize for Variant {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         s.collect_str(self)
+    }
+}
+
+/// Read back from its name (`shard.json`): the inverse of its `Display`.
+impl<'de> Deserialize<'de> for Variant {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Variant::from_name(&name).map_err(serde::de::Error::custom)
+    }
+}
+
+impl Variant {
+    /// The variant named `name` (`paper`, `paper-position`, `pibt`).
+    pub fn from_name(name: &str) -> Result<Self, String> {
+        let variant = match parse_policy(name) {
+            Ok(kind) => Variant::new(kind, TemporaryGoal::Goal),
+            Err(_) => {
+                let Some((kind, reading)) = name.rsplit_once('-') else {
+                    return Err(format!("`{name}` is not a variant of a batch (e.g. paper, paper-position, pibt)"));
+                };
+                let (kind, reading) = (parse_policy(kind)?, parse_temporary_goal(reading)?);
+                Variant { kind, temporary_goal: (kind == PolicyKind::Paper).then_some(reading) }
+            }
+        };
+        if variant.to_string() != name {
+            return Err(format!("`{name}` is not a variant of a batch (e.g. paper, paper-position, pibt)"));
+        }
+        Ok(variant)
     }
 }
 
@@ -219,5 +247,11 @@ mod tests {
         assert_eq!(describe(all[2].variant, 2, 3, false), "2 UAVs, seed 3");
         assert_eq!(names(&several), "paper, paper-position, pibt");
         assert_eq!(serde_json::to_string(&several[1]).unwrap(), "\"paper-position\"");
+        for v in &several {
+            assert_eq!(serde_json::from_str::<Variant>(&serde_json::to_string(v).unwrap()).unwrap(), *v);
+        }
+        for bad in ["pibt-position", "paper-goal", "greedy", "paper-sideways", ""] {
+            assert!(Variant::from_name(bad).is_err(), "{bad}");
+        }
     }
 }

@@ -1,7 +1,7 @@
 //! One row of `batch.csv`: what one run of a batch gave, read from its `summary.json`.
 
 use anyhow::Result;
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 use swarm_common::summary::{Status, Summary};
 
 use super::plan::{describe, Job, Variant};
@@ -26,13 +26,16 @@ impl Outcome {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// Written to `batch.json` and, read back, to `shard.json`, so that a merge tables exactly the
+/// rows the shards recorded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RunRecord {
     pub uavs: u32,
     /// The run's variant (`paper`, `paper-position`, `pibt`).
     pub policy: Variant,
     pub seed: u64,
-    #[serde(serialize_with = "outcome_name")]
+    #[serde(serialize_with = "outcome_name", deserialize_with = "outcome_from_name")]
     pub status: Outcome,
     /// The run's `reason`, or the end of `launch run`'s output when it failed.
     pub reason: String,
@@ -59,6 +62,15 @@ pub struct RunRecord {
 
 fn outcome_name<S: serde::Serializer>(o: &Outcome, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_str(o.as_str())
+}
+
+fn outcome_from_name<'de, D: Deserializer<'de>>(d: D) -> Result<Outcome, D::Error> {
+    let name = String::deserialize(d)?;
+    match name.as_str() {
+        "error" => Ok(Outcome::Error),
+        "interrupted" => Ok(Outcome::Interrupted),
+        status => status.parse().map(Outcome::Run).map_err(serde::de::Error::custom),
+    }
 }
 
 impl RunRecord {

@@ -9,6 +9,7 @@ use swarm_common::summary::Status;
 
 use super::plan::{names, Variant};
 use super::record::{Outcome, RunRecord};
+use super::shard::ShardSpec;
 
 /// The statuses a table counts, in column order: the run's statuses in [`Status::ALL`] order,
 /// then `error`; the rates of a row add up to 1.
@@ -298,6 +299,8 @@ pub struct Context<'a> {
     pub wall_time_s: f64,
     /// Runs finished of runs planned, when the batch was interrupted.
     pub interrupted: Option<(usize, usize)>,
+    /// For a shard's tables: which shard, and how many runs the whole batch has.
+    pub shard: Option<(ShardSpec, usize)>,
 }
 
 /// Most runs that did not succeed listed by name under the table.
@@ -325,6 +328,15 @@ pub fn results_md(groups: &[Group], common: &[CommonSeeds], records: &[RunRecord
         cx.jobs,
         if cx.jobs == 1 { "" } else { "s" }
     );
+    if let Some((shard, batch_runs)) = cx.shard {
+        let _ = writeln!(
+            out,
+            "**Shard {shard}** of a batch of {batch_runs} runs: this table counts only this shard's runs; \
+             `launch batch merge` makes the batch's tables from the folders of all {} shards ({}).\n",
+            shard.count,
+            super::shard::all_of(shard.count)
+        );
+    }
     if let Some((done, planned)) = cx.interrupted {
         let _ = writeln!(out, "**Interrupted**: {done} of {planned} runs finished; the table counts only those.\n");
     }
@@ -477,6 +489,7 @@ mod tests {
             jobs: 2,
             wall_time_s: 3.0,
             interrupted: None,
+            shard: None,
         }
     }
 
@@ -509,6 +522,11 @@ mod tests {
         assert!(md.contains("Runs that did not succeed (2)") && md.contains("- 2 UAVs, seed 2: deadlock"), "{md}");
         assert!(!md.contains("seed 4"), "interrupted runs are not listed: {md}");
         assert!(!md.contains("every variant solved"), "one variant: no comparison: {md}");
+        assert!(!md.contains("Shard"), "{md}");
+        let shard = Context { shard: Some((ShardSpec { index: 1, count: 3 }, 15)), ..context(&[PAPER]) };
+        let sharded = results_md(&g, &common_seeds(&records, &[PAPER]), &records, &shard);
+        assert!(sharded.contains("\n**Shard 1/3** of a batch of 15 runs: this table counts only this shard's runs;"));
+        assert!(sharded.contains("all 3 shards (0/3, 1/3, 2/3)"), "{sharded}");
         for line in md.lines().filter(|l| l.starts_with('|')) {
             assert_eq!(line.matches('|').count(), 15, "every row has the header's columns: {line}");
         }

@@ -17,4 +17,5 @@ mod plot;
 mod recording;
 mod scenarios;
 mod secure;
+mod shard;
 mod world_killed;
