@@ -68,6 +68,9 @@ impl AgentArgs {
 /// Runs the agent process and returns its exit code: 0 the run ended, 2 an error,
 /// 3 the world refused the join, 4 the world was lost, 5 interrupted, 6 left at a tick as told.
 pub fn main_with(args: AgentArgs) -> i32 {
+    // While this is the process's only thread: zenoh reads it at its first use, and setting
+    // the environment is safe only before other threads start.
+    swarm_common::bus::use_single_thread_zenoh_runtime();
     swarm_common::bus::init_tracing();
     let runtime = match tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build() {
         Ok(r) => r,

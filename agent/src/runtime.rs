@@ -77,12 +77,20 @@ async fn join(session: &zenoh::Session, opts: &AgentOptions) -> Result<std::resu
             .await
             .map_err(anyhow::Error::from_boxed)?;
         if let Ok(reply) = replies.recv_async().await {
-            let sample = reply.result().map_err(|e| anyhow::anyhow!("join failed: {:?}", e.payload().to_bytes()))?;
-            return match protocol::decode::<JoinReply>(&sample.payload().to_bytes()) {
-                Ok(JoinReply::Welcome(config)) => Ok(Ok(config)),
-                Ok(JoinReply::Refused { reason }) => Ok(Err(reason)),
-                Err(e) => Ok(Err(format!("the world's join reply does not decode: {e}"))),
-            };
+            match reply.result() {
+                Ok(sample) => {
+                    return match protocol::decode::<JoinReply>(&sample.payload().to_bytes()) {
+                        Ok(JoinReply::Welcome(config)) => Ok(Ok(config)),
+                        Ok(JoinReply::Refused { reason }) => Ok(Err(reason)),
+                        Err(e) => Ok(Err(format!("the world's join reply does not decode: {e}"))),
+                    }
+                }
+                // Zenoh's own reply when the world answered later than the query's timeout, as
+                // when a hundred agents join at once on a busy machine: asked again, as when
+                // nobody answered (an id the world reserved for the lost answer is freed again).
+                Err(e) if e.payload().to_bytes().as_ref() == b"Timeout" => {}
+                Err(e) => bail!("join failed: {:?}", e.payload().to_bytes()),
+            }
         }
         if Instant::now() >= deadline {
             bail!(

@@ -184,6 +184,29 @@ pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Conf
     Ok(config)
 }
 
+/// The environment variable zenoh reads its runtime threads from, once, at its first use
+/// in a process (a RON string, see the `zenoh-runtime` crate).
+pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
+
+/// Zenoh's runtime threads for a process whose zenoh work is one message at a time, as an
+/// agent's is (one session, one link, a reply per observation): all five of zenoh's
+/// runtimes handed over to one with a single worker thread, instead of six worker threads
+/// across five runtimes. An observation's delivery, its command and the command's send then
+/// run on one thread, without waking another in between: with 20 to 100 agent processes on
+/// two cores, that takes a third off an agent's CPU time per tick and shortens the lockstep
+/// tick (docs/measured.md). Messages and their order are unchanged.
+pub const SINGLE_THREAD_ZENOH_RUNTIME: &str =
+    "(app: (worker_threads: 1), acc: (handover: app), tx: (handover: app), rx: (handover: app), net: (handover: app))";
+
+/// Runs this process's zenoh on [`SINGLE_THREAD_ZENOH_RUNTIME`], unless `ZENOH_RUNTIME` is
+/// set already (the user's choice wins). Call it before the process's first zenoh call:
+/// zenoh reads the variable once; afterwards this changes nothing.
+pub fn use_single_thread_zenoh_runtime() {
+    if std::env::var_os(ZENOH_RUNTIME_ENV).is_none() {
+        std::env::set_var(ZENOH_RUNTIME_ENV, SINGLE_THREAD_ZENOH_RUNTIME);
+    }
+}
+
 /// A publisher for one UAV's messages of a tick (observations, commands): real-time priority,
 /// express (not batched), and dropped rather than blocked when a link is congested, so a
 /// subscriber that stops reading (a stuck monitor, a debugger on `swarm/<run>/**`) loses its

@@ -137,19 +137,21 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         for &id in &lost {
             agents[id as usize] = None;
         }
-        // Every flying agent's answer, as the bytes it would publish: each agent reads only its
-        // own observation and changes only itself, so they may run on any thread in any order.
-        let answer = |id: usize, agent: &mut Option<Onboard>, observation: Observation, flies: bool| {
+        // Every flying agent's answer, as the world would find it on the UAV's command key:
+        // each agent reads only its own observation and changes only itself, and checking the
+        // bytes that come back changes nothing, so they may run on any thread in any order.
+        // Each thread encodes into one buffer of its own.
+        let answer = |message: &mut Vec<u8>, id: usize, agent: &mut Option<Onboard>, obs: Observation, flies: bool| {
             let agent = agent.as_mut().filter(|_| flies)?;
-            let message = protocol::encode(&WorldToAgent::Observation(observation));
-            Some(match protocol::decode::<WorldToAgent>(&message) {
-                Ok(WorldToAgent::Observation(obs)) if obs.id == id as UavId => {
-                    Ok(protocol::encode(&AgentToWorld::Command(agent.on_observation(&obs))))
-                }
-                other => Err(format!("UAV {id}: the observation does not come back as sent: {other:?}")),
-            })
+            protocol::encode_into(&WorldToAgent::Observation(obs), message);
+            let command = match protocol::decode::<WorldToAgent>(message) {
+                Ok(WorldToAgent::Observation(obs)) if obs.id == id as UavId => agent.on_observation(&obs),
+                other => return Some(Err(format!("UAV {id}: the observation does not come back as sent: {other:?}"))),
+            };
+            protocol::encode_into(&AgentToWorld::Command(command), message);
+            Some(Ok(engine::arrival(message, Some(id as UavId), n, limits)))
         };
-        let answers: Vec<Option<Result<Vec<u8>, String>>> = match &pool {
+        let arrivals: Vec<Option<Result<Arrival, String>>> = match &pool {
             Some(pool) => pool.install(|| {
                 agents
                     .par_iter_mut()
@@ -157,22 +159,23 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
                     .zip(&expected)
                     .enumerate()
                     .with_min_len(AGENTS_PER_SHARE)
-                    .map(|(id, ((agent, observation), &flies))| answer(id, agent, observation, flies))
+                    .map_init(Vec::new, |message, (id, ((agent, obs), &flies))| answer(message, id, agent, obs, flies))
                     .collect()
             }),
-            None => agents
-                .iter_mut()
-                .zip(observations)
-                .zip(&expected)
-                .enumerate()
-                .map(|(id, ((agent, observation), &flies))| answer(id, agent, observation, flies))
-                .collect(),
+            None => {
+                let mut message = Vec::new();
+                agents
+                    .iter_mut()
+                    .zip(observations)
+                    .zip(&expected)
+                    .enumerate()
+                    .map(|(id, ((agent, obs), &flies))| answer(&mut message, id, agent, obs, flies))
+                    .collect()
+            }
         };
         // The world takes them in id order, as the bus world takes them in arrival order.
-        for (id, answer) in answers.into_iter().enumerate() {
-            let Some(message) = answer else { continue };
-            let message = message.map_err(anyhow::Error::msg)?;
-            match engine::arrival(&message, Some(id as UavId), n, limits) {
+        for arrival in arrivals.into_iter().flatten() {
+            match arrival.map_err(anyhow::Error::msg)? {
                 Arrival::Command(c) => {
                     engine::take_command(c, tick, &mut sim, &mut clock, &mut rejects);
                 }

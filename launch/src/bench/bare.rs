@@ -13,7 +13,7 @@ use swarm_common::bus::{self, BusOptions};
 use swarm_common::protocol::keys::RunId;
 use swarm_common::summary::Percentiles;
 
-use super::memory::wait_with_peak_rss;
+use super::memory::wait_with_usage;
 use super::wire;
 use crate::children::Proc;
 use crate::children::{free_loopback_endpoint, log_tail};
@@ -24,8 +24,14 @@ pub struct BareRun {
     pub tick_rtt_us: Percentiles,
     /// Frames published again because a reply had not come within 100 ms.
     pub resends: u64,
+    /// From starting the first echo process to every echo's token seen [s].
+    pub startup_s: f64,
+    /// From the first tick's frames to the last tick's replies [s].
+    pub wall_s: f64,
     /// Peak resident memory of each echo process [MiB]: what a bare zenoh client costs.
     pub echo_rss_mib: Vec<f64>,
+    /// CPU time of all echo processes together, start-up and shutdown included [s].
+    pub echoes_cpu_s: f64,
 }
 
 /// As long as the world's default lockstep deadline: a tick missing a reply this long is a failure.
@@ -52,17 +58,23 @@ impl Echoes {
         Ok(())
     }
 
-    /// Waits for every echo to exit after its end frame; their peak memory [MiB].
-    fn wait_all(&mut self) -> Result<Vec<f64>> {
-        let mut rss = Vec::with_capacity(self.procs.len());
+    /// Waits for every echo to exit after its end frame; their peak memory [MiB] and their
+    /// CPU time together [s].
+    fn wait_all(&mut self) -> Result<(Vec<f64>, f64)> {
+        let (mut rss, mut cpu_s) = (Vec::with_capacity(self.procs.len()), 0.0);
         for (i, p) in self.procs.iter_mut().enumerate() {
-            match wait_with_peak_rss(&mut p.child, Duration::from_secs(5))? {
-                Some((status, mib)) if status.success() => rss.push(mib),
-                Some((status, _)) => bail!("echo {i} failed ({status}); its log ends:\n{}", log_tail(&self.logs[i])),
+            match wait_with_usage(&mut p.child, Duration::from_secs(5))? {
+                Some(usage) if usage.status.success() => {
+                    rss.push(usage.peak_rss_mib);
+                    cpu_s += usage.cpu_s;
+                }
+                Some(usage) => {
+                    bail!("echo {i} failed ({}); its log ends:\n{}", usage.status, log_tail(&self.logs[i]))
+                }
                 None => bail!("echo {i} did not exit after the end frame; its log ends:\n{}", log_tail(&self.logs[i])),
             }
         }
-        Ok(rss)
+        Ok((rss, cpu_s))
     }
 }
 
@@ -104,6 +116,7 @@ async fn bare_world(
     }
 
     let reply_bytes = wire::command_len().to_string();
+    let started = Instant::now();
     for i in 0..n {
         let args: Vec<String> = vec![
             "bench-echo".into(),
@@ -139,7 +152,10 @@ async fn bare_world(
         }
     }
 
+    let startup_s = started.elapsed().as_secs_f64();
+
     let obs_len = wire::observation_len();
+    let clock_started = Instant::now();
     let mut rtts = Vec::with_capacity(ticks as usize);
     let mut resends = 0u64;
     for tick in 0..ticks {
@@ -184,12 +200,21 @@ async fn bare_world(
         }
         rtts.push(published.elapsed().as_secs_f64() * 1e6);
     }
+    let wall_s = clock_started.elapsed().as_secs_f64();
 
     for publisher in &publishers {
         publisher.put(Vec::<u8>::new()).await.map_err(anyhow::Error::from_boxed)?;
     }
     // The session stays open until the echoes are gone, so that no end frame is lost with it.
-    let echo_rss_mib = tokio::task::block_in_place(|| echoes.wait_all())?;
+    let (echo_rss_mib, echoes_cpu_s) = tokio::task::block_in_place(|| echoes.wait_all())?;
     session.close().await.map_err(anyhow::Error::from_boxed)?;
-    Ok(BareRun { ticks, tick_rtt_us: Percentiles::of(&mut rtts), resends, echo_rss_mib })
+    Ok(BareRun {
+        ticks,
+        tick_rtt_us: Percentiles::of(&mut rtts),
+        resends,
+        startup_s,
+        wall_s,
+        echo_rss_mib,
+        echoes_cpu_s,
+    })
 }

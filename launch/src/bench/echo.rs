@@ -1,7 +1,7 @@
 //! `launch bench-echo`: one process of the bench's bare loop. It stands where an agent
 //! stands (a zenoh client from [`bus::agent_config`], one subscriber, one publisher, a token
-//! declared last, a 1-thread runtime) and answers every frame at once with a frame of a
-//! command's size, doing none of an agent's work.
+//! declared last, a 1-thread runtime, zenoh's runtimes on one thread) and answers every
+//! frame at once with a frame of a command's size, doing none of an agent's work.
 
 use std::time::Duration;
 
@@ -33,6 +33,8 @@ pub struct EchoArgs {
 
 /// Runs until the end frame and returns the exit code: 0 after the end frame, 2 on an error.
 pub fn echo(args: EchoArgs) -> i32 {
+    // Zenoh's threads as an agent's (agent/src/cli.rs), set before any other thread starts.
+    bus::use_single_thread_zenoh_runtime();
     bus::init_tracing();
     // Sized like the agent process's runtime (agent/src/cli.rs).
     let result = tokio::runtime::Builder::new_multi_thread()

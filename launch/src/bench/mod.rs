@@ -9,7 +9,7 @@
 //! - `bare`: the bare publish-and-reply loop, its world played by this process.
 //! - `echo`: `launch bench-echo`, the bare loop's stand-in for an agent.
 //! - `wire`: the keys, frames and QoS both sides of the bare loop share.
-//! - `memory`: peak resident memory of the child processes.
+//! - `memory`: peak resident memory and CPU time of the child processes.
 //! - `report`: the table, the JSON and the verdicts on the targets.
 
 mod bare;
@@ -24,18 +24,23 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use anyhow::{bail, ensure, Context, Result};
 use clap::Args;
-use swarm_common::run_folder;
 use swarm_common::summary::Summary;
+use swarm_common::{bus, run_folder};
 
 pub use echo::{echo, EchoArgs};
 
 use crate::children::{log_tail, Proc};
 
+/// The largest fleet measured: one world and 128 agent processes start within a second on
+/// two cores, hold about 160 file descriptors in the world (a socket per agent) and 16 in
+/// each agent, and fit the generated 16 × 16 × 4 room with room to move.
+pub const MAX_AGENTS: u32 = 128;
+
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// Fleet sizes to measure, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1,5,16",
-          value_parser = clap::value_parser!(u32).range(1..=64))]
+          value_parser = clap::value_parser!(u32).range(1..=MAX_AGENTS as i64))]
     pub agents: Vec<u32>,
     /// Ticks per measurement; a project run ends sooner when every UAV has arrived, and
     /// its bare loop then runs as many ticks as it did.
@@ -75,8 +80,8 @@ pub fn run(args: BenchArgs) -> Result<i32> {
         eprintln!("bench: {fleet}, bare loop: {ticks} ticks");
         let bare = bare::run(&exe, n, ticks, &args.out.join(format!("bare-{n}")))?;
         eprintln!(
-            "bench: {fleet}, bare loop: tick p50 {:.0} µs / p99 {:.0} µs, {} resends",
-            bare.tick_rtt_us.p50, bare.tick_rtt_us.p99, bare.resends
+            "bench: {fleet}, bare loop: tick p50 {:.0} µs / p99 {:.0} µs, {} resends, startup {:.2} s",
+            bare.tick_rtt_us.p50, bare.tick_rtt_us.p99, bare.resends, bare.startup_s
         );
         fleets.push(report::Fleet { agents: n, project, bare });
     }
@@ -88,6 +93,7 @@ pub fn run(args: BenchArgs) -> Result<i32> {
         command_bytes: wire::command_len(),
         fleets,
         paper,
+        zenoh_runtime: zenoh_runtime_in_words(),
     };
     let markdown = report.markdown();
     print!("{markdown}");
@@ -115,6 +121,20 @@ fn run_paper(exe: &Path, scenario: &Path, out: &Path) -> Result<Summary> {
     match run_folder::read_summary(&dir).ok() {
         Some(summary) if status.code() != Some(2) => Ok(summary),
         _ => bail!("the paper run failed ({status}) without a summary; its log ends:\n{}", log_tail(&log)),
+    }
+}
+
+/// The zenoh runtime threads the bench's processes ran with. Zenoh reads them from the
+/// environment, which the children inherit; without it, agents and echo processes put
+/// zenoh on one thread (`bus::use_single_thread_zenoh_runtime`) and the worlds keep zenoh's
+/// defaults.
+fn zenoh_runtime_in_words() -> String {
+    match std::env::var(bus::ZENOH_RUNTIME_ENV) {
+        Ok(ron) => format!("`{}={ron}` in every process", bus::ZENOH_RUNTIME_ENV),
+        Err(_) => format!(
+            "agent and echo processes `{}`, the world and the bare loop's world zenoh's defaults",
+            bus::SINGLE_THREAD_ZENOH_RUNTIME
+        ),
     }
 }
 

@@ -12,7 +12,7 @@ use swarm_common::run_folder;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::Summary;
 
-use super::memory::wait_with_peak_rss;
+use super::memory::wait_with_usage;
 use super::{fleet_name, unix_now};
 use crate::children::Proc;
 use crate::children::{free_loopback_endpoint, log_tail};
@@ -24,6 +24,10 @@ pub struct ProjectRun {
     pub agent_rss_mib: Vec<f64>,
     /// Peak resident memory of the world process [MiB].
     pub world_rss_mib: f64,
+    /// CPU time of all agent processes together, start-up and shutdown included [s].
+    pub agents_cpu_s: f64,
+    /// CPU time of the world process [s].
+    pub world_cpu_s: f64,
 }
 
 /// A room with `uavs` random starts and goals, lasting at most `ticks` control ticks.
@@ -77,25 +81,39 @@ pub fn run(exe: &Path, n: usize, ticks: u64, dir: &Path) -> Result<ProjectRun> {
     }
     let progress = forward_progress(&mut world, n);
 
-    // Generous: start-up, plus 20 ms a tick where a healthy run needs 1–2 ms.
-    let timeout = Duration::from_secs(60) + Duration::from_millis(20) * ticks as u32;
-    let Some((world_status, world_rss_mib)) = wait_with_peak_rss(&mut world.child, timeout)? else {
+    // Generous: start-up, plus 20 ms a tick and 1 ms a tick per agent, where a healthy run
+    // needs about 0.15 ms a tick per agent on two cores.
+    let per_tick = Duration::from_millis(20) + Duration::from_millis(1) * n as u32;
+    let timeout = Duration::from_secs(60) + per_tick * ticks as u32;
+    let Some(world_usage) = wait_with_usage(&mut world.child, timeout)? else {
         bail!("the world of the {n}-agent run did not finish in time; its log ends:\n{}", log_tail(&world_log));
     };
     let _ = progress.join();
     // The world first: when it fails, the agents fail because of it.
+    let world_status = world_usage.status;
     let Some(summary) = run_folder::read_summary(dir).ok().filter(|_| world_status.code() != Some(2)) else {
         bail!("the world failed ({world_status}) without a summary; its log ends:\n{}", log_tail(&world_log));
     };
-    let mut agent_rss_mib = Vec::with_capacity(n);
+    let (mut agent_rss_mib, mut agents_cpu_s) = (Vec::with_capacity(n), 0.0);
     for (i, agent) in agents.iter_mut().enumerate() {
-        match wait_with_peak_rss(&mut agent.child, Duration::from_secs(5))? {
-            Some((status, mib)) if status.success() => agent_rss_mib.push(mib),
-            Some((status, _)) => bail!("agent {i} failed ({status}); its log ends:\n{}", log_tail(&agent_logs[i])),
+        match wait_with_usage(&mut agent.child, Duration::from_secs(5))? {
+            Some(usage) if usage.status.success() => {
+                agent_rss_mib.push(usage.peak_rss_mib);
+                agents_cpu_s += usage.cpu_s;
+            }
+            Some(usage) => {
+                bail!("agent {i} failed ({}); its log ends:\n{}", usage.status, log_tail(&agent_logs[i]))
+            }
             None => bail!("agent {i} did not exit after the run ended; its log ends:\n{}", log_tail(&agent_logs[i])),
         }
     }
-    Ok(ProjectRun { summary, agent_rss_mib, world_rss_mib })
+    Ok(ProjectRun {
+        summary,
+        agent_rss_mib,
+        world_rss_mib: world_usage.peak_rss_mib,
+        agents_cpu_s,
+        world_cpu_s: world_usage.cpu_s,
+    })
 }
 
 /// Drains the world's progress lines (its stdout), echoing one to stderr every few seconds.

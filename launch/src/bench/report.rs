@@ -5,6 +5,7 @@
 use std::fmt::Write;
 
 use serde_json::{json, Value};
+use swarm_common::params::SimParams;
 use swarm_common::summary::{Percentiles, Summary};
 
 use super::bare::BareRun;
@@ -37,6 +38,39 @@ impl Fleet {
         let r = self.ratio();
         r.p50 <= MAX_RATIO && r.p99 <= MAX_RATIO
     }
+
+    /// Simulated seconds per wall second of the project's ticks (start-up excluded).
+    fn project_speed(&self) -> f64 {
+        let s = &self.project.summary;
+        s.sim_time_s / s.wall_time_s
+    }
+
+    /// The same for the bare loop, as if each of its ticks were a control tick of the
+    /// generated scenario: the speed the bus alone would allow.
+    fn bare_speed(&self) -> f64 {
+        self.bare.ticks as f64 * SimParams::default().tick_period() / self.bare.wall_s
+    }
+
+    /// CPU time of the processes over the ticks they ran [µs].
+    fn cpu_per_tick_us(&self) -> CpuPerTick {
+        let (project_ticks, bare_ticks) = (self.project.summary.ticks.max(1) as f64, self.bare.ticks.max(1) as f64);
+        CpuPerTick {
+            world: self.project.world_cpu_s / project_ticks * 1e6,
+            agents: self.project.agents_cpu_s / project_ticks * 1e6,
+            echoes: self.bare.echoes_cpu_s / bare_ticks * 1e6,
+        }
+    }
+
+    fn arrived(&self) -> usize {
+        self.project.summary.uavs.iter().filter(|u| u.reached).count()
+    }
+}
+
+/// CPU time per tick [µs]: the world process's, and all agent or echo processes' together.
+struct CpuPerTick {
+    world: f64,
+    agents: f64,
+    echoes: f64,
 }
 
 fn peak(mib: impl IntoIterator<Item = f64>) -> f64 {
@@ -54,6 +88,8 @@ pub struct Report {
     pub command_bytes: usize,
     pub fleets: Vec<Fleet>,
     pub paper: Summary,
+    /// The zenoh runtime threads the processes ran with, in words.
+    pub zenoh_runtime: String,
 }
 
 impl Report {
@@ -73,34 +109,67 @@ impl Report {
         );
         let _ = writeln!(
             out,
-            "| agents | ticks | project p50 | project p99 | bare p50 | bare p99 | ratio p50 | ratio p99 | startup [s] \
-             | agent RSS max / mean [MiB] |"
+            "| agents | ticks | project p50 / p99 | bare p50 / p99 | ratio p50 / p99 | real-time factor project / bare \
+             | start-up project / bare [s] | world RSS [MiB] | agent RSS max / mean [MiB] | echo RSS mean [MiB] |"
         );
         let _ = writeln!(out, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
         for f in &self.fleets {
             let (p, b, r) = (f.project.summary.tick_rtt_us, f.bare.tick_rtt_us, f.ratio());
             let (rss_max, rss_mean) = max_mean(&f.project.agent_rss_mib);
+            let (_, echo_mean) = max_mean(&f.bare.echo_rss_mib);
             let s = &f.project.summary;
             let _ = writeln!(
                 out,
-                "| {} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} | {:.2} | {:.2} | {rss_max:.1} / {rss_mean:.1} |",
-                f.agents, s.ticks, p.p50, p.p99, b.p50, b.p99, r.p50, r.p99, s.startup_s
+                "| {} | {} | {:.0} / {:.0} | {:.0} / {:.0} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} / {:.2} | {:.1} \
+                 | {rss_max:.1} / {rss_mean:.1} | {echo_mean:.1} |",
+                f.agents,
+                s.ticks,
+                p.p50,
+                p.p99,
+                b.p50,
+                b.p99,
+                r.p50,
+                r.p99,
+                f.project_speed(),
+                f.bare_speed(),
+                s.startup_s,
+                f.bare.startup_s,
+                f.project.world_rss_mib,
             );
         }
+        let _ = writeln!(
+            out,
+            "\nTick round trips in µs. Real-time factor: simulated time over wall time, start-up excluded (the \
+             bare loop's ticks counted as {} ms control ticks). Start-up: from launching the processes to the \
+             first tick. RSS: peak resident memory of each process.",
+            SimParams::default().tick_period() * 1e3
+        );
         let ends: Vec<String> = self
             .fleets
             .iter()
-            .map(|f| format!("{}: {} ({})", fleet_name(f.agents), f.project.summary.status, f.project.summary.reason))
+            .map(|f| {
+                let s = &f.project.summary;
+                format!("{}: {}, {} of {} arrived", fleet_name(f.agents), s.status, f.arrived(), f.agents)
+            })
             .collect();
-        let _ = writeln!(out, "\nProject runs ended — {}.", ends.join("; "));
-        let _ = writeln!(
-            out,
-            "Peak memory: agent {:.1} MiB, world {:.1} MiB; an echo process of the bare loop (a bare zenoh client) \
-             {:.1} MiB.",
-            peak(self.fleets.iter().flat_map(|f| f.project.agent_rss_mib.iter().copied())),
-            peak(self.fleets.iter().map(|f| f.project.world_rss_mib)),
-            peak(self.fleets.iter().flat_map(|f| f.bare.echo_rss_mib.iter().copied())),
-        );
+        let _ = writeln!(out, "Project runs ended — {}.", ends.join("; "));
+        let cpu: Vec<String> = self
+            .fleets
+            .iter()
+            .map(|f| {
+                let c = f.cpu_per_tick_us();
+                format!(
+                    "{}: world {:.0}, agents {:.0} in all ({:.0} each), echo processes {:.0} in all",
+                    fleet_name(f.agents),
+                    c.world,
+                    c.agents,
+                    c.agents / f.agents as f64,
+                    c.echoes
+                )
+            })
+            .collect();
+        let _ = writeln!(out, "CPU time per tick [µs], start-up included — {}.", cpu.join("; "));
+        let _ = writeln!(out, "Zenoh runtime threads: {}.", self.zenoh_runtime);
         let p = &self.paper;
         let _ = writeln!(
             out,
@@ -156,8 +225,12 @@ impl Report {
                     json!({ "max": max, "mean": mean, "each": mib })
                 };
                 let mut project = run(&f.project.summary);
+                project["real_time_factor"] = json!(f.project_speed());
+                project["arrived"] = json!(f.arrived());
                 project["agent_rss_mib"] = rss(&f.project.agent_rss_mib);
                 project["world_rss_mib"] = json!(f.project.world_rss_mib);
+                project["world_cpu_s"] = json!(f.project.world_cpu_s);
+                project["agents_cpu_s"] = json!(f.project.agents_cpu_s);
                 json!({
                     "agents": f.agents,
                     "project": project,
@@ -165,7 +238,11 @@ impl Report {
                         "ticks": f.bare.ticks,
                         "tick_rtt_us": pct(f.bare.tick_rtt_us),
                         "resends": f.bare.resends,
+                        "startup_s": f.bare.startup_s,
+                        "wall_time_s": f.bare.wall_s,
+                        "real_time_factor": f.bare_speed(),
                         "echo_rss_mib": rss(&f.bare.echo_rss_mib),
+                        "echoes_cpu_s": f.bare.echoes_cpu_s,
                     },
                     "ratio": pct(f.ratio()),
                     "ratio_met": f.ratio_met(),
@@ -184,6 +261,7 @@ impl Report {
                 "max_startup_s": MAX_STARTUP_S,
                 "max_paper_wall_s": MAX_PAPER_WALL_S,
             },
+            "zenoh_runtime": self.zenoh_runtime,
             "fleets": fleets,
             "startup_met": self.startup().map(|s| s < MAX_STARTUP_S),
             "paper": paper,
@@ -213,12 +291,17 @@ mod tests {
                 summary: summary(300.0, project_p99, 0.4, 1.0),
                 agent_rss_mib: vec![12.0, 14.0],
                 world_rss_mib: 15.0,
+                agents_cpu_s: 1.0,
+                world_cpu_s: 0.5,
             },
             bare: BareRun {
                 ticks: 2000,
                 tick_rtt_us: Percentiles { p50: 200.0, p99: 500.0 },
                 resends: 0,
-                echo_rss_mib: vec![11.0],
+                startup_s: 0.3,
+                wall_s: 10.0,
+                echo_rss_mib: vec![11.0, 13.0],
+                echoes_cpu_s: 0.8,
             },
         };
         Report {
@@ -227,13 +310,17 @@ mod tests {
             command_bytes: 73,
             fleets: vec![fleet],
             paper: summary(350.0, 700.0, 0.5, 3.5),
+            zenoh_runtime: "zenoh's defaults".into(),
         }
     }
 
     #[test]
     fn the_table_row_and_the_verdicts_follow_the_numbers() {
         let md = report(750.0).markdown();
-        assert!(md.contains("| 5 | 2000 | 300 | 750 | 200 | 500 | 1.50 | 1.50 | 0.40 | 14.0 / 13.0 |"), "{md}");
+        let row = "| 5 | 2000 | 300 / 750 | 200 / 500 | 1.50 / 1.50 | 20.00 / 2.00 | 0.40 / 0.30 | 15.0 | 14.0 / 13.0 | 12.0 |";
+        assert!(md.contains(row), "{md}");
+        assert!(md.contains("5 agents: timeout, 0 of 5 arrived"), "{md}");
+        assert!(md.contains("5 agents: world 250, agents 500 in all (100 each), echo processes 400 in all"), "{md}");
         assert!(md.contains("5 agents met (1.50× / 1.50×)"), "{md}");
         assert!(md.contains("start-up of 5 agents < 1 s: met (0.40 s)"), "{md}");
         assert!(md.contains("paper scenario wall time < 3 s: missed (3.50 s)"), "{md}");
@@ -241,6 +328,9 @@ mod tests {
         let json = report(750.0).json();
         assert_eq!(json["fleets"][0]["ratio"]["p99"], 1.5);
         assert_eq!(json["fleets"][0]["project"]["agent_rss_mib"]["max"], 14.0);
+        assert_eq!(json["fleets"][0]["project"]["real_time_factor"], 20.0);
+        assert_eq!(json["fleets"][0]["bare"]["real_time_factor"], 2.0);
+        assert_eq!(json["fleets"][0]["bare"]["echo_rss_mib"]["mean"], 12.0);
         assert_eq!(json["startup_met"], true);
         assert_eq!(json["paper"]["wall_time_met"], false);
     }

@@ -184,7 +184,8 @@ fn the_inproc_engine_gives_the_same_bytes_for_any_number_of_threads() -> Result<
     )?;
     let thousand = dir.path().join("swarm_1000.toml");
     let text = std::fs::read_to_string(repo().join("scenarios/swarm_1000.toml"))?;
-    std::fs::write(&thousand, format!("{text}\n[sim]\nmax_time = 1\n"))?;
+    ensure!(text.contains("\nmax_time = 1500\n"), "scenarios/swarm_1000.toml sets [sim] max_time = 1500");
+    std::fs::write(&thousand, text.replace("\nmax_time = 1500\n", "\nmax_time = 1\n"))?;
     for (scenario, threads) in [(&crowd, &["1", "2", "3"][..]), (&thousand, &["1", "2"][..])] {
         let name = scenario.file_stem().unwrap().to_string_lossy().into_owned();
         let out = |t: &str| dir.path().join(format!("{name}-{t}"));
