@@ -4,7 +4,7 @@
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use swarm_common::bus::{self, BusOptions, Secure};
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
@@ -200,6 +200,10 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
         let leave = AgentToWorld::Leave { id, reason: format!("{exit:?}") };
         let _ = commands.put(protocol::encode(&leave)).await;
     }
-    session.close().await.map_err(anyhow::Error::from_boxed).context("closing the agent's session")?;
+    // The run's outcome is known by now. A link cut off from the world may not close within
+    // zenoh's close timeout: that is said, and the exit stays what happened.
+    if let Err(e) = session.close().await {
+        tracing::warn!(error = %e, ?exit, "closing the agent's session did not finish cleanly");
+    }
     Ok(exit)
 }

@@ -519,7 +519,30 @@ impl Progress {
 
 #[cfg(test)]
 mod tests {
-    use super::agent_endpoint;
+    use super::{agent_endpoint, RunArgs};
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        run: RunArgs,
+    }
+
+    /// The engine check's verdict on `launch run <args>`.
+    fn check(args: &[&str]) -> Result<(), String> {
+        let cli = Cli::try_parse_from(std::iter::once("run").chain(args.iter().copied())).map_err(|e| e.to_string())?;
+        cli.run.check_engine().map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn threads_are_for_the_inproc_engine_and_at_least_one() {
+        assert_eq!(check(&["s.toml", "--engine", "inproc", "--threads", "3"]), Ok(()));
+        assert_eq!(check(&["s.toml", "--engine", "inproc"]), Ok(()));
+        let bus = check(&["s.toml", "--threads", "2"]).unwrap_err();
+        assert!(bus.contains("--threads only applies to `--engine inproc`"), "{bus}");
+        let zero = check(&["s.toml", "--engine", "inproc", "--threads", "0"]).unwrap_err();
+        assert!(zero.contains("'--threads <THREADS>'") && zero.contains("not in 1..=1024"), "{zero}");
+    }
 
     #[test]
     fn agents_connect_where_the_world_reports_it_listens_when_it_was_given_port_0() {
