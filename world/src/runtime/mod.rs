@@ -68,6 +68,8 @@ const RESEND: Duration = Duration::from_millis(100);
 
 /// How long the world waits, after telling the agents the run ended, for them to leave.
 const LEAVE_GRACE: Duration = Duration::from_secs(1);
+/// How often, within [`LEAVE_GRACE`], the end of the run is said again to agents still there.
+const END_REPEAT: Duration = Duration::from_millis(100);
 
 fn unix_now() -> f64 {
     SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
@@ -272,18 +274,29 @@ impl Bus {
             }
         }
         let deadline = tokio::time::Instant::now() + LEAVE_GRACE;
+        // The end goes out like an observation (express, dropped rather than queued on a
+        // congested link), so it is said again to every agent still there until it leaves.
+        let mut again = tokio::time::Instant::now() + END_REPEAT;
         loop {
-            let answering =
-                (0..self.publishers.len()).filter(|&i| self.is_alive(i as UavId) && !clock.is_silent(i)).count();
-            if answering == 0 {
+            let answering: Vec<usize> =
+                (0..self.publishers.len()).filter(|&i| self.is_alive(i as UavId) && !clock.is_silent(i)).collect();
+            if answering.is_empty() {
                 break;
             }
-            match tokio::time::timeout_at(deadline, self.events.recv()).await {
+            if tokio::time::Instant::now() >= again {
+                again += END_REPEAT;
+                for &id in &answering {
+                    let _ = self.publish(id, &end).await;
+                }
+            }
+            match tokio::time::timeout_at(deadline.min(again), self.events.recv()).await {
                 Ok(Some(BusEvent::Liveliness { id, alive })) => {
                     self.registry.lock().expect("registry lock").liveliness(id, alive)
                 }
                 Ok(Some(_)) => {}
-                Ok(None) | Err(_) => break,
+                Ok(None) => break,
+                Err(_) if tokio::time::Instant::now() >= deadline => break,
+                Err(_) => {}
             }
         }
     }
