@@ -64,6 +64,15 @@ pub struct InprocOptions<'a> {
 /// shares would cost more to hand out than they save.
 const AGENTS_PER_SHARE: usize = 16;
 
+/// `work` in the engine's thread pool when it has one (its parallel parts then use the pool's
+/// threads), else on this thread.
+fn on<T: Send>(pool: &Option<rayon::ThreadPool>, work: impl FnOnce() -> T + Send) -> T {
+    match pool {
+        Some(pool) => pool.install(work),
+        None => work(),
+    }
+}
+
 /// The configuration the world's join reply gives agent `id`, through the wire's encoding.
 fn joined(scenario: &Scenario, id: UavId) -> Result<AgentConfig> {
     let reply = JoinReply::Welcome(AgentConfig::for_uav(scenario, id, scenario.uavs[id as usize].start));
@@ -124,10 +133,7 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
             break;
         }
         let tick = sim.tick();
-        let observations = match &pool {
-            Some(pool) => pool.install(|| sim.observations()),
-            None => sim.observations(),
-        };
+        let observations = on(&pool, || sim.observations());
         let started = Instant::now();
         let alive = |id: UavId, agents: &[Option<Onboard>]| agents[id as usize].is_some();
         let mut expected = engine::expected(&sim, |id| alive(id, &agents));
@@ -197,10 +203,7 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         }
         stats.rtts_us.push(started.elapsed().as_secs_f64() * 1e6);
         stats.late_commands += clock.late_at(tick, &expected);
-        let rows = match &pool {
-            Some(pool) => pool.install(|| sim.advance()),
-            None => sim.advance(),
-        };
+        let rows = on(&pool, || sim.advance());
         files.tick(rows, &sim)?;
         if last_progress.elapsed() > Duration::from_millis(200) {
             last_progress = Instant::now();

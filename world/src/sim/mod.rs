@@ -73,7 +73,7 @@ pub struct WorldSim {
     /// Largest thrust [N] and moment [N·m] a command may ask for (see [`COMMAND_LIMIT_FACTOR`]).
     command_limits: (f64, f64),
     /// Share the per-UAV work (physics steps, sensing) out over the rayon pool the caller runs
-    /// in ([`WorldSim::set_parallel`]).
+    /// in ([`WorldSim::new_parallel`]).
     parallel: bool,
 }
 
@@ -82,8 +82,11 @@ impl WorldSim {
         Self::build(scenario, false)
     }
 
-    /// [`WorldSim::new`] with [`WorldSim::set_parallel`] on, its own set-up (one distance field
-    /// per UAV) shared out too: call it inside the rayon pool the run's ticks will use.
+    /// [`WorldSim::new`] whose per-UAV work (its set-up's distance fields, then every tick's
+    /// physics steps and sensing) is shared out over the threads of the rayon pool it is called
+    /// in: build it, and run its ticks, inside the same pool. Worth it from a few hundred UAVs.
+    /// Each UAV's share touches only its own state, so the run is the same bits as
+    /// [`WorldSim::new`]'s for any number of threads.
     pub fn new_parallel(scenario: &Scenario) -> Self {
         Self::build(scenario, true)
     }
@@ -121,14 +124,6 @@ impl WorldSim {
         };
         sim.update_occupancy();
         sim
-    }
-
-    /// With `true`, the per-UAV work of a tick (physics steps, sensing) is shared out over the
-    /// threads of the rayon pool the caller runs in; worth it from a few hundred UAVs. Each
-    /// UAV's share touches only its own state, so the run is the same bits for any number of
-    /// threads, and for `false`.
-    pub fn set_parallel(&mut self, parallel: bool) {
-        self.parallel = parallel;
     }
 
     pub fn tick(&self) -> u64 {
