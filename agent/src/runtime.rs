@@ -110,10 +110,15 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
             // A refused login and an unreachable world look the same from here: name both.
             Some(Secure::Agent { dir, id }) => {
                 return Err(e.context(format!(
-                    "secure mode: the world did not accept the login of agent {id} from {} within {:.1} s, or is not \
-                     reachable: check that the file comes from the credentials folder the world was started with \
-                     (--secure) and that the world runs",
-                    swarm_common::secure::agent_file(dir, *id).display(),
+                    "secure mode: the world did not accept the certificate and login of agent {id} from {} within \
+                     {:.1} s, or is not reachable: check that these files come from the credentials folder the \
+                     world was started with (--secure), that the world runs, and that the endpoint's host is one \
+                     of the names its certificate carries (`launch credentials --host`)",
+                    swarm_common::secure::agent_files(dir, *id)
+                        .iter()
+                        .map(|f| f.display().to_string())
+                        .collect::<Vec<_>>()
+                        .join(", "),
                     opts.join_timeout.as_secs_f64()
                 )))
             }

@@ -6,8 +6,9 @@
 //! run across machines (agents connecting to the world or to zenoh routers); an explicit
 //! `--endpoint` still overrides its listen/connect list.
 //!
-//! Secure mode ([`Secure`], module [`crate::secure`]) adds user/password authentication and
-//! the world's access control on top of either base.
+//! Secure mode ([`Secure`], module [`crate::secure`]) adds mutual TLS with the run's own
+//! certificates, user/password authentication and the world's access control on top of
+//! either base, and refuses any endpoint that is not TLS.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -52,6 +53,18 @@ pub enum Secure {
 
 /// The endpoint used when none is given.
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
+/// The endpoint used in secure mode when none is given.
+pub const DEFAULT_SECURE_ENDPOINT: &str = "tls/127.0.0.1:7447";
+
+impl BusOptions {
+    fn default_endpoint(&self) -> &'static str {
+        if self.secure.is_some() {
+            DEFAULT_SECURE_ENDPOINT
+        } else {
+            DEFAULT_ENDPOINT
+        }
+    }
+}
 
 fn base(opts: &BusOptions) -> Result<(Config, bool)> {
     match &opts.config_file {
@@ -103,6 +116,38 @@ fn set(config: &mut Config, key: &str, json5: &str) -> Result<()> {
     config.insert_json5(key, json5).map_err(|e| anyhow::anyhow!("zenoh config `{key}` = {json5}: {e}"))
 }
 
+/// A list of endpoints in the configuration; empty when there is none.
+fn endpoints(config: &Config, key: &str) -> Vec<String> {
+    config.get_json(key).ok().and_then(|j| serde_json::from_str::<Vec<String>>(&j).ok()).unwrap_or_default()
+}
+
+/// Refuses, in secure mode, any endpoint under `key` that is not TLS (or a list that cannot
+/// be read back, such as one per mode), so that nothing of a secure run travels in the clear.
+fn only_tls(config: &Config, key: &str, example: &str) -> Result<()> {
+    let json = config.get_json(key).map_err(|e| anyhow::anyhow!("zenoh config `{key}`: {e}"))?;
+    let list: Vec<String> = serde_json::from_str(&json).map_err(|_| {
+        anyhow::anyhow!("secure mode cannot check zenoh config `{key}` = {json}: give it as a list of tls/ endpoints")
+    })?;
+    anyhow::ensure!(!list.is_empty(), "secure mode needs a TLS endpoint: give {example}");
+    if let Some(plain) = list.iter().find(|e| !e.starts_with("tls/")) {
+        bail!("secure mode runs over TLS only, and {plain} is not a TLS endpoint: give {example}");
+    }
+    Ok(())
+}
+
+/// Sets `key` to the absolute path of `file` in the credentials folder `dir`.
+fn set_file(config: &mut Config, key: &str, dir: &std::path::Path, file: &str, what: &str) -> Result<()> {
+    set_path(config, key, &dir.join(file), what)
+}
+
+/// Sets `key` to the absolute path of `path`, which must exist: zenoh reads it when the
+/// session opens, from wherever the process runs.
+fn set_path(config: &mut Config, key: &str, path: &std::path::Path, what: &str) -> Result<()> {
+    let absolute = secure::required_file(path, what)?;
+    let absolute = absolute.to_str().with_context(|| format!("the path of {what} is not UTF-8"))?;
+    set(config, key, &serde_json::to_string(absolute)?)
+}
+
 fn endpoint_list(endpoint: &str) -> Result<String> {
     anyhow::ensure!(
         endpoint.contains('/') && !endpoint.contains('"'),
@@ -118,7 +163,7 @@ pub fn world_config(opts: &BusOptions) -> Result<Config> {
     if !from_file {
         set(&mut config, "mode", "\"router\"")?;
     }
-    if let Some(endpoint) = opts.endpoint.as_deref().or((!from_file).then_some(DEFAULT_ENDPOINT)) {
+    if let Some(endpoint) = opts.endpoint.as_deref().or((!from_file).then_some(opts.default_endpoint())) {
         set(&mut config, "listen/endpoints", &endpoint_list(endpoint)?)?;
     }
     if !opts.connect.is_empty() {
@@ -128,11 +173,8 @@ pub fn world_config(opts: &BusOptions) -> Result<Config> {
     }
     // A configuration file shared with the agents lists the world's own endpoint under
     // `connect`; the world does not connect to itself.
-    let endpoints = |key: &str| -> Vec<String> {
-        config.get_json(key).ok().and_then(|j| serde_json::from_str::<Vec<String>>(&j).ok()).unwrap_or_default()
-    };
-    let listen = endpoints("listen/endpoints");
-    let connect = endpoints("connect/endpoints");
+    let listen = endpoints(&config, "listen/endpoints");
+    let connect = endpoints(&config, "connect/endpoints");
     if connect.iter().any(|c| listen.contains(c)) {
         let kept: Vec<String> = connect.into_iter().filter(|c| !listen.contains(c)).collect();
         set(&mut config, "connect/endpoints", &serde_json::to_string(&kept)?)?;
@@ -142,14 +184,44 @@ pub fn world_config(opts: &BusOptions) -> Result<Config> {
         Some(Secure::World(dir)) => {
             let manifest = secure::load_manifest(dir)?;
             let run = RunId::new(&manifest.run).map_err(anyhow::Error::msg).context("the credentials' run id")?;
-            let dictionary = dir.join(secure::DICTIONARY_FILE);
-            // Zenoh reads the dictionary when the session opens, from wherever the process runs.
-            let dictionary = std::fs::canonicalize(&dictionary)
-                .with_context(|| format!("reading the login dictionary {}", dictionary.display()))?;
-            let dictionary = dictionary.to_str().context("the dictionary's path is not UTF-8")?;
-            set(&mut config, "transport/auth/usrpwd/dictionary_file", &serde_json::to_string(dictionary)?)?;
+            set_file(
+                &mut config,
+                "transport/auth/usrpwd/dictionary_file",
+                dir,
+                secure::DICTIONARY_FILE,
+                "the login dictionary",
+            )?;
+            set_file(
+                &mut config,
+                "transport/link/tls/root_ca_certificate",
+                dir,
+                secure::CA_FILE,
+                "the run's authority",
+            )?;
+            set_file(
+                &mut config,
+                "transport/link/tls/listen_certificate",
+                dir,
+                secure::WORLD_CERT_FILE,
+                "the world's certificate",
+            )?;
+            set_file(
+                &mut config,
+                "transport/link/tls/listen_private_key",
+                dir,
+                secure::WORLD_KEY_FILE,
+                "the world's key",
+            )?;
+            set(&mut config, "transport/link/tls/enable_mtls", "true")?;
             let acl = serde_json::to_string(&secure::access_control(&run, manifest.uavs))?;
             set(&mut config, "access_control", &acl)?;
+            only_tls(&config, "listen/endpoints", "--endpoint tls/0.0.0.0:7447")?;
+            anyhow::ensure!(
+                endpoints(&config, "connect/endpoints").is_empty(),
+                "secure mode does not connect the world to other routers (--connect, or connect/endpoints of \
+                 --zenoh-config): the run's traffic would leave its TLS links and access control; let the agents \
+                 connect to the world itself"
+            );
         }
         Some(Secure::Agent { id, .. }) => bail!("agent {id}'s credentials given to the world's session"),
     }
@@ -165,7 +237,7 @@ pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Conf
     // not run as a router or listen on the world's port.
     set(&mut config, "mode", "\"client\"")?;
     set(&mut config, "listen/endpoints", "[]")?;
-    if let Some(endpoint) = opts.endpoint.as_deref().or((!from_file).then_some(DEFAULT_ENDPOINT)) {
+    if let Some(endpoint) = opts.endpoint.as_deref().or((!from_file).then_some(opts.default_endpoint())) {
         set(&mut config, "connect/endpoints", &endpoint_list(endpoint)?)?;
     }
     set(&mut config, "connect/timeout_ms", &connect_timeout.as_millis().to_string())?;
@@ -178,6 +250,13 @@ pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Conf
             let login = secure::load_login(dir, *id)?;
             set(&mut config, "transport/auth/usrpwd/user", &serde_json::to_string(&login.user)?)?;
             set(&mut config, "transport/auth/usrpwd/password", &serde_json::to_string(&login.password)?)?;
+            let [_, cert, key, ca] = secure::agent_files(dir, *id);
+            let whose = |what: &str| format!("agent {id}'s {what}");
+            set_path(&mut config, "transport/link/tls/root_ca_certificate", &ca, "the run's authority")?;
+            set_path(&mut config, "transport/link/tls/connect_certificate", &cert, &whose("certificate"))?;
+            set_path(&mut config, "transport/link/tls/connect_private_key", &key, &whose("key"))?;
+            set(&mut config, "transport/link/tls/enable_mtls", "true")?;
+            only_tls(&config, "connect/endpoints", "--endpoint tls/<world's host>:7447")?;
         }
         Some(Secure::World(dir)) => bail!("the world's credentials folder {} given to an agent", dir.display()),
     }
@@ -290,24 +369,58 @@ mod tests {
     }
 
     #[test]
-    fn secure_mode_adds_the_dictionary_and_access_control_to_the_world_and_a_login_to_the_agent() {
+    fn secure_mode_adds_tls_the_dictionary_and_access_control_to_the_world_and_tls_and_a_login_to_the_agent() {
         let dir = std::env::temp_dir().join(format!("swarm-bus-secure-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let run = RunId::new("sec").unwrap();
-        secure::generate(&dir, &run, 2, secure::Existing::Keep).unwrap();
-        let world =
-            world_config(&BusOptions { secure: Some(Secure::World(dir.clone())), ..BusOptions::default() }).unwrap();
+        let options = secure::Options::local(Duration::from_secs(3600));
+        secure::generate(&dir, &run, 2, secure::Existing::Keep, &options).unwrap();
+        let world_opts = BusOptions { secure: Some(Secure::World(dir.clone())), ..BusOptions::default() };
+        let world = world_config(&world_opts).unwrap();
         assert!(world.get_json("transport/auth/usrpwd/dictionary_file").unwrap().contains("dictionary.txt"));
         assert_eq!(world.get_json("access_control/enabled").unwrap(), "true");
         assert!(world.get_json("access_control/rules").unwrap().contains("swarm/sec/uav/1/cmd"));
+        assert!(world.get_json("access_control/subjects").unwrap().contains("cert_common_names"));
+        assert_eq!(world.get_json("listen/endpoints").unwrap(), r#"["tls/127.0.0.1:7447"]"#, "TLS by default");
+        assert_eq!(world.get_json("transport/link/tls/enable_mtls").unwrap(), "true");
+        let absolute = |json: String, file: &str| {
+            let path: String = serde_json::from_str(&json).unwrap();
+            assert!(path.starts_with('/') && path.ends_with(file), "{path}");
+        };
+        absolute(world.get_json("transport/link/tls/root_ca_certificate").unwrap(), "ca.crt");
+        absolute(world.get_json("transport/link/tls/listen_certificate").unwrap(), "world.crt");
+        absolute(world.get_json("transport/link/tls/listen_private_key").unwrap(), "world.key");
+
         let opts = BusOptions { secure: Some(Secure::Agent { dir: dir.clone(), id: 1 }), ..BusOptions::default() };
         let agent = agent_config(&opts, Duration::from_secs(1)).unwrap();
         assert_eq!(agent.get_json("transport/auth/usrpwd/user").unwrap(), "\"agent1\"");
         let password = secure::load_login(&dir, 1).unwrap().password;
         assert_eq!(agent.get_json("transport/auth/usrpwd/password").unwrap(), format!("\"{password}\""));
+        assert_eq!(agent.get_json("connect/endpoints").unwrap(), r#"["tls/127.0.0.1:7447"]"#);
+        absolute(agent.get_json("transport/link/tls/connect_certificate").unwrap(), "agent-1.crt");
+        absolute(agent.get_json("transport/link/tls/connect_private_key").unwrap(), "agent-1.key");
+        absolute(agent.get_json("transport/link/tls/root_ca_certificate").unwrap(), "ca.crt");
         assert!(world_config(&opts).is_err(), "an agent's login is not the world's");
+
+        // Nothing of a secure run in the clear: plain endpoints and connections to other
+        // routers are refused, naming the fix.
+        let plain = BusOptions { endpoint: Some("tcp/127.0.0.1:7447".into()), ..opts.clone() };
+        let err = agent_config(&plain, Duration::from_secs(1)).unwrap_err().to_string();
+        assert!(err.contains("tcp/127.0.0.1:7447 is not a TLS endpoint") && err.contains("--endpoint tls/"), "{err}");
+        let plain = BusOptions { endpoint: Some("tcp/0.0.0.0:7447".into()), ..world_opts.clone() };
+        let err = world_config(&plain).unwrap_err().to_string();
+        assert!(err.contains("is not a TLS endpoint") && err.contains("tls/0.0.0.0:7447"), "{err}");
+        let routed = BusOptions { connect: vec!["tls/10.0.0.1:7447".into()], ..world_opts.clone() };
+        let err = world_config(&routed).unwrap_err().to_string();
+        assert!(err.contains("does not connect the world to other routers"), "{err}");
+        // An agent's folder holding only its login, not its certificate, is refused naming the file.
+        std::fs::remove_file(secure::agent_key_file(&dir, 1)).unwrap();
+        let err = format!("{:#}", agent_config(&opts, Duration::from_secs(1)).unwrap_err());
+        assert!(err.contains("agent 1's key") && err.contains("agent-1.key"), "{err}");
+
         let plain = world_config(&BusOptions::default()).unwrap();
         assert_eq!(plain.get_json("access_control/enabled").unwrap(), "false", "the default has no access control");
+        assert_eq!(plain.get_json("listen/endpoints").unwrap(), r#"["tcp/127.0.0.1:7447"]"#);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -64,14 +64,15 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 1.0, requires = "realtime")]
     pub speed: f64,
     /// Zenoh endpoint for the world to listen on [default: tcp/127.0.0.1:0, a port the
-    /// world's listener gets from the OS and reports].
+    /// world's listener gets from the OS and reports; tls/127.0.0.1:0 with --secure].
     #[arg(long)]
     pub endpoint: Option<String>,
     /// Zenoh JSON5 configuration file passed to the world and the agents.
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
-    /// Secure mode: fresh credentials in <out>/secure/; the world accepts only their logins and
-    /// lets each agent use only its own UAV's keys.
+    /// Secure mode: fresh credentials in <out>/secure/ (a certificate authority for this run,
+    /// certificates, logins); the world listens on TLS, accepts only clients with this run's
+    /// certificates and logins, and lets each agent use only its own UAV's keys.
     #[arg(long)]
     pub secure: bool,
     /// Run id [default: unique per run].
@@ -115,6 +116,11 @@ pub struct RunArgs {
 
 /// Where the world listens unless told otherwise: a port the OS picks, which it reports.
 const WORLD_ENDPOINT: &str = "tcp/127.0.0.1:0";
+/// The same in secure mode, on TLS.
+const SECURE_WORLD_ENDPOINT: &str = "tls/127.0.0.1:0";
+/// How long the certificates of `launch run --secure` are valid: the run's own, made afresh
+/// for every run.
+const RUN_CERTIFICATES_VALID: Duration = Duration::from_secs(86_400);
 /// How long the world may take to open its session and report where it listens.
 const LISTEN_TIMEOUT: Duration = Duration::from_secs(30);
 /// How long the agents get to leave once the world has finished.
@@ -128,7 +134,11 @@ fn agent_endpoint(asked: &str, listening: &[String]) -> Result<String> {
     let protocol = prefix.split_once('/').map_or(prefix, |(p, _)| p);
     let same_host = |l: &&String| l.strip_prefix(prefix).is_some_and(|rest| rest.starts_with(':'));
     let same_protocol = |l: &&String| l.strip_prefix(protocol).is_some_and(|rest| rest.starts_with('/'));
-    listening.iter().find(same_host).or_else(|| listening.iter().find(same_protocol)).cloned().with_context(|| {
+    // Of the interfaces of an unspecified host, loopback first: the agents run on this machine,
+    // and a secure run's certificate names 127.0.0.1 but not the machine's other addresses.
+    let loopback = |l: &&String| same_protocol(l) && l.starts_with(&format!("{protocol}/127.0.0.1:"));
+    let found = listening.iter().find(same_host).or_else(|| listening.iter().find(loopback));
+    found.or_else(|| listening.iter().find(same_protocol)).cloned().with_context(|| {
         format!("the world was asked to listen on {asked} but reports {listening:?}: give --endpoint with a port")
     })
 }
@@ -159,6 +169,12 @@ impl RunArgs {
                 bail!(
                     "--threads only applies to `--engine inproc`: over the bus every UAV's agent is a process of \
                      its own (drop --threads, or add --engine inproc)"
+                );
+            }
+            if let Some(plain) = self.endpoint.as_deref().filter(|e| self.secure && !e.starts_with("tls/")) {
+                bail!(
+                    "--secure runs over TLS only, and {plain} is not a TLS endpoint: give --endpoint tls/HOST:PORT, \
+                     or drop --endpoint"
                 );
             }
             return Ok(());
@@ -278,11 +294,13 @@ fn run_bus(
     let endpoint = match &args.endpoint {
         Some(e) => Some(e.clone()),
         None if args.zenoh_config.is_some() => None,
+        None if args.secure => Some(SECURE_WORLD_ENDPOINT.to_owned()),
         None => Some(WORLD_ENDPOINT.to_owned()),
     };
     let secure_dir = args.secure.then(|| args.out.join("secure"));
     if let Some(dir) = &secure_dir {
-        swarm_common::secure::generate(dir, &run_id, n, swarm_common::secure::Existing::Replace)?;
+        use swarm_common::secure::{self, Existing, Options};
+        secure::generate(dir, &run_id, n, Existing::Replace, &Options::local(RUN_CERTIFICATES_VALID))?;
     }
     let exe = std::env::current_exe().context("locating the launch executable")?;
     let mut common: Vec<String> = vec!["--run".into(), run_id.to_string()];
@@ -545,10 +563,19 @@ mod tests {
     }
 
     #[test]
+    fn a_secure_run_refuses_a_plain_endpoint() {
+        let plain = check(&["s.toml", "--secure", "--endpoint", "tcp/127.0.0.1:7447"]).unwrap_err();
+        assert!(plain.contains("tcp/127.0.0.1:7447 is not a TLS endpoint"), "{plain}");
+        assert_eq!(check(&["s.toml", "--secure", "--endpoint", "tls/127.0.0.1:7447"]), Ok(()));
+        assert_eq!(check(&["s.toml", "--endpoint", "tcp/127.0.0.1:7447"]), Ok(()));
+    }
+
+    #[test]
     fn agents_connect_where_the_world_reports_it_listens_when_it_was_given_port_0() {
         let listening = vec!["tcp/10.0.0.5:41000".to_owned(), "tcp/127.0.0.1:40123".to_owned()];
         assert_eq!(agent_endpoint("tcp/127.0.0.1:0", &listening).unwrap(), "tcp/127.0.0.1:40123");
-        assert_eq!(agent_endpoint("tcp/0.0.0.0:0", &listening).unwrap(), "tcp/10.0.0.5:41000");
+        assert_eq!(agent_endpoint("tcp/0.0.0.0:0", &listening).unwrap(), "tcp/127.0.0.1:40123", "loopback first");
+        assert_eq!(agent_endpoint("tcp/0.0.0.0:0", &listening[..1]).unwrap(), "tcp/10.0.0.5:41000");
         assert_eq!(agent_endpoint("tcp/127.0.0.1:7447", &listening).unwrap(), "tcp/127.0.0.1:7447");
         let err = agent_endpoint("udp/127.0.0.1:0", &listening).unwrap_err().to_string();
         assert!(err.contains("give --endpoint with a port"), "{err}");

@@ -270,9 +270,13 @@ const LISTEN_TIMEOUT: Duration = Duration::from_secs(30);
 /// --progress <extra>` and waits for its `listening` report: the world binds a free port
 /// itself (no port is picked and released first, which another process could take), and
 /// the endpoint returned is the one it reported, for agents to connect to.
+///
+/// With `--secure` among `extra` the world listens on `tls/127.0.0.1:0` instead.
 pub fn world_process(run: &str, scenario: &Path, out: &Path, extra: &[&str]) -> Result<(Guard, String)> {
     let (scenario, out) = (scenario.to_str().context("UTF-8 path")?, out.to_str().context("UTF-8 path")?);
-    let mut args = vec!["world", scenario, "--out", out, "--run", run, "--endpoint", "tcp/127.0.0.1:0", "--progress"];
+    let protocol = if extra.contains(&"--secure") { "tls" } else { "tcp" };
+    let listen = format!("{protocol}/127.0.0.1:0");
+    let mut args = vec!["world", scenario, "--out", out, "--run", run, "--endpoint", &listen, "--progress"];
     args.extend_from_slice(extra);
     let mut world = Guard::launch(&format!("world {run}"), &args)?;
     let mut endpoints = Vec::new();
@@ -286,8 +290,8 @@ pub fn world_process(run: &str, scenario: &Path, out: &Path, extra: &[&str]) -> 
     world.wait_for_stdout_line(listening, LISTEN_TIMEOUT)?;
     let endpoint = endpoints
         .iter()
-        .find(|e| e.starts_with("tcp/127.0.0.1:"))
-        .with_context(|| format!("world {run} listens on {endpoints:?}, none of them tcp/127.0.0.1"))?
+        .find(|e| e.starts_with(&format!("{protocol}/127.0.0.1:")))
+        .with_context(|| format!("world {run} listens on {endpoints:?}, none of them {protocol}/127.0.0.1"))?
         .clone();
     Ok((world, endpoint))
 }

@@ -3,8 +3,10 @@
 //! transport, not the result: a lockstep run writes the same `trajectory.csv` bytes as
 //! `launch run` on loopback. An agent container killed or cut off from the network mid-run
 //! is the world failsafe's business. Across sites whose networks meet only through a chain of
-//! zenoh routers, the trajectory is the same again. Every test brings its compose project down
-//! and checks that no container, network or volume of it is left.
+//! zenoh routers, the trajectory is the same again; and in secure mode, with the compose file
+//! `launch credentials --compose` writes (one service per UAV, each given only its own
+//! credential files, TLS between containers). Every test brings its compose project down and
+//! checks that no container, network or volume of it is left.
 //!
 //! Without a Docker engine these tests print why and pass, unless `SWARM_REQUIRE_DOCKER=1`
 //! (CI on the development machine), where a missing engine fails them.
@@ -419,6 +421,72 @@ fn the_paper_scenario_in_compose_succeeds_and_writes_the_same_trajectory_as_on_l
         l.tick_rtt_us.p99,
     );
 
+    let left = stack.down()?;
+    assert!(left.is_empty(), "left behind after down: {left:?}");
+    Ok(())
+}
+
+/// The mount points inside a container.
+fn mounts_of(id: &str) -> Result<BTreeSet<String>> {
+    let text = docker(&["inspect", "-f", "{{range .Mounts}}{{.Destination}} {{end}}", id])?;
+    Ok(text.split_whitespace().map(str::to_owned).collect())
+}
+
+#[test]
+fn a_secure_paper_run_in_compose_with_a_service_per_uav_succeeds_and_writes_the_same_trajectory_as_on_loopback(
+) -> Result<()> {
+    let Some(compose) = docker_or_skip("compose secure") else { return Ok(()) };
+    ensure_image()?;
+    let dir = tempfile::tempdir()?;
+    let mut stack = Stack::new(compose, "compose-secure", dir.path())?;
+    let uavs = Scenario::load(&stack.scenario)?.uav_count();
+    let creds = dir.path().join("creds");
+    let args = ["credentials", stack.scenario.to_str().unwrap(), "--run", &stack.run, "--out", creds.to_str().unwrap()];
+    let o = launch(&[&args[..], &["--compose"]].concat(), Duration::from_secs(60))?;
+    ensure!(o.status.success(), "launch credentials --compose: {}", String::from_utf8_lossy(&o.stderr));
+    // The processes run as SWARM_USER, who must be able to read the owner-only files: here
+    // they belong to that user, as they would to a user who made them.
+    let gid = stack.user.split(':').nth(1).and_then(|g| g.parse().ok());
+    for path in std::iter::once(creds.clone()).chain(std::fs::read_dir(&creds)?.map(|e| e.unwrap().path())) {
+        std::os::unix::fs::chown(&path, Some(stack.uid()), gid)?;
+    }
+    stack.files = vec![creds.join("docker-compose.yml")];
+
+    let code = finish(&stack, stack.up_scaled(&[])?)?;
+    assert_eq!(code, 0, "world's exit code\n{}", stack.logs());
+    let s: Summary = summary(&stack.out)?;
+    assert_eq!(s.status, Status::Success, "{}", s.reason);
+    assert_eq!(s.run_id, stack.run);
+    let logs = stack.logs();
+    assert!(logs.contains("tls/"), "the world listened on TLS\n{logs}");
+    // Each UAV's own service, which joined as that UAV, left by itself, and was given only
+    // its own credential files; the world none of the agents' keys.
+    for k in 0..uavs {
+        let codes = stack.exit_codes(&format!("agent-{k}"), Duration::from_secs(20))?;
+        assert_eq!(codes.len(), 1, "one container for agent {k}");
+        assert_eq!(codes[0].1, 0, "agent {k}'s exit code\n{logs}");
+        let expected: BTreeSet<String> = ["json5", "crt", "key"]
+            .iter()
+            .map(|ext| format!("/secure/agent-{k}.{ext}"))
+            .chain(["/secure/ca.crt".to_owned()])
+            .collect();
+        assert_eq!(mounts_of(&codes[0].0)?, expected, "agent {k}'s mounts");
+    }
+    let world = stack.containers("world")?;
+    let mounts = mounts_of(&world[0])?;
+    let expected: BTreeSet<String> = ["access.json", "dictionary.txt", "world.crt", "world.key", "ca.crt"]
+        .iter()
+        .map(|f| format!("/secure/{f}"))
+        .chain(["/scenario/scenario.toml".to_owned(), "/out".to_owned()])
+        .collect();
+    assert_eq!(mounts, expected, "the world's mounts");
+
+    let (_, l, bytes) = same_files_as_on_loopback(&stack, dir.path())?;
+    eprintln!(
+        "secure compose: run {:.2} s wall, start-up {:.2} s, tick p50/p99 {:.0}/{:.0} µs; loopback plain run tick p50 \
+         {:.0} µs; {bytes} identical trajectory bytes",
+        s.wall_time_s, s.startup_s, s.tick_rtt_us.p50, s.tick_rtt_us.p99, l.tick_rtt_us.p50
+    );
     let left = stack.down()?;
     assert!(left.is_empty(), "left behind after down: {left:?}");
     Ok(())

@@ -1,12 +1,18 @@
-//! Secure mode: logins and access control at the world's router. A rogue client holding
-//! agent 2's credentials tries to command UAV 3, to read other UAVs' observations, to pose
-//! as UAV 3 and as the world's join service; every attempt is denied and the run's outcome
-//! is byte for byte the one without a rogue. The same probes with credentials that allow
-//! them do get through, so the checks can fail.
+//! Secure mode: mutual TLS with the run's own certificates, logins, and access control at
+//! the world's router. A rogue client holding agent 2's credentials tries to command UAV 3,
+//! to read other UAVs' observations, to pose as UAV 3 and as the world's join service, and a
+//! second one presents agent 2's certificate with agent 3's login; every attempt is denied
+//! and the run's outcome is byte for byte the one without a rogue. The same probes with
+//! credentials that allow them do get through, so the checks can fail. Sessions without a
+//! certificate, with one of another run's authority, or without the right login are refused;
+//! and a relay on the world's port finds the run's keys in the bytes of a plain run but not
+//! in those of a secure one.
 
+use std::io::{Read, Write};
+use std::net::{Shutdown, TcpListener, TcpStream};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::{Context, Result};
@@ -16,8 +22,9 @@ use swarm_common::intent::{Intent, Mode, UavId};
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentToWorld, Command, Hello, JoinReply, PROTOCOL_VERSION};
 use swarm_common::run_folder::{SUMMARY_FILE, TRAJECTORY_FILE};
+use swarm_common::secure;
 use swarm_common::summary::{Reject, Status};
-use swarm_tests::{launch, processes_mentioning, run_id, scenario, summary, world_process, Guard};
+use swarm_tests::{agent_process, launch, processes_mentioning, run_id, scenario, summary, world_process, Guard};
 use zenoh::Wait;
 
 const TIMEOUT: Duration = Duration::from_secs(120);
@@ -54,15 +61,43 @@ fn secure_agents(run: &str, endpoint: &str, creds: &Path, n: usize) -> Result<Ve
         .collect()
 }
 
+/// Whose certificate a test client presents.
+#[derive(Clone, Copy)]
+enum Cert<'a> {
+    /// Agent `id`'s of the credentials folder `dir`.
+    Of(&'a Path, UavId),
+    /// None at all.
+    Without,
+}
+
+/// A zenoh client session that logs in with agent `login`'s credentials and presents `cert`
+/// (trusting the world's authority), built as an agent builds its own; `Err` when it was
+/// refused within `timeout`.
+fn session_with(endpoint: &str, creds: &Path, login: UavId, cert: Cert, timeout: Duration) -> Result<zenoh::Session> {
+    let opts = BusOptions {
+        endpoint: Some(endpoint.to_owned()),
+        secure: Some(Secure::Agent { dir: creds.to_owned(), id: login }),
+        ..BusOptions::default()
+    };
+    let mut config = bus::agent_config(&opts, timeout)?;
+    let mut set = |key: &str, value: String| {
+        config.insert_json5(key, &value).map_err(|e| anyhow::anyhow!("zenoh config {key}: {e}"))
+    };
+    match cert {
+        Cert::Of(dir, id) => {
+            let path = |p: std::path::PathBuf| serde_json::to_string(&std::fs::canonicalize(p).unwrap()).unwrap();
+            set("transport/link/tls/connect_certificate", path(secure::agent_cert_file(dir, id)))?;
+            set("transport/link/tls/connect_private_key", path(secure::agent_key_file(dir, id)))?;
+        }
+        Cert::Without => set("transport/link/tls/enable_mtls", "false".into())?,
+    }
+    zenoh::open(config).wait().map_err(|e| anyhow::anyhow!("{e}"))
+}
+
 /// A zenoh client session logged in with agent `id`'s credentials, built as an agent builds
 /// its own.
 fn session_as(endpoint: &str, creds: &Path, id: UavId) -> Result<zenoh::Session> {
-    let opts = BusOptions {
-        endpoint: Some(endpoint.to_owned()),
-        secure: Some(Secure::Agent { dir: creds.to_owned(), id }),
-        ..BusOptions::default()
-    };
-    zenoh::open(bus::agent_config(&opts, Duration::from_secs(20))?).wait().map_err(|e| anyhow::anyhow!("{e}"))
+    session_with(endpoint, creds, id, Cert::Of(creds, id), Duration::from_secs(20))
 }
 
 /// A command UAV 3's own agent could send for `tick`, but with no thrust: the UAV would fall.
@@ -164,7 +199,7 @@ fn try_join(session: &zenoh::Session, key: &str, requested: UavId) -> Result<Opt
 }
 
 #[test]
-fn a_rogue_with_agent_2s_credentials_can_neither_command_nor_watch_other_uavs_and_the_run_is_unchanged() -> Result<()> {
+fn rogues_with_agent_2s_certificate_can_neither_command_nor_watch_other_uavs_and_the_run_is_unchanged() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let crossing = scenario("crossing.toml");
     let expected = reference(&crossing, &dir.path().join("reference"))?;
@@ -200,9 +235,20 @@ fn a_rogue_with_agent_2s_credentials_can_neither_command_nor_watch_other_uavs_an
     assert_eq!(try_join(&rogue, &keys.join_uav(3), 3)?, None, "agent 2's login may not query UAV 3's join key");
     let flood = Flood::start(&forger, keys.cmd(3), Payload::ForgedAndGarbage)?;
 
+    // A second rogue has agent 3's login (a stolen password) but only agent 2's certificate:
+    // both pass the handshake and the login, but the access control's subject for UAV 3 wants
+    // both names to be agent3, so it gets nothing on UAV 3's keys either.
+    let thief = session_with(&endpoint, &creds, 3, Cert::Of(&creds, 2), TIMEOUT)
+        .context("agent 2's certificate with agent 3's login passes the handshake and the login")?;
+    let thief_forger = session_with(&endpoint, &creds, 3, Cert::Of(&creds, 2), TIMEOUT)?;
+    let (_thief_sub, thief_seen) = count_samples(&thief, keys.obs(3))?;
+    assert_eq!(try_join(&thief, &keys.join_uav(3), 3)?, None, "a mixed certificate and login may not join as UAV 3");
+    let thief_flood = Flood::start(&thief_forger, keys.cmd(3), Payload::ForgedAndGarbage)?;
+
     let agents = secure_agents(&run, &endpoint, &creds, 4)?;
     let o = world.wait(TIMEOUT)?;
     let puts = flood.stop();
+    let thief_puts = thief_flood.stop();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     for a in agents {
         let o = a.wait(Duration::from_secs(10))?;
@@ -221,7 +267,9 @@ fn a_rogue_with_agent_2s_credentials_can_neither_command_nor_watch_other_uavs_an
     assert!(puts > GUESSED_TICKS, "the rogue flooded UAV 3's command key ({puts} puts)");
     assert_eq!(obs_seen.load(Ordering::Relaxed), 0, "agent 2's login received UAV 1's observations");
     assert_eq!(all_seen.load(Ordering::Relaxed), 0, "agent 2's login received something on swarm/{run}/**");
-    drop((rogue, forger));
+    assert!(thief_puts > GUESSED_TICKS, "the thief flooded UAV 3's command key ({thief_puts} puts)");
+    assert_eq!(thief_seen.load(Ordering::Relaxed), 0, "agent 2's certificate received UAV 3's observations");
+    drop((rogue, forger, thief, thief_forger));
     assert!(processes_mentioning(&run).is_empty());
     Ok(())
 }
@@ -256,16 +304,30 @@ fn the_same_probes_get_through_where_the_credentials_allow_them() -> Result<()> 
 }
 
 #[test]
-fn a_wrong_password_or_no_login_cannot_open_a_session_and_the_agent_names_its_credentials() -> Result<()> {
+fn no_certificate_another_runs_certificate_a_wrong_password_or_plain_tcp_cannot_open_a_session() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let goal_swap = scenario("goal_swap.toml");
     let run = run_id("login");
     let (creds, out) = (dir.path().join("creds"), dir.path().join("out"));
     credentials(&goal_swap, &run, &creds)?;
+    // Another run's credentials: a valid certificate of the wrong authority.
+    let other = dir.path().join("other");
+    credentials(&goal_swap, &run, &other)?;
 
     // Credentials made for another run are refused before the world opens its session.
     let o = launch(
         &["world", goal_swap.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run", "other-run"]
+            .into_iter()
+            .chain(["--endpoint", "tls/127.0.0.1:0", "--secure", creds.to_str().unwrap()])
+            .collect::<Vec<_>>(),
+        TIMEOUT,
+    )?;
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("made for run \"{run}\"")), "{err}");
+    // So is a plain endpoint.
+    let o = launch(
+        &["world", goal_swap.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run", &run]
             .into_iter()
             .chain(["--endpoint", "tcp/127.0.0.1:0", "--secure", creds.to_str().unwrap()])
             .collect::<Vec<_>>(),
@@ -273,20 +335,39 @@ fn a_wrong_password_or_no_login_cannot_open_a_session_and_the_agent_names_its_cr
     )?;
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains(&format!("made for run \"{run}\"")), "{err}");
+    assert!(err.contains("tcp/127.0.0.1:0 is not a TLS endpoint"), "{err}");
 
     let (_world, endpoint) = secure_world(&run, &goal_swap, &out, &creds)?;
-    // The world is up and takes a good login …
-    let good = session_as(&endpoint, &creds, 0).context("agent 0's own login")?;
+    let refused = |cert: Cert, login: UavId| session_with(&endpoint, &creds, login, cert, Duration::from_secs(2));
+    // The world is up and takes agent 0's certificate and login …
+    let good = refused(Cert::Of(&creds, 0), 0).context("agent 0's own certificate and login")?;
     drop(good);
-    // … but not a session without one …
-    let anonymous = BusOptions { endpoint: Some(endpoint.clone()), ..BusOptions::default() };
-    let opened = zenoh::open(bus::agent_config(&anonymous, Duration::from_secs(2))?).wait();
-    assert!(opened.is_err(), "a session without credentials was accepted");
-    // … nor agent 1 with a tampered password; the agent says which file it used.
-    let file = swarm_common::secure::agent_file(&creds, 1);
+    // … but not the same login without a certificate, or with another run's (its authority
+    // did not sign this run's), in the TLS handshake …
+    assert!(refused(Cert::Without, 0).is_err(), "a session without a certificate was accepted");
+    assert!(refused(Cert::Of(&other, 0), 0).is_err(), "another run's certificate was accepted");
+    // … nor a session without a login, with a good certificate …
+    let mut anonymous = bus::agent_config(
+        &BusOptions { endpoint: Some(endpoint.clone()), ..BusOptions::default() },
+        Duration::from_secs(2),
+    )?;
+    for (key, file) in [
+        ("root_ca_certificate", creds.join(secure::CA_FILE)),
+        ("connect_certificate", secure::agent_cert_file(&creds, 0)),
+        ("connect_private_key", secure::agent_key_file(&creds, 0)),
+    ] {
+        let path = serde_json::to_string(&std::fs::canonicalize(file)?)?;
+        anonymous.insert_json5(&format!("transport/link/tls/{key}"), &path).map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    anonymous.insert_json5("transport/link/tls/enable_mtls", "true").map_err(|e| anyhow::anyhow!("{e}"))?;
+    assert!(zenoh::open(anonymous).wait().is_err(), "a session without a login was accepted");
+    // … nor plain TCP on the world's port …
+    let plain = BusOptions { endpoint: Some(endpoint.replace("tls/", "tcp/")), ..BusOptions::default() };
+    assert!(zenoh::open(bus::agent_config(&plain, Duration::from_secs(2))?).wait().is_err(), "plain TCP was accepted");
+    // … nor agent 1 with a tampered password; the agent says which files it used.
+    let file = secure::agent_file(&creds, 1);
     let text = std::fs::read_to_string(&file)?;
-    let password = swarm_common::secure::load_login(&creds, 1)?.password;
+    let password = secure::load_login(&creds, 1)?.password;
     std::fs::write(&file, text.replace(&password, "not-the-password"))?;
     let args = [
         "agent",
@@ -304,7 +385,8 @@ fn a_wrong_password_or_no_login_cannot_open_a_session_and_the_agent_names_its_cr
     let o = launch(&args, TIMEOUT)?;
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("did not accept the login of agent 1") && err.contains("agent-1.json5"), "{err}");
+    assert!(err.contains("did not accept the certificate and login of agent 1"), "{err}");
+    assert!(err.contains("agent-1.json5") && err.contains("agent-1.crt") && err.contains("--host"), "{err}");
     assert!(!out.join(SUMMARY_FILE).exists(), "no run started");
     Ok(())
 }
@@ -329,6 +411,129 @@ fn launch_run_secure_writes_private_credentials_and_the_same_trajectory() -> Res
         files.push(entry.file_name().to_string_lossy().into_owned());
     }
     files.sort();
-    assert_eq!(files, ["access.json", "agent-0.json5", "agent-1.json5", "dictionary.txt"]);
+    let expected = [
+        "access.json",
+        "agent-0.crt",
+        "agent-0.json5",
+        "agent-0.key",
+        "agent-1.crt",
+        "agent-1.json5",
+        "agent-1.key",
+        "ca.crt",
+        "dictionary.txt",
+        "world.crt",
+        "world.key",
+    ];
+    assert_eq!(files, expected);
+    let world_log = std::fs::read_to_string(out.join("logs").join("world.log"))?;
+    assert!(world_log.contains("tls/127.0.0.1:"), "the world listened on TLS: {world_log}");
+    Ok(())
+}
+
+/// A TCP relay in front of the world's port that keeps every byte it passes, both ways.
+struct Relay {
+    port: u16,
+    seen: Arc<Mutex<Vec<u8>>>,
+    stop: Arc<AtomicBool>,
+    acceptor: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Relay {
+    fn start(world_port: u16) -> Result<Self> {
+        let listener = TcpListener::bind("127.0.0.1:0")?;
+        let port = listener.local_addr()?.port();
+        let (seen, stop) = (Arc::new(Mutex::new(Vec::new())), Arc::new(AtomicBool::new(false)));
+        let (kept, stopping) = (seen.clone(), stop.clone());
+        let acceptor = std::thread::spawn(move || {
+            for client in listener.incoming() {
+                if stopping.load(Ordering::SeqCst) {
+                    break;
+                }
+                let (Ok(client), Ok(world)) = (client, TcpStream::connect(("127.0.0.1", world_port))) else { continue };
+                for (mut from, mut to) in [
+                    (client.try_clone().unwrap(), world.try_clone().unwrap()),
+                    (world.try_clone().unwrap(), client.try_clone().unwrap()),
+                ] {
+                    let kept = kept.clone();
+                    std::thread::spawn(move || {
+                        let mut buf = [0u8; 16 * 1024];
+                        while let Ok(n @ 1..) = from.read(&mut buf) {
+                            kept.lock().unwrap().extend_from_slice(&buf[..n]);
+                            if to.write_all(&buf[..n]).is_err() {
+                                break;
+                            }
+                        }
+                        let _ = to.shutdown(Shutdown::Write);
+                    });
+                }
+            }
+        });
+        Ok(Self { port, seen, stop, acceptor: Some(acceptor) })
+    }
+
+    /// Everything relayed so far.
+    fn bytes(&self) -> Vec<u8> {
+        self.seen.lock().unwrap().clone()
+    }
+}
+
+impl Drop for Relay {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        let _ = TcpStream::connect(("127.0.0.1", self.port));
+        let _ = self.acceptor.take().map(|t| t.join());
+    }
+}
+
+fn contains(haystack: &[u8], needle: &str) -> bool {
+    haystack.windows(needle.len()).any(|w| w == needle.as_bytes())
+}
+
+/// Runs goal_swap with its agents connecting through a [`Relay`]; returns the relayed bytes.
+fn relayed_run(secure: bool, dir: &Path) -> Result<(String, Vec<u8>)> {
+    let goal_swap = scenario("goal_swap.toml");
+    let run = run_id(if secure { "wire-tls" } else { "wire-plain" });
+    let (creds, out) = (dir.join(format!("{run}-creds")), dir.join(&run));
+    let (world, endpoint) = if secure {
+        credentials(&goal_swap, &run, &creds)?;
+        secure_world(&run, &goal_swap, &out, &creds)?
+    } else {
+        world_process(&run, &goal_swap, &out, &[])?
+    };
+    let port: u16 = endpoint.rsplit(':').next().unwrap().parse()?;
+    let relay = Relay::start(port)?;
+    let through = endpoint.replace(&format!(":{port}"), &format!(":{}", relay.port));
+    let agents: Vec<Guard> = if secure {
+        secure_agents(&run, &through, &creds, 2)?
+    } else {
+        (0..2).map(|i| agent_process(&run, &through, &["--id", &i.to_string()])).collect::<Result<_>>()?
+    };
+    let o = world.wait(TIMEOUT)?;
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    for a in agents {
+        let o = a.wait(Duration::from_secs(10))?;
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(summary(&out)?.status, Status::Success);
+    Ok((run, relay.bytes()))
+}
+
+#[test]
+fn a_relay_on_the_wire_reads_the_run_id_and_keys_of_a_plain_run_but_nothing_of_a_secure_one() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let (plain_run, plain) = relayed_run(false, dir.path())?;
+    let (secure_run, secure) = relayed_run(true, dir.path())?;
+    // Both runs went through the relay: hundreds of ticks of observations and commands.
+    for (bytes, what) in [(&plain, "plain"), (&secure, "secure")] {
+        assert!(bytes.len() > 100_000, "the {what} run relayed only {} bytes", bytes.len());
+    }
+    let plain_key = format!("swarm/{plain_run}/uav/0");
+    assert!(contains(&plain, &plain_run) && contains(&plain, &plain_key), "the plain run's keys are on the wire");
+    // The secure run's bytes are TLS records (0x16 0x03 …: a handshake first), and nothing of
+    // the run can be read in them: not its id, its keys, nor the agents' user names.
+    assert_eq!(&secure[..2], &[0x16, 0x03], "the first bytes relayed are a TLS handshake record");
+    for needle in [secure_run.as_str(), "swarm/", "agent0", "agent1"] {
+        assert!(!contains(&secure, needle), "{needle:?} is readable on the wire of a TLS run");
+    }
     Ok(())
 }
