@@ -19,14 +19,16 @@ pub struct AgentArgs {
     /// UAV to fly; without it the world assigns a free one (not in secure mode).
     #[arg(long)]
     pub id: Option<UavId>,
-    /// Zenoh endpoint of the world or of a zenoh router [default: tcp/127.0.0.1:7447, or the config file's].
+    /// Zenoh endpoint of the world or of a zenoh router [default: tcp/127.0.0.1:7447
+    /// (tls/127.0.0.1:7447 with --secure), or the config file's].
     #[arg(long)]
     pub endpoint: Option<String>,
     /// Zenoh JSON5 configuration file to start from.
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
-    /// Secure mode: log in with UAV <ID>'s credentials from this folder (its
-    /// `agent-<ID>.json5` is the only file it needs).
+    /// Secure mode: connect over TLS with UAV <ID>'s certificate and log in with its
+    /// password, from this folder (it needs `agent-<ID>.json5`, `agent-<ID>.crt`,
+    /// `agent-<ID>.key` and `ca.crt`, nothing else).
     #[arg(long, value_name = "DIR", requires = "id")]
     pub secure: Option<PathBuf>,
     /// Seconds to keep trying to reach the world and join.

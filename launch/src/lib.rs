@@ -19,7 +19,8 @@
 //! - [`bench`]: `launch bench`: the tick round trip beside a bare zenoh loop, start-up, memory.
 //!
 //! Runs across machines:
-//! - [`credentials`]: `launch credentials`: a secure run's per-UAV logins.
+//! - [`credentials`]: `launch credentials`: a secure run's certificates and per-UAV logins, and
+//!   with `--compose` the compose file of a secure run in containers.
 //! - [`router`]: `launch router`: a bare zenoh router that several runs or machines share.
 //!
 //! `src/main.rs` only parses the command line and calls these.

@@ -28,7 +28,8 @@ enum Command {
     World(WorldArgs),
     /// Run only one agent process.
     Agent(AgentArgs),
-    /// Write a secure run's credentials (one login per UAV) for `world --secure` and `agent --secure`.
+    /// Write a secure run's credentials (a certificate authority, the world's certificate, one
+    /// certificate and login per UAV) for `world --secure` and `agent --secure`.
     Credentials(credentials::CredentialsArgs),
     /// Draw the paper's figures (Fig. 5a/5b paths, Fig. 6 one step, a timeline) from a run folder.
     Plot(plot::PlotArgs),

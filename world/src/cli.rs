@@ -20,7 +20,8 @@ pub struct WorldArgs {
     /// Run id: namespaces every key, so several runs can share a network.
     #[arg(long, default_value = "swarm", value_parser = RunId::new)]
     pub run: RunId,
-    /// Zenoh endpoint to listen on [default: tcp/127.0.0.1:7447, or the config file's].
+    /// Zenoh endpoint to listen on [default: tcp/127.0.0.1:7447 (tls/127.0.0.1:7447 with
+    /// --secure), or the config file's].
     #[arg(long)]
     pub endpoint: Option<String>,
     /// Another zenoh endpoint to connect to (a router, or another run's world); repeatable.
@@ -29,8 +30,9 @@ pub struct WorldArgs {
     /// Zenoh JSON5 configuration file to start from.
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
-    /// Secure mode: accept only the agents' logins in this credentials folder (from `launch
-    /// credentials` or `launch run --secure`) and let each use only its own UAV's keys.
+    /// Secure mode: listen on TLS only, accept only clients with a certificate of this
+    /// credentials folder's authority and one of its logins (from `launch credentials` or
+    /// `launch run --secure`), and let each use only its own UAV's keys.
     #[arg(long, value_name = "DIR")]
     pub secure: Option<PathBuf>,
     /// Tick on the wall clock instead of in lockstep.
