@@ -135,11 +135,6 @@ fn only_tls(config: &Config, key: &str, example: &str) -> Result<()> {
     Ok(())
 }
 
-/// Sets `key` to the absolute path of `file` in the credentials folder `dir`.
-fn set_file(config: &mut Config, key: &str, dir: &std::path::Path, file: &str, what: &str) -> Result<()> {
-    set_path(config, key, &dir.join(file), what)
-}
-
 /// Sets `key` to the absolute path of `path`, which must exist: zenoh reads it when the
 /// session opens, from wherever the process runs.
 fn set_path(config: &mut Config, key: &str, path: &std::path::Path, what: &str) -> Result<()> {
@@ -184,34 +179,14 @@ pub fn world_config(opts: &BusOptions) -> Result<Config> {
         Some(Secure::World(dir)) => {
             let manifest = secure::load_manifest(dir)?;
             let run = RunId::new(&manifest.run).map_err(anyhow::Error::msg).context("the credentials' run id")?;
-            set_file(
-                &mut config,
-                "transport/auth/usrpwd/dictionary_file",
-                dir,
-                secure::DICTIONARY_FILE,
-                "the login dictionary",
-            )?;
-            set_file(
-                &mut config,
-                "transport/link/tls/root_ca_certificate",
-                dir,
-                secure::CA_FILE,
-                "the run's authority",
-            )?;
-            set_file(
-                &mut config,
-                "transport/link/tls/listen_certificate",
-                dir,
-                secure::WORLD_CERT_FILE,
-                "the world's certificate",
-            )?;
-            set_file(
-                &mut config,
-                "transport/link/tls/listen_private_key",
-                dir,
-                secure::WORLD_KEY_FILE,
-                "the world's key",
-            )?;
+            for (key, file, what) in [
+                ("transport/auth/usrpwd/dictionary_file", secure::DICTIONARY_FILE, "the login dictionary"),
+                ("transport/link/tls/root_ca_certificate", secure::CA_FILE, "the run's authority"),
+                ("transport/link/tls/listen_certificate", secure::WORLD_CERT_FILE, "the world's certificate"),
+                ("transport/link/tls/listen_private_key", secure::WORLD_KEY_FILE, "the world's key"),
+            ] {
+                set_path(&mut config, key, &dir.join(file), what)?;
+            }
             set(&mut config, "transport/link/tls/enable_mtls", "true")?;
             let acl = serde_json::to_string(&secure::access_control(&run, manifest.uavs))?;
             set(&mut config, "access_control", &acl)?;
@@ -410,6 +385,11 @@ mod tests {
         let plain = BusOptions { endpoint: Some("tcp/0.0.0.0:7447".into()), ..world_opts.clone() };
         let err = world_config(&plain).unwrap_err().to_string();
         assert!(err.contains("is not a TLS endpoint") && err.contains("tls/0.0.0.0:7447"), "{err}");
+        let file = dir.join("plain.json5");
+        std::fs::write(&file, r#"{ mode: "router", listen: { endpoints: ["tcp/0.0.0.0:7447"] } }"#).unwrap();
+        let from_file = BusOptions { config_file: Some(file), ..world_opts.clone() };
+        let err = world_config(&from_file).unwrap_err().to_string();
+        assert!(err.contains("tcp/0.0.0.0:7447 is not a TLS endpoint"), "a config file's plain endpoint: {err}");
         let routed = BusOptions { connect: vec!["tls/10.0.0.1:7447".into()], ..world_opts.clone() };
         let err = world_config(&routed).unwrap_err().to_string();
         assert!(err.contains("does not connect the world to other routers"), "{err}");
