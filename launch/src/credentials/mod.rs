@@ -7,7 +7,7 @@ mod compose;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::scenario::Scenario;
@@ -47,8 +47,6 @@ pub fn run(args: CredentialsArgs) -> Result<i32> {
     if args.compose && !hosts.iter().any(|h| h == COMPOSE_HOST) {
         hosts.push(COMPOSE_HOST.into());
     }
-    // Every host is checked before anything is written.
-    hosts.iter().try_for_each(|h| secure::check_host(h).with_context(|| format!("--host {h}")))?;
     let options = Options { hosts, valid_for: Duration::from_secs(u64::from(args.valid_days) * 86_400) };
     let manifest = secure::generate(&args.out, &args.run, n, Existing::Keep, &options)?;
     if args.compose {
