@@ -20,13 +20,14 @@ pub struct AgentArgs {
     #[arg(long)]
     pub id: Option<UavId>,
     /// Zenoh endpoint of the world or of a zenoh router [default: tcp/127.0.0.1:7447
-    /// (tls/127.0.0.1:7447 with --secure), or the config file's].
+    /// (quic/127.0.0.1:7447 with --secure), or the config file's]. With --secure, use the
+    /// protocol the world listens on: quic/ (its default) or tls/.
     #[arg(long)]
     pub endpoint: Option<String>,
     /// Zenoh JSON5 configuration file to start from.
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
-    /// Secure mode: connect over TLS with UAV <ID>'s certificate and log in with its
+    /// Secure mode: connect over QUIC (or TLS) with UAV <ID>'s certificate and log in with its
     /// password, from this folder (it needs `agent-<ID>.json5`, `agent-<ID>.crt`,
     /// `agent-<ID>.key` and `ca.crt`, nothing else).
     #[arg(long, value_name = "DIR", requires = "id")]

@@ -202,7 +202,7 @@ pub async fn run(opts: AgentOptions) -> Result<AgentExit> {
         // As a killed agent: no goodbye, the token withdrawn at once.
         alive.undeclare().await.map_err(anyhow::Error::from_boxed)?;
     } else if exit != AgentExit::WorldLost {
-        let leave = AgentToWorld::Leave { id, reason: format!("{exit:?}") };
+        let leave = AgentToWorld::Leave { id, reason: protocol::limits::leave_reason(format!("{exit:?}")) };
         let _ = commands.put(protocol::encode(&leave)).await;
     }
     // The run's outcome is known by now. A link cut off from the world may not close within

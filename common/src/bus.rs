@@ -8,7 +8,12 @@
 //!
 //! Secure mode ([`Secure`], module [`crate::secure`]) adds mutual TLS with the run's own
 //! certificates, user/password authentication and the world's access control on top of
-//! either base, and refuses any endpoint that is not TLS.
+//! either base, and refuses any endpoint that is not encrypted: QUIC (`quic/`, the default)
+//! or TLS over TCP (`tls/`, on request; see [`TLS_LINK_DEFECT`]).
+//!
+//! In both modes the world's session lets in from any one client only messages of the sizes
+//! an honest agent sends ([`Door`], docs/faults.md "Floods"): zenoh drops anything larger
+//! before the world sees it.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -18,6 +23,7 @@ use zenoh::Config;
 
 use crate::intent::UavId;
 use crate::protocol::keys::RunId;
+use crate::protocol::limits;
 use crate::secure;
 
 /// Where a process meets the bus.
@@ -53,8 +59,17 @@ pub enum Secure {
 
 /// The endpoint used when none is given.
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
-/// The endpoint used in secure mode when none is given.
-pub const DEFAULT_SECURE_ENDPOINT: &str = "tls/127.0.0.1:7447";
+/// The endpoint used in secure mode when none is given: QUIC, whose links keep sending and
+/// receiving apart (see [`TLS_LINK_DEFECT`]).
+pub const DEFAULT_SECURE_ENDPOINT: &str = "quic/127.0.0.1:7447";
+
+/// The locator prefixes secure mode accepts: both carry TLS 1.3 with the run's certificates.
+pub const ENCRYPTED_PROTOCOLS: [&str; 2] = ["quic/", "tls/"];
+
+/// Why secure mode defaults to QUIC, said where a user chooses `tls/` anyway.
+pub const TLS_LINK_DEFECT: &str = "zenoh 1.10's tls/ link reads and writes one TLS stream from two tasks \
+     (eclipse-zenoh/zenoh#2557): a client that publishes large messages while it reads can make the process abort; \
+     quic/ (the default) does not share its stream and is not affected";
 
 impl BusOptions {
     fn default_endpoint(&self) -> &'static str {
@@ -121,16 +136,22 @@ fn endpoints(config: &Config, key: &str) -> Vec<String> {
     config.get_json(key).ok().and_then(|j| serde_json::from_str::<Vec<String>>(&j).ok()).unwrap_or_default()
 }
 
-/// Refuses, in secure mode, any endpoint under `key` that is not TLS (or a list that cannot
-/// be read back, such as one per mode), so that nothing of a secure run travels in the clear.
-fn only_tls(config: &Config, key: &str, example: &str) -> Result<()> {
+/// Refuses, in secure mode, any endpoint under `key` that is not encrypted (or a list that
+/// cannot be read back, such as one per mode), so that nothing of a secure run travels in the
+/// clear; warns of [`TLS_LINK_DEFECT`] for a `tls/` one.
+fn only_encrypted(config: &Config, key: &str, example: &str) -> Result<()> {
     let json = config.get_json(key).map_err(|e| anyhow::anyhow!("zenoh config `{key}`: {e}"))?;
     let list: Vec<String> = serde_json::from_str(&json).map_err(|_| {
-        anyhow::anyhow!("secure mode cannot check zenoh config `{key}` = {json}: give it as a list of tls/ endpoints")
+        anyhow::anyhow!(
+            "secure mode cannot check zenoh config `{key}` = {json}: give it as a list of quic/ (or tls/) endpoints"
+        )
     })?;
-    anyhow::ensure!(!list.is_empty(), "secure mode needs a TLS endpoint: give {example}");
-    if let Some(plain) = list.iter().find(|e| !e.starts_with("tls/")) {
-        bail!("secure mode runs over TLS only, and {plain} is not a TLS endpoint: give {example}");
+    anyhow::ensure!(!list.is_empty(), "secure mode needs an encrypted endpoint: give {example}");
+    if let Some(plain) = list.iter().find(|e| !ENCRYPTED_PROTOCOLS.iter().any(|p| e.starts_with(p))) {
+        bail!("secure mode runs over QUIC or TLS only, and {plain} is neither: give {example}");
+    }
+    if let Some(tls) = list.iter().find(|e| e.starts_with("tls/")) {
+        tracing::warn!("{tls}: {TLS_LINK_DEFECT}");
     }
     Ok(())
 }
@@ -190,17 +211,73 @@ pub fn world_config(opts: &BusOptions) -> Result<Config> {
             set(&mut config, "transport/link/tls/enable_mtls", "true")?;
             let acl = serde_json::to_string(&secure::access_control(&run, manifest.uavs))?;
             set(&mut config, "access_control", &acl)?;
-            only_tls(&config, "listen/endpoints", "--endpoint tls/0.0.0.0:7447")?;
+            only_encrypted(&config, "listen/endpoints", "--endpoint quic/0.0.0.0:7447")?;
             anyhow::ensure!(
                 endpoints(&config, "connect/endpoints").is_empty(),
                 "secure mode does not connect the world to other routers (--connect, or connect/endpoints of \
-                 --zenoh-config): the run's traffic would leave its TLS links and access control; let the agents \
-                 connect to the world itself"
+                 --zenoh-config): the run's traffic would leave its encrypted links and access control; let the \
+                 agents connect to the world itself"
             );
         }
         Some(Secure::Agent { id, .. }) => bail!("agent {id}'s credentials given to the world's session"),
     }
     Ok(config)
+}
+
+/// What the world's session lets in from any one client, in every mode: per key, messages
+/// no larger than an honest peer of the run sends ([`limits`]), checked by zenoh's low-pass
+/// filter on every link before routing, so an oversized message never reaches the world's
+/// subscribers (nor, through the world's router, an agent); and a reassembly limit, so zenoh
+/// drops a message fragmented past the largest of them while its fragments arrive, without
+/// assembling it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Door {
+    /// The run whose keys are guarded.
+    pub run: RunId,
+    /// The largest message an agent publishes on its command key [bytes].
+    pub command_bytes: usize,
+    /// The largest join request [bytes].
+    pub join_bytes: usize,
+}
+
+/// What zenoh adds around a message's payload when it fragments it (key expression, message
+/// and fragment headers), well above what it needs for this project's keys [bytes].
+pub const FRAGMENT_OVERHEAD: usize = 4096;
+
+impl Door {
+    /// The door of run `run` in a room of `room_size` cells.
+    pub fn for_room(run: RunId, room_size: [u32; 3]) -> Self {
+        Self { run, command_bytes: limits::max_agent_message_bytes(room_size), join_bytes: limits::max_hello_bytes() }
+    }
+
+    /// The largest message zenoh reassembles from fragments for the world [bytes].
+    pub fn max_message_bytes(&self) -> usize {
+        self.command_bytes.max(self.join_bytes) + FRAGMENT_OVERHEAD
+    }
+
+    /// Adds the door to the world's configuration, after any low-pass filters it has.
+    pub fn apply(&self, config: &mut Config) -> Result<()> {
+        let run = &self.run;
+        let filter = |id: &str, messages: &[&str], key: String, size_limit: usize| {
+            serde_json::json!({
+                "id": format!("swarm-door-{id}"),
+                "flows": ["ingress"],
+                "messages": messages,
+                "key_exprs": [key],
+                "size_limit": size_limit,
+            })
+        };
+        let mut filters: Vec<serde_json::Value> =
+            config.get_json("low_pass_filter").ok().and_then(|j| serde_json::from_str(&j).ok()).unwrap_or_default();
+        filters.extend([
+            filter("commands", &["put"], run.cmd_all(), self.command_bytes),
+            filter("joins", &["query"], run.join_any(), self.join_bytes),
+            // Observations are the world's to publish: nothing may come in on their keys.
+            filter("observations", &["put", "delete", "reply"], run.obs_all(), 0),
+        ]);
+        set(config, "low_pass_filter", &serde_json::to_string(&filters)?)?;
+        set(config, "transport/link/rx/max_message_size", &self.max_message_bytes().to_string())
+    }
 }
 
 /// An agent's session: a client connecting to the endpoint, retrying for `connect_timeout`
@@ -231,7 +308,7 @@ pub fn agent_config(opts: &BusOptions, connect_timeout: Duration) -> Result<Conf
             set_path(&mut config, "transport/link/tls/connect_certificate", &cert, &whose("certificate"))?;
             set_path(&mut config, "transport/link/tls/connect_private_key", &key, &whose("key"))?;
             set(&mut config, "transport/link/tls/enable_mtls", "true")?;
-            only_tls(&config, "connect/endpoints", "--endpoint tls/<world's host>:7447")?;
+            only_encrypted(&config, "connect/endpoints", "--endpoint quic/<world's host>:7447")?;
         }
         Some(Secure::World(dir)) => bail!("the world's credentials folder {} given to an agent", dir.display()),
     }
@@ -356,7 +433,7 @@ mod tests {
         assert_eq!(world.get_json("access_control/enabled").unwrap(), "true");
         assert!(world.get_json("access_control/rules").unwrap().contains("swarm/sec/uav/1/cmd"));
         assert!(world.get_json("access_control/subjects").unwrap().contains("cert_common_names"));
-        assert_eq!(world.get_json("listen/endpoints").unwrap(), r#"["tls/127.0.0.1:7447"]"#, "TLS by default");
+        assert_eq!(world.get_json("listen/endpoints").unwrap(), r#"["quic/127.0.0.1:7447"]"#, "QUIC by default");
         assert_eq!(world.get_json("transport/link/tls/enable_mtls").unwrap(), "true");
         let absolute = |json: String, file: &str| {
             let path: String = serde_json::from_str(&json).unwrap();
@@ -371,7 +448,7 @@ mod tests {
         assert_eq!(agent.get_json("transport/auth/usrpwd/user").unwrap(), "\"agent1\"");
         let password = secure::load_login(&dir, 1).unwrap().password;
         assert_eq!(agent.get_json("transport/auth/usrpwd/password").unwrap(), format!("\"{password}\""));
-        assert_eq!(agent.get_json("connect/endpoints").unwrap(), r#"["tls/127.0.0.1:7447"]"#);
+        assert_eq!(agent.get_json("connect/endpoints").unwrap(), r#"["quic/127.0.0.1:7447"]"#);
         absolute(agent.get_json("transport/link/tls/connect_certificate").unwrap(), "agent-1.crt");
         absolute(agent.get_json("transport/link/tls/connect_private_key").unwrap(), "agent-1.key");
         absolute(agent.get_json("transport/link/tls/root_ca_certificate").unwrap(), "ca.crt");
@@ -381,16 +458,22 @@ mod tests {
         // routers are refused, naming the fix.
         let plain = BusOptions { endpoint: Some("tcp/127.0.0.1:7447".into()), ..opts.clone() };
         let err = agent_config(&plain, Duration::from_secs(1)).unwrap_err().to_string();
-        assert!(err.contains("tcp/127.0.0.1:7447 is not a TLS endpoint") && err.contains("--endpoint tls/"), "{err}");
+        assert!(err.contains("tcp/127.0.0.1:7447 is neither") && err.contains("--endpoint quic/"), "{err}");
         let plain = BusOptions { endpoint: Some("tcp/0.0.0.0:7447".into()), ..world_opts.clone() };
         let err = world_config(&plain).unwrap_err().to_string();
-        assert!(err.contains("is not a TLS endpoint") && err.contains("tls/0.0.0.0:7447"), "{err}");
+        assert!(err.contains("is neither") && err.contains("quic/0.0.0.0:7447"), "{err}");
         let file = dir.join("plain.json5");
         std::fs::write(&file, r#"{ mode: "router", listen: { endpoints: ["tcp/0.0.0.0:7447"] } }"#).unwrap();
         let from_file = BusOptions { config_file: Some(file), ..world_opts.clone() };
         let err = world_config(&from_file).unwrap_err().to_string();
-        assert!(err.contains("tcp/0.0.0.0:7447 is not a TLS endpoint"), "a config file's plain endpoint: {err}");
-        let routed = BusOptions { connect: vec!["tls/10.0.0.1:7447".into()], ..world_opts.clone() };
+        assert!(err.contains("tcp/0.0.0.0:7447 is neither"), "a config file's plain endpoint: {err}");
+        // TLS over TCP is still taken where it is asked for, on both sides.
+        let tls = BusOptions { endpoint: Some("tls/127.0.0.1:7447".into()), ..world_opts.clone() };
+        assert_eq!(world_config(&tls).unwrap().get_json("listen/endpoints").unwrap(), r#"["tls/127.0.0.1:7447"]"#);
+        let tls = BusOptions { endpoint: Some("tls/127.0.0.1:7447".into()), ..opts.clone() };
+        let agent_tls = agent_config(&tls, Duration::from_secs(1)).unwrap();
+        assert_eq!(agent_tls.get_json("connect/endpoints").unwrap(), r#"["tls/127.0.0.1:7447"]"#);
+        let routed = BusOptions { connect: vec!["quic/10.0.0.1:7447".into()], ..world_opts.clone() };
         let err = world_config(&routed).unwrap_err().to_string();
         assert!(err.contains("does not connect the world to other routers"), "{err}");
         // An agent's folder holding only its login, not its certificate, is refused naming the file.
@@ -402,6 +485,46 @@ mod tests {
         assert_eq!(plain.get_json("access_control/enabled").unwrap(), "false", "the default has no access control");
         assert_eq!(plain.get_json("listen/endpoints").unwrap(), r#"["tcp/127.0.0.1:7447"]"#);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_door_bounds_each_key_the_world_takes_in_by_what_an_honest_peer_sends() {
+        let run = RunId::new("door").unwrap();
+        let door = Door::for_room(run.clone(), [10, 10, 3]);
+        assert_eq!(door.command_bytes, limits::max_agent_message_bytes([10, 10, 3]));
+        assert_eq!(door.join_bytes, limits::max_hello_bytes());
+        let file = std::env::temp_dir().join(format!("swarm-bus-door-{}.json5", std::process::id()));
+        let theirs = r#"{ id: "theirs", flows: ["egress"], messages: ["put"], key_exprs: ["a/**"], size_limit: 9 }"#;
+        std::fs::write(&file, format!("{{ mode: \"router\", low_pass_filter: [{theirs}] }}")).unwrap();
+        for opts in [BusOptions::default(), BusOptions { config_file: Some(file.clone()), ..BusOptions::default() }] {
+            let mut config = world_config(&opts).unwrap();
+            door.apply(&mut config).unwrap();
+            let filters: serde_json::Value =
+                serde_json::from_str(&config.get_json("low_pass_filter").unwrap()).unwrap();
+            let by_id = |id: &str| filters.as_array().unwrap().iter().find(|f| f["id"] == id).cloned();
+            let commands = by_id("swarm-door-commands").unwrap();
+            assert_eq!(commands["key_exprs"], serde_json::json!(["swarm/door/uav/*/cmd"]));
+            assert_eq!(commands["size_limit"], door.command_bytes);
+            assert_eq!(
+                (&commands["flows"], &commands["messages"]),
+                (&serde_json::json!(["ingress"]), &serde_json::json!(["put"]))
+            );
+            let joins = by_id("swarm-door-joins").unwrap();
+            assert_eq!(
+                (&joins["key_exprs"][0], &joins["size_limit"]),
+                (&serde_json::json!("swarm/door/join/**"), &serde_json::json!(door.join_bytes))
+            );
+            assert_eq!(joins["messages"], serde_json::json!(["query"]));
+            let observations = by_id("swarm-door-observations").unwrap();
+            assert_eq!(
+                (&observations["key_exprs"][0], &observations["size_limit"]),
+                (&serde_json::json!("swarm/door/uav/*/obs"), &serde_json::json!(0))
+            );
+            let max = config.get_json("transport/link/rx/max_message_size").unwrap();
+            assert_eq!(max, (door.command_bytes + FRAGMENT_OVERHEAD).to_string());
+            assert_eq!(by_id("theirs").is_some(), opts.config_file.is_some(), "a config file's own filters are kept");
+        }
+        std::fs::remove_file(&file).unwrap();
     }
 
     #[test]

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use swarm_common::bus;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::report::WorldReport;
 use swarm_common::run_folder;
@@ -64,14 +65,16 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 1.0, requires = "realtime")]
     pub speed: f64,
     /// Zenoh endpoint for the world to listen on [default: tcp/127.0.0.1:0, a port the
-    /// world's listener gets from the OS and reports; tls/127.0.0.1:0 with --secure].
+    /// world's listener gets from the OS and reports; quic/127.0.0.1:0 with --secure, where
+    /// tls/HOST:PORT is also accepted but exposed to a defect of zenoh 1.10's TLS link
+    /// (eclipse-zenoh/zenoh#2557: a client flooding large messages can abort the world)].
     #[arg(long)]
     pub endpoint: Option<String>,
     /// Zenoh JSON5 configuration file passed to the world and the agents.
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
     /// Secure mode: fresh credentials in <out>/secure/ (a certificate authority for this run,
-    /// certificates, logins); the world listens on TLS, accepts only clients with this run's
+    /// certificates, logins); the world listens on QUIC, accepts only clients with this run's
     /// certificates and logins, and lets each agent use only its own UAV's keys.
     #[arg(long)]
     pub secure: bool,
@@ -116,8 +119,8 @@ pub struct RunArgs {
 
 /// Where the world listens unless told otherwise: a port the OS picks, which it reports.
 const WORLD_ENDPOINT: &str = "tcp/127.0.0.1:0";
-/// The same in secure mode, on TLS.
-const SECURE_WORLD_ENDPOINT: &str = "tls/127.0.0.1:0";
+/// The same in secure mode, on QUIC (TLS 1.3 over UDP).
+const SECURE_WORLD_ENDPOINT: &str = "quic/127.0.0.1:0";
 /// How long the certificates of `launch run --secure` are valid: the run's own, made afresh
 /// for every run.
 const RUN_CERTIFICATES_VALID: Duration = Duration::from_secs(86_400);
@@ -171,9 +174,10 @@ impl RunArgs {
                      its own (drop --threads, or add --engine inproc)"
                 );
             }
-            if let Some(plain) = self.endpoint.as_deref().filter(|e| self.secure && !e.starts_with("tls/")) {
+            let encrypted = |e: &&str| bus::ENCRYPTED_PROTOCOLS.iter().any(|p| e.starts_with(p));
+            if let Some(plain) = self.endpoint.as_deref().filter(|e| self.secure && !encrypted(e)) {
                 bail!(
-                    "--secure runs over TLS only, and {plain} is not a TLS endpoint: give --endpoint tls/HOST:PORT, \
+                    "--secure runs over QUIC or TLS only, and {plain} is neither: give --endpoint quic/HOST:PORT, \
                      or drop --endpoint"
                 );
             }
@@ -565,8 +569,9 @@ mod tests {
     #[test]
     fn a_secure_run_refuses_a_plain_endpoint() {
         let plain = check(&["s.toml", "--secure", "--endpoint", "tcp/127.0.0.1:7447"]).unwrap_err();
-        assert!(plain.contains("tcp/127.0.0.1:7447 is not a TLS endpoint"), "{plain}");
-        assert_eq!(check(&["s.toml", "--secure", "--endpoint", "tls/127.0.0.1:7447"]), Ok(()));
+        assert!(plain.contains("tcp/127.0.0.1:7447 is neither") && plain.contains("quic/HOST:PORT"), "{plain}");
+        assert_eq!(check(&["s.toml", "--secure", "--endpoint", "quic/127.0.0.1:7447"]), Ok(()));
+        assert_eq!(check(&["s.toml", "--secure", "--endpoint", "tls/127.0.0.1:7447"]), Ok(()), "on request");
         assert_eq!(check(&["s.toml", "--endpoint", "tcp/127.0.0.1:7447"]), Ok(()));
     }
 

@@ -271,10 +271,22 @@ const LISTEN_TIMEOUT: Duration = Duration::from_secs(30);
 /// itself (no port is picked and released first, which another process could take), and
 /// the endpoint returned is the one it reported, for agents to connect to.
 ///
-/// With `--secure` among `extra` the world listens on `tls/127.0.0.1:0` instead.
+/// With `--secure` among `extra` the world listens on `quic/127.0.0.1:0` instead, secure
+/// mode's default ([`world_process_on`] for another protocol).
 pub fn world_process(run: &str, scenario: &Path, out: &Path, extra: &[&str]) -> Result<(Guard, String)> {
+    let protocol = if extra.contains(&"--secure") { "quic" } else { "tcp" };
+    world_process_on(protocol, run, scenario, out, extra)
+}
+
+/// [`world_process`] listening on `<protocol>/127.0.0.1:0`.
+pub fn world_process_on(
+    protocol: &str,
+    run: &str,
+    scenario: &Path,
+    out: &Path,
+    extra: &[&str],
+) -> Result<(Guard, String)> {
     let (scenario, out) = (scenario.to_str().context("UTF-8 path")?, out.to_str().context("UTF-8 path")?);
-    let protocol = if extra.contains(&"--secure") { "tls" } else { "tcp" };
     let listen = format!("{protocol}/127.0.0.1:0");
     let mut args = vec!["world", scenario, "--out", out, "--run", run, "--endpoint", &listen, "--progress"];
     args.extend_from_slice(extra);

@@ -20,8 +20,10 @@ pub struct WorldArgs {
     /// Run id: namespaces every key, so several runs can share a network.
     #[arg(long, default_value = "swarm", value_parser = RunId::new)]
     pub run: RunId,
-    /// Zenoh endpoint to listen on [default: tcp/127.0.0.1:7447 (tls/127.0.0.1:7447 with
-    /// --secure), or the config file's].
+    /// Zenoh endpoint to listen on [default: tcp/127.0.0.1:7447 (quic/127.0.0.1:7447 with
+    /// --secure), or the config file's]. With --secure, tls/HOST:PORT is accepted too, but a
+    /// defect of zenoh 1.10's TLS link (eclipse-zenoh/zenoh#2557) lets a client that floods
+    /// large messages abort the world: prefer quic/.
     #[arg(long)]
     pub endpoint: Option<String>,
     /// Another zenoh endpoint to connect to (a router, or another run's world); repeatable.
@@ -30,7 +32,7 @@ pub struct WorldArgs {
     /// Zenoh JSON5 configuration file to start from.
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
-    /// Secure mode: listen on TLS only, accept only clients with a certificate of this
+    /// Secure mode: listen on QUIC (or TLS) only, accept only clients with a certificate of this
     /// credentials folder's authority and one of its logins (from `launch credentials` or
     /// `launch run --secure`), and let each use only its own UAV's keys.
     #[arg(long, value_name = "DIR")]

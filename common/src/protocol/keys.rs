@@ -81,6 +81,11 @@ impl RunId {
         format!("swarm/{}/uav/{id}/obs", self.0)
     }
 
+    /// All agents' observation keys.
+    pub fn obs_all(&self) -> String {
+        format!("swarm/{}/uav/*/obs", self.0)
+    }
+
     pub fn cmd(&self, id: UavId) -> String {
         format!("swarm/{}/uav/{id}/cmd", self.0)
     }

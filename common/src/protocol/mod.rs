@@ -12,6 +12,7 @@
 pub mod agent_to_world;
 pub mod join;
 pub mod keys;
+pub mod limits;
 pub mod report;
 pub mod world_to_agent;
 

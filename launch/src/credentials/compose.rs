@@ -58,8 +58,8 @@ fn render(manifest: &Manifest, scenario: &str, out: &str) -> String {
 # ({uavs} UAVs) beside the credentials it mounts. Every process is a container of its own on
 # a private network; each is given only its own credential files: the world its certificate,
 # key, the login dictionary and the run's authority; agent k its login, certificate and key
-# and the authority. The world listens on TLS only (tls/0.0.0.0:{PORT}); agents connect to
-# tls/{COMPOSE_HOST}:{PORT}, a name the world's certificate carries.
+# and the authority. The world listens on QUIC only (TLS 1.3 over UDP, quic/0.0.0.0:{PORT});
+# agents connect to quic/{COMPOSE_HOST}:{PORT}, a name the world's certificate carries.
 #
 #   docker-compose -f <this file> up --exit-code-from world world   # the run, into SWARM_OUT
 #   docker-compose -f <this file> down
@@ -86,7 +86,7 @@ x-swarm: &swarm
 services:
   world:
     <<: *swarm
-    command: [world, /scenario/scenario.toml, --out, /out, --run, {run}, --endpoint, \"tls/0.0.0.0:{PORT}\",
+    command: [world, /scenario/scenario.toml, --out, /out, --run, {run}, --endpoint, \"quic/0.0.0.0:{PORT}\",
               --lease, \"${{SWARM_LEASE:-2}}\", --secure, {MOUNT}]
     volumes:
       - {{ type: bind, source: {scenario}, target: /scenario/scenario.toml, read_only: true }}
@@ -104,7 +104,7 @@ services:
             "
   {name}:
     <<: *swarm
-    command: [agent, --run, {run}, --id, \"{k}\", --endpoint, \"tls/{COMPOSE_HOST}:{PORT}\",
+    command: [agent, --run, {run}, --id, \"{k}\", --endpoint, \"quic/{COMPOSE_HOST}:{PORT}\",
               --lease, \"${{SWARM_LEASE:-2}}\", --secure, {MOUNT}]
     volumes:
 {mounts}",
@@ -144,7 +144,7 @@ mod tests {
             rest[..end].to_owned()
         };
         let agent1 = service("agent-1");
-        assert!(agent1.contains(r#"--id, "1""#) && agent1.contains(r#""tls/world:7447""#), "{agent1}");
+        assert!(agent1.contains(r#"--id, "1""#) && agent1.contains(r#""quic/world:7447""#), "{agent1}");
         for file in ["agent-1.json5", "agent-1.crt", "agent-1.key", "ca.crt"] {
             assert!(agent1.contains(&format!("source: \"./{file}\", target: \"/secure/{file}\"")), "{file}: {agent1}");
         }

@@ -27,7 +27,7 @@ pub struct CredentialsArgs {
     pub out: PathBuf,
     /// A name or address of the world's machine that agents connect to, written into the
     /// world's certificate (which always names localhost, 127.0.0.1 and ::1); repeat it for
-    /// several. An agent's `--endpoint tls/<host>:<port>` must use one of them.
+    /// several. An agent's `--endpoint quic/<host>:<port>` must use one of them.
     #[arg(long = "host", value_name = "NAME")]
     pub hosts: Vec<String>,
     /// Days the certificates are valid from now.
@@ -60,7 +60,7 @@ pub fn run(args: CredentialsArgs) -> Result<i32> {
         manifest.hosts.join(", ")
     );
     println!(
-        "  world:   launch world {} --run {} --secure {dir} --endpoint tls/0.0.0.0:7447 ...",
+        "  world:   launch world {} --run {} --secure {dir} --endpoint quic/0.0.0.0:7447 ...",
         args.scenario.display(),
         args.run
     );
@@ -70,7 +70,7 @@ pub fn run(args: CredentialsArgs) -> Result<i32> {
         .collect();
     println!(
         "  agent k: copy {} from {dir} into a folder of its machine, then launch agent --run {} --secure <folder> \
-         --id k --endpoint tls/<one of the names above>:7447 ...",
+         --id k --endpoint quic/<one of the names above>:7447 ...",
         files.join(", "),
         args.run
     );

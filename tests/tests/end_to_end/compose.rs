@@ -458,7 +458,7 @@ fn a_secure_paper_run_in_compose_with_a_service_per_uav_succeeds_and_writes_the_
     assert_eq!(s.status, Status::Success, "{}", s.reason);
     assert_eq!(s.run_id, stack.run);
     let logs = stack.logs();
-    assert!(logs.contains("tls/"), "the world listened on TLS\n{logs}");
+    assert!(logs.contains("quic/"), "the world listened on QUIC\n{logs}");
     // Each UAV's own service, which joined as that UAV, left by itself, and was given only
     // its own credential files; the world none of the agents' keys.
     for k in 0..uavs {

@@ -189,7 +189,7 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
     let garbage: Vec<(String, Vec<u8>)> = vec![
         (cmd0.clone(), vec![0xff, 0xff, 0xff, 0xff]), // no version varint: malformed
         (cmd0.clone(), valid[..valid.len() / 2].to_vec()), // truncated
-        (cmd0.clone(), vec![protocol::PROTOCOL_VERSION as u8; 300 * 1024]), // oversized
+        (cmd0.clone(), vec![protocol::PROTOCOL_VERSION as u8; 300 * 1024]), // oversized: dropped at the door
         (cmd0.clone(), protocol::encode_as(1, &AgentToWorld::Command(real.clone()))), // version
         (cmd0.clone(), with(&|c| c.id = 3)),          // id in payload ≠ key
         (cmd0.clone(), with(&|c| c.tick = 1)),        // stale
@@ -233,9 +233,11 @@ fn garbage_on_the_bus_is_dropped_and_counted_and_the_run_is_unchanged() -> Resul
     let r = &s.rejected_messages;
     let count = |k: Reject| r.get(&k).copied().unwrap_or(0);
     use Reject::*;
-    for reason in [Malformed, Truncated, Oversized, Version, IdMismatch, StaleTick, FutureTick, NonFinite] {
+    for reason in [Malformed, Truncated, Version, IdMismatch, StaleTick, FutureTick, NonFinite] {
         assert!(count(reason) >= 5, "{reason} not counted 5 times: {r:?} ({sent} sent)");
     }
+    // Larger than any command: zenoh drops it before the world decodes it (docs/faults.md "Floods").
+    assert_eq!(count(Oversized), 0, "an oversized command reached the world: {r:?}");
     assert!(count(BeyondLimits) >= 1, "{r:?}");
     // A replay that arrives before its tick is integrated is a duplicate, after it a stale tick.
     // (Replays sent after the run ended are not counted, so this asks only for some.)

@@ -9,6 +9,7 @@ mod coordination;
 mod endings;
 mod engines;
 mod faults;
+mod flood;
 mod interrupt;
 mod launch_faults;
 mod live;

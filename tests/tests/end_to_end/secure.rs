@@ -1,15 +1,15 @@
-//! Secure mode: mutual TLS with the run's own certificates, logins, and access control at
-//! the world's router. A rogue client holding agent 2's credentials tries to command UAV 3,
+//! Secure mode: mutual TLS (over QUIC by default, over TCP on request) with the run's own
+//! certificates, logins, and access control at the world's router. A rogue client holding agent 2's credentials tries to command UAV 3,
 //! to read other UAVs' observations, to pose as UAV 3 and as the world's join service, and a
 //! second one presents agent 2's certificate with agent 3's login; every attempt is denied
 //! and the run's outcome is byte for byte the one without a rogue. The same probes with
 //! credentials that allow them do get through, so the checks can fail. Sessions without a
 //! certificate, with one of another run's authority, or without the right login are refused;
 //! and a relay on the world's port finds the run's keys in the bytes of a plain run but not
-//! in those of a secure one.
+//! in the datagrams of a secure one over QUIC, nor in the bytes of one over TLS.
 
 use std::io::{Read, Write};
-use std::net::{Shutdown, TcpListener, TcpStream};
+use std::net::{Shutdown, SocketAddr, TcpListener, TcpStream, UdpSocket};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -24,7 +24,9 @@ use swarm_common::protocol::{self, AgentToWorld, Command, Hello, JoinReply, PROT
 use swarm_common::run_folder::{SUMMARY_FILE, TRAJECTORY_FILE};
 use swarm_common::secure;
 use swarm_common::summary::{Reject, Status};
-use swarm_tests::{agent_process, launch, processes_mentioning, run_id, scenario, summary, world_process, Guard};
+use swarm_tests::{
+    agent_process, launch, processes_mentioning, run_id, scenario, summary, world_process, world_process_on, Guard,
+};
 use zenoh::Wait;
 
 const TIMEOUT: Duration = Duration::from_secs(120);
@@ -184,11 +186,15 @@ fn count_samples(session: &zenoh::Session, key: String) -> Result<(zenoh::pubsub
     Ok((subscriber, count))
 }
 
-/// Joins on `key` asking for `requested`; `None` when nothing answered within a second.
-fn try_join(session: &zenoh::Session, key: &str, requested: UavId) -> Result<Option<JoinReply>> {
+/// How long a join waits for an answer that should come, and for one that should not (the
+/// world answers in milliseconds; one that answers the first answers the second as fast).
+const ANSWERED: Duration = Duration::from_secs(20);
+const UNANSWERED: Duration = Duration::from_secs(2);
+
+/// Joins on `key` asking for `requested`; `None` when nothing answered within `timeout`.
+fn try_join(session: &zenoh::Session, key: &str, requested: UavId, timeout: Duration) -> Result<Option<JoinReply>> {
     let hello = protocol::encode(&Hello { protocol: PROTOCOL_VERSION, requested: Some(requested) });
-    let replies =
-        session.get(key).payload(hello).timeout(Duration::from_secs(1)).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let replies = session.get(key).payload(hello).timeout(timeout).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
     match replies.recv() {
         Ok(reply) => {
             let sample = reply.result().map_err(|e| anyhow::anyhow!("join error reply: {e:?}"))?;
@@ -227,12 +233,16 @@ fn rogues_with_agent_2s_certificate_can_neither_command_nor_watch_other_uavs_and
         .wait()
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     // Its own join key, asking for another UAV: the world refuses (the key binds the id).
-    match try_join(&rogue, &keys.join_uav(2), 3)? {
+    match try_join(&rogue, &keys.join_uav(2), 3, ANSWERED)? {
         Some(JoinReply::Refused { reason }) => assert!(reason.contains("must ask for UAV 2"), "{reason}"),
         other => panic!("a join on UAV 2's key asking for UAV 3 must be refused, got {other:?}"),
     }
     // UAV 3's join key: the access control drops the query, nobody answers.
-    assert_eq!(try_join(&rogue, &keys.join_uav(3), 3)?, None, "agent 2's login may not query UAV 3's join key");
+    assert_eq!(
+        try_join(&rogue, &keys.join_uav(3), 3, UNANSWERED)?,
+        None,
+        "agent 2's login may not query UAV 3's join key"
+    );
     let flood = Flood::start(&forger, keys.cmd(3), Payload::ForgedAndGarbage)?;
 
     // A second rogue has agent 3's login (a stolen password) but only agent 2's certificate:
@@ -242,7 +252,11 @@ fn rogues_with_agent_2s_certificate_can_neither_command_nor_watch_other_uavs_and
         .context("agent 2's certificate with agent 3's login passes the handshake and the login")?;
     let thief_forger = session_with(&endpoint, &creds, 3, Cert::Of(&creds, 2), TIMEOUT)?;
     let (_thief_sub, thief_seen) = count_samples(&thief, keys.obs(3))?;
-    assert_eq!(try_join(&thief, &keys.join_uav(3), 3)?, None, "a mixed certificate and login may not join as UAV 3");
+    assert_eq!(
+        try_join(&thief, &keys.join_uav(3), 3, UNANSWERED)?,
+        None,
+        "a mixed certificate and login may not join as UAV 3"
+    );
     let thief_flood = Flood::start(&thief_forger, keys.cmd(3), Payload::ForgedAndGarbage)?;
 
     let agents = secure_agents(&run, &endpoint, &creds, 4)?;
@@ -335,9 +349,13 @@ fn no_certificate_another_runs_certificate_a_wrong_password_or_plain_tcp_cannot_
     )?;
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("tcp/127.0.0.1:0 is not a TLS endpoint"), "{err}");
+    assert!(err.contains("tcp/127.0.0.1:0 is neither"), "{err}");
 
-    let (_world, endpoint) = secure_world(&run, &goal_swap, &out, &creds)?;
+    let (world, endpoint) = secure_world(&run, &goal_swap, &out, &creds)?;
+    // The world listens on QUIC and on nothing else.
+    assert!(endpoint.starts_with("quic/127.0.0.1:"), "{endpoint}");
+    let listening = world.stdout_text();
+    assert!(!listening.contains("tcp/") && !listening.contains("tls/"), "{listening}");
     let refused = |cert: Cert, login: UavId| session_with(&endpoint, &creds, login, cert, Duration::from_secs(2));
     // The world is up and takes agent 0's certificate and login …
     let good = refused(Cert::Of(&creds, 0), 0).context("agent 0's own certificate and login")?;
@@ -361,9 +379,14 @@ fn no_certificate_another_runs_certificate_a_wrong_password_or_plain_tcp_cannot_
     }
     anonymous.insert_json5("transport/link/tls/enable_mtls", "true").map_err(|e| anyhow::anyhow!("{e}"))?;
     assert!(zenoh::open(anonymous).wait().is_err(), "a session without a login was accepted");
-    // … nor plain TCP on the world's port …
-    let plain = BusOptions { endpoint: Some(endpoint.replace("tls/", "tcp/")), ..BusOptions::default() };
+    // … nor plain TCP, nor TLS over TCP, on the world's port …
+    let plain = BusOptions { endpoint: Some(endpoint.replace("quic/", "tcp/")), ..BusOptions::default() };
     assert!(zenoh::open(bus::agent_config(&plain, Duration::from_secs(2))?).wait().is_err(), "plain TCP was accepted");
+    let over_tcp = endpoint.replace("quic/", "tls/");
+    assert!(
+        session_with(&over_tcp, &creds, 0, Cert::Of(&creds, 0), Duration::from_secs(2)).is_err(),
+        "TLS was accepted"
+    );
     // … nor agent 1 with a tampered password; the agent says which files it used.
     let file = secure::agent_file(&creds, 1);
     let text = std::fs::read_to_string(&file)?;
@@ -426,7 +449,7 @@ fn launch_run_secure_writes_private_credentials_and_the_same_trajectory() -> Res
     ];
     assert_eq!(files, expected);
     let world_log = std::fs::read_to_string(out.join("logs").join("world.log"))?;
-    assert!(world_log.contains("tls/127.0.0.1:"), "the world listened on TLS: {world_log}");
+    assert!(world_log.contains("quic/127.0.0.1:"), "the world listened on QUIC: {world_log}");
     Ok(())
 }
 
@@ -485,28 +508,106 @@ impl Drop for Relay {
     }
 }
 
+/// A UDP relay in front of the world's QUIC port that keeps every datagram it passes, both
+/// ways: one socket towards the world per client address, as a NAT would.
+struct UdpRelay {
+    port: u16,
+    seen: Arc<Mutex<Vec<Vec<u8>>>>,
+    stop: Arc<AtomicBool>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl UdpRelay {
+    fn start(world_port: u16) -> Result<Self> {
+        let front = Arc::new(UdpSocket::bind("127.0.0.1:0")?);
+        front.set_read_timeout(Some(Duration::from_millis(50)))?;
+        let port = front.local_addr()?.port();
+        let (seen, stop) = (Arc::new(Mutex::new(Vec::new())), Arc::new(AtomicBool::new(false)));
+        let (kept, stopping) = (seen.clone(), stop.clone());
+        let acceptor = std::thread::spawn(move || {
+            let mut upstreams: std::collections::HashMap<SocketAddr, Arc<UdpSocket>> = Default::default();
+            let mut answers = Vec::new();
+            let mut buf = vec![0u8; 65_536];
+            while !stopping.load(Ordering::SeqCst) {
+                let Ok((n, client)) = front.recv_from(&mut buf) else { continue };
+                kept.lock().unwrap().push(buf[..n].to_vec());
+                let upstream = upstreams.entry(client).or_insert_with(|| {
+                    let socket = Arc::new(UdpSocket::bind("127.0.0.1:0").unwrap());
+                    socket.connect(("127.0.0.1", world_port)).unwrap();
+                    socket.set_read_timeout(Some(Duration::from_millis(50))).unwrap();
+                    let (back, front, kept, stopping) = (socket.clone(), front.clone(), kept.clone(), stopping.clone());
+                    answers.push(std::thread::spawn(move || {
+                        let mut buf = vec![0u8; 65_536];
+                        while !stopping.load(Ordering::SeqCst) {
+                            let Ok(n) = back.recv(&mut buf) else { continue };
+                            kept.lock().unwrap().push(buf[..n].to_vec());
+                            let _ = front.send_to(&buf[..n], client);
+                        }
+                    }));
+                    socket
+                });
+                let _ = upstream.send(&buf[..n]);
+            }
+            answers.into_iter().for_each(|t| {
+                let _ = t.join();
+            });
+        });
+        Ok(Self { port, seen, stop, threads: vec![acceptor] })
+    }
+
+    /// Every datagram relayed so far.
+    fn datagrams(&self) -> Vec<Vec<u8>> {
+        self.seen.lock().unwrap().clone()
+    }
+}
+
+impl Drop for UdpRelay {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        self.threads.drain(..).for_each(|t| {
+            let _ = t.join();
+        });
+    }
+}
+
 fn contains(haystack: &[u8], needle: &str) -> bool {
     haystack.windows(needle.len()).any(|w| w == needle.as_bytes())
 }
 
-/// Runs goal_swap with its agents connecting through a [`Relay`]; returns the relayed bytes.
-fn relayed_run(secure: bool, dir: &Path) -> Result<(String, Vec<u8>)> {
+/// How a relayed run reaches its world.
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Wire {
+    Plain,
+    Quic,
+    Tls,
+}
+
+/// Runs goal_swap with its agents connecting through a relay (UDP for QUIC, TCP otherwise);
+/// returns the run id and what was relayed, one entry per datagram (or one in all for TCP).
+fn relayed_run(wire: Wire, dir: &Path) -> Result<(String, Vec<Vec<u8>>)> {
     let goal_swap = scenario("goal_swap.toml");
-    let run = run_id(if secure { "wire-tls" } else { "wire-plain" });
+    let run = run_id(&format!("wire-{wire:?}").to_lowercase());
     let (creds, out) = (dir.join(format!("{run}-creds")), dir.join(&run));
-    let (world, endpoint) = if secure {
-        credentials(&goal_swap, &run, &creds)?;
-        secure_world(&run, &goal_swap, &out, &creds)?
-    } else {
-        world_process(&run, &goal_swap, &out, &[])?
+    let (world, endpoint) = match wire {
+        Wire::Plain => world_process(&run, &goal_swap, &out, &[])?,
+        Wire::Quic | Wire::Tls => {
+            credentials(&goal_swap, &run, &creds)?;
+            let protocol = if wire == Wire::Quic { "quic" } else { "tls" };
+            world_process_on(protocol, &run, &goal_swap, &out, &["--secure", creds.to_str().unwrap()])?
+        }
     };
     let port: u16 = endpoint.rsplit(':').next().unwrap().parse()?;
-    let relay = Relay::start(port)?;
-    let through = endpoint.replace(&format!(":{port}"), &format!(":{}", relay.port));
-    let agents: Vec<Guard> = if secure {
-        secure_agents(&run, &through, &creds, 2)?
-    } else {
-        (0..2).map(|i| agent_process(&run, &through, &["--id", &i.to_string()])).collect::<Result<_>>()?
+    let (tcp, udp) = match wire {
+        Wire::Quic => (None, Some(UdpRelay::start(port)?)),
+        Wire::Plain | Wire::Tls => (Some(Relay::start(port)?), None),
+    };
+    let relay_port = tcp.as_ref().map(|r| r.port).or(udp.as_ref().map(|r| r.port)).unwrap();
+    let through = endpoint.replace(&format!(":{port}"), &format!(":{relay_port}"));
+    let agents: Vec<Guard> = match wire {
+        Wire::Plain => {
+            (0..2).map(|i| agent_process(&run, &through, &["--id", &i.to_string()])).collect::<Result<_>>()?
+        }
+        Wire::Quic | Wire::Tls => secure_agents(&run, &through, &creds, 2)?,
     };
     let o = world.wait(TIMEOUT)?;
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
@@ -515,25 +616,42 @@ fn relayed_run(secure: bool, dir: &Path) -> Result<(String, Vec<u8>)> {
         assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     }
     assert_eq!(summary(&out)?.status, Status::Success);
-    Ok((run, relay.bytes()))
+    let relayed = match (tcp, udp) {
+        (Some(tcp), _) => vec![tcp.bytes()],
+        (_, Some(udp)) => udp.datagrams(),
+        (None, None) => unreachable!("a relay of one kind or the other"),
+    };
+    Ok((run, relayed))
 }
 
 #[test]
 fn a_relay_on_the_wire_reads_the_run_id_and_keys_of_a_plain_run_but_nothing_of_a_secure_one() -> Result<()> {
     let dir = tempfile::tempdir()?;
-    let (plain_run, plain) = relayed_run(false, dir.path())?;
-    let (secure_run, secure) = relayed_run(true, dir.path())?;
-    // Both runs went through the relay: hundreds of ticks of observations and commands.
-    for (bytes, what) in [(&plain, "plain"), (&secure, "secure")] {
-        assert!(bytes.len() > 100_000, "the {what} run relayed only {} bytes", bytes.len());
-    }
+    let (plain_run, plain) = relayed_run(Wire::Plain, dir.path())?;
+    let plain = plain.concat();
+    // The plain run went through the relay: hundreds of ticks of observations and commands.
+    assert!(plain.len() > 100_000, "the plain run relayed only {} bytes", plain.len());
     let plain_key = format!("swarm/{plain_run}/uav/0");
     assert!(contains(&plain, &plain_run) && contains(&plain, &plain_key), "the plain run's keys are on the wire");
-    // The secure run's bytes are TLS records (0x16 0x03 …: a handshake first), and nothing of
-    // the run can be read in them: not its id, its keys, nor the agents' user names.
-    assert_eq!(&secure[..2], &[0x16, 0x03], "the first bytes relayed are a TLS handshake record");
-    for needle in [secure_run.as_str(), "swarm/", "agent0", "agent1"] {
-        assert!(!contains(&secure, needle), "{needle:?} is readable on the wire of a TLS run");
+    for wire in [Wire::Quic, Wire::Tls] {
+        let (secure_run, relayed) = relayed_run(wire, dir.path())?;
+        let bytes = relayed.concat();
+        assert!(bytes.len() > 100_000, "the {wire:?} run relayed only {} bytes", bytes.len());
+        match wire {
+            // QUIC: the first datagram is a client's Initial packet (long header, type 0),
+            // padded to at least 1200 bytes as RFC 9000 §14.1 requires.
+            Wire::Quic => {
+                assert_eq!(relayed[0][0] & 0xf0, 0xc0, "the first datagram is a QUIC Initial packet");
+                assert!(relayed[0].len() >= 1200, "an Initial datagram of {} bytes", relayed[0].len());
+            }
+            // TLS: the first bytes are a TLS handshake record (0x16 0x03 …).
+            Wire::Tls => assert_eq!(&bytes[..2], &[0x16, 0x03], "the first bytes relayed are a TLS handshake record"),
+            Wire::Plain => unreachable!(),
+        }
+        // Nothing of the run can be read in them: not its id, its keys, nor the agents' user names.
+        for needle in [secure_run.as_str(), "swarm/", "agent0", "agent1"] {
+            assert!(!contains(&bytes, needle), "{needle:?} is readable on the wire of a {wire:?} run");
+        }
     }
     Ok(())
 }

@@ -164,7 +164,15 @@ impl Bus {
     async fn open(opts: &WorldOptions, scenario: &Scenario) -> Result<Self> {
         let n = scenario.uav_count();
         let run = opts.run_id.clone();
-        let session = bus::open(bus::world_config(&opts.bus)?, "world").await?;
+        let mut config = bus::world_config(&opts.bus)?;
+        let door = bus::Door::for_room(run.clone(), scenario.room.size);
+        door.apply(&mut config)?;
+        info!(
+            commands = door.command_bytes,
+            joins = door.join_bytes,
+            "zenoh drops larger messages on a command or join key, and any on an observation key, from every link"
+        );
+        let session = bus::open(config, "world").await?;
         let alive = session.liveliness().declare_token(run.world_alive()).await.map_err(anyhow::Error::from_boxed)?;
         let registry = Arc::new(Mutex::new(Registry::new(n)));
         let (events_tx, events) = mpsc::unbounded_channel::<BusEvent>();
