@@ -29,6 +29,13 @@ pub struct Rejects {
 }
 
 impl Rejects {
+    /// Adds `other`'s counts to these (logging nothing more).
+    pub fn merge(&mut self, other: &Rejects) {
+        for (&reason, &n) in &other.counts {
+            *self.counts.entry(reason).or_insert(0) += n;
+        }
+    }
+
     pub fn count(&mut self, reason: Reject) {
         let count = self.counts.entry(reason).or_insert(0);
         *count += 1;
@@ -216,4 +223,24 @@ pub async fn finish(
     };
     run_folder::write_summary(out, &summary)?;
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn merged_rejects_add_up_per_reason() {
+        let mut loop_counts = Rejects::default();
+        loop_counts.count(Reject::StaleTick);
+        loop_counts.count(Reject::Malformed);
+        let mut arrivals = Rejects::default();
+        for _ in 0..3 {
+            arrivals.count(Reject::Malformed);
+        }
+        arrivals.count(Reject::Version);
+        loop_counts.merge(&arrivals);
+        let expected = BTreeMap::from([(Reject::Malformed, 4), (Reject::StaleTick, 1), (Reject::Version, 1)]);
+        assert_eq!(loop_counts.counts, expected);
+    }
 }

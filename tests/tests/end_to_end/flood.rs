@@ -217,12 +217,24 @@ fn put_garbage(session: &zenoh::Session, key: &str, len: usize, count: usize) ->
 }
 
 /// A join on `key` for a UAV it does not name, which the world refuses: its answer comes
-/// after every message the session sent before it.
+/// after every message the session sent before it. Asked again while unanswered: a session
+/// that has just opened may not have heard of the world's join service yet.
 fn refused_join(session: &zenoh::Session, key: &str) -> Result<String> {
     let hello = protocol::encode(&Hello { protocol: PROTOCOL_VERSION, requested: Some(FLOODER + 1) });
-    let replies =
-        session.get(key).payload(hello).timeout(Duration::from_secs(10)).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
-    let reply = replies.recv().map_err(|e| anyhow::anyhow!("no answer to the join: {e}"))?;
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let reply = loop {
+        let replies = session
+            .get(key)
+            .payload(hello.clone())
+            .timeout(Duration::from_secs(10))
+            .wait()
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        match replies.recv() {
+            Ok(reply) => break reply,
+            Err(_) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(20)),
+            Err(e) => anyhow::bail!("no answer to the join within 20 s: {e}"),
+        }
+    };
     let sample = reply.result().map_err(|e| anyhow::anyhow!("join error reply: {e:?}"))?;
     match protocol::decode::<JoinReply>(&sample.payload().to_bytes())? {
         JoinReply::Refused { reason } => Ok(reason),

@@ -105,8 +105,8 @@ fn launch_run_survives_a_stopped_agent_and_ends_promptly_after_the_world() -> Re
     Ok(())
 }
 
-/// A zenoh client on `endpoint` subscribed to all of run `run`'s keys whose callback never
-/// returns until `release` is dropped: it stops reading its link after the first sample.
+/// A zenoh client on `endpoint` subscribed to `key` whose callback never returns until
+/// `release` is dropped: it stops reading its link after the first sample.
 struct StuckSubscriber {
     _subscriber: zenoh::pubsub::Subscriber<()>,
     session: zenoh::Session,
@@ -115,9 +115,15 @@ struct StuckSubscriber {
 }
 
 impl StuckSubscriber {
+    /// Without credentials, on all of run `run`'s keys.
     fn connect(endpoint: &str, run: &str) -> Result<Self> {
         let opts = swarm_common::bus::BusOptions { endpoint: Some(endpoint.to_owned()), ..Default::default() };
-        let session = zenoh::open(swarm_common::bus::agent_config(&opts, Duration::from_secs(10))?)
+        Self::connect_with(&opts, format!("swarm/{run}/**"))
+    }
+
+    /// With the session options `opts` (credentials among them), on `key`.
+    fn connect_with(opts: &swarm_common::bus::BusOptions, key: String) -> Result<Self> {
+        let session = zenoh::open(swarm_common::bus::agent_config(opts, Duration::from_secs(10))?)
             .wait()
             .map_err(|e| anyhow::anyhow!("the stuck subscriber's session: {e}"))?;
         let (release, blocked) = mpsc::channel::<()>();
@@ -125,7 +131,7 @@ impl StuckSubscriber {
         let delivered = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
         let count = delivered.clone();
         let subscriber = session
-            .declare_subscriber(format!("swarm/{run}/**"))
+            .declare_subscriber(key)
             .callback(move |_sample| {
                 count.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                 // Blocks until the test drops `release`.
@@ -183,16 +189,32 @@ fn a_subscriber_that_never_returns_cannot_stall_a_default_mode_run() -> Result<(
 }
 
 #[test]
-fn a_subscriber_without_credentials_cannot_reach_a_secure_run_which_stays_unchanged() -> Result<()> {
+fn a_subscriber_without_credentials_cannot_reach_a_secure_run_and_one_with_them_cannot_stall_it() -> Result<()> {
     let clean = clean_paper_trajectory(&["--no-record"])?;
     let dir = tempfile::tempdir()?;
     let run = run_id("stuck-secure");
     let mut launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--no-record", "--secure"])?;
     let endpoint = reported_endpoint(&mut launch, Duration::from_secs(30))?;
+    // A stuck client with agent 0's certificate and login gets in, and is given UAV 0's
+    // observations (which its access allows), but cannot stall the run; the same client
+    // without credentials is refused.
+    let creds = dir.path().join("secure");
+    let opts = swarm_common::bus::BusOptions {
+        endpoint: Some(endpoint.clone()),
+        secure: Some(swarm_common::bus::Secure::Agent { dir: creds, id: 0 }),
+        ..Default::default()
+    };
+    let keys = swarm_common::protocol::keys::RunId::new(&run).map_err(anyhow::Error::msg)?;
+    let stuck = StuckSubscriber::connect_with(&opts, keys.obs(0)).context("agent 0's credentials")?;
     let refused = StuckSubscriber::connect(&endpoint, &run);
-    assert!(refused.is_err(), "a client without a login opened a session on the secure world");
+    assert!(refused.is_err(), "a client without credentials opened a session on the secure world");
     let out = launch.wait(Duration::from_secs(120))?;
     let s = summary(dir.path())?;
+    assert!(
+        stuck.delivered.load(std::sync::atomic::Ordering::SeqCst) >= 1,
+        "the credentialed stuck subscriber never got a sample: the test did not test anything"
+    );
+    drop(stuck);
     assert_eq!(out.status.code(), Some(0), "{}: {}", s.reason, stderr(&out));
     assert!(std::fs::read(dir.path().join(TRAJECTORY_FILE))? == clean, "a secure run differs from a plain one");
     Ok(())

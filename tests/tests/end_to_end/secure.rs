@@ -21,7 +21,7 @@ use swarm_common::grid::Cell;
 use swarm_common::intent::{Intent, Mode, UavId};
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentToWorld, Command, Hello, JoinReply, PROTOCOL_VERSION};
-use swarm_common::run_folder::{SUMMARY_FILE, TRAJECTORY_FILE};
+use swarm_common::run_folder::TRAJECTORY_FILE;
 use swarm_common::secure;
 use swarm_common::summary::{Reject, Status};
 use swarm_tests::{
@@ -132,7 +132,7 @@ enum Payload {
     Garbage,
 }
 
-/// Publishes on `key` until stopped; counts the puts.
+/// Publishes on `key` until stopped; counts the puts zenoh accepted.
 struct Flood {
     stop: Arc<AtomicBool>,
     puts: Arc<AtomicU64>,
@@ -147,15 +147,15 @@ impl Flood {
         let thread = std::thread::spawn(move || {
             while !stop_flag.load(Ordering::Relaxed) {
                 if payload == Payload::Garbage {
-                    let _ = publisher.put(b"\xff\xff\xff\xff not a command".to_vec()).wait();
-                    counter.fetch_add(1, Ordering::Relaxed);
+                    let sent = publisher.put(b"\xff\xff\xff\xff not a command".to_vec()).wait().is_ok();
+                    counter.fetch_add(u64::from(sent), Ordering::Relaxed);
                     std::thread::sleep(Duration::from_millis(2));
                     continue;
                 }
                 for tick in 0..GUESSED_TICKS {
-                    let _ = publisher.put(forged_command(tick)).wait();
-                    let _ = publisher.put(b"\xff\xff\xff\xff not a command".to_vec()).wait();
-                    counter.fetch_add(2, Ordering::Relaxed);
+                    let forged = publisher.put(forged_command(tick)).wait().is_ok();
+                    let garbage = publisher.put(b"\xff\xff\xff\xff not a command".to_vec()).wait().is_ok();
+                    counter.fetch_add(u64::from(forged) + u64::from(garbage), Ordering::Relaxed);
                     if tick % 100 == 99 {
                         std::thread::sleep(Duration::from_millis(2));
                     }
@@ -191,16 +191,43 @@ fn count_samples(session: &zenoh::Session, key: String) -> Result<(zenoh::pubsub
 const ANSWERED: Duration = Duration::from_secs(20);
 const UNANSWERED: Duration = Duration::from_secs(2);
 
-/// Joins on `key` asking for `requested`; `None` when nothing answered within `timeout`.
-fn try_join(session: &zenoh::Session, key: &str, requested: UavId, timeout: Duration) -> Result<Option<JoinReply>> {
+/// Joins on `key` asking for `requested`: every reply, once all who may answer have (or
+/// `timeout` passed).
+fn join_replies(session: &zenoh::Session, key: &str, requested: UavId, timeout: Duration) -> Result<Vec<JoinReply>> {
     let hello = protocol::encode(&Hello { protocol: PROTOCOL_VERSION, requested: Some(requested) });
-    let replies = session.get(key).payload(hello).timeout(timeout).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
-    match replies.recv() {
-        Ok(reply) => {
-            let sample = reply.result().map_err(|e| anyhow::anyhow!("join error reply: {e:?}"))?;
-            Ok(Some(protocol::decode::<JoinReply>(&sample.payload().to_bytes())?))
+    let replies = session
+        .get(key)
+        .payload(hello)
+        .consolidation(zenoh::query::ConsolidationMode::None)
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut all = Vec::new();
+    while let Ok(reply) = replies.recv() {
+        let sample = reply.result().map_err(|e| anyhow::anyhow!("join error reply: {e:?}"))?;
+        all.push(protocol::decode::<JoinReply>(&sample.payload().to_bytes())?);
+    }
+    Ok(all)
+}
+
+/// The first reply to a join on `key` asking for `requested`; `None` when nothing answered
+/// within `timeout`.
+fn try_join(session: &zenoh::Session, key: &str, requested: UavId, timeout: Duration) -> Result<Option<JoinReply>> {
+    Ok(answered_join(session, key, requested, timeout)?.into_iter().next())
+}
+
+/// [`join_replies`], asked again until someone answers or `timeout` passed: a session that
+/// has just opened may not have heard of the world's join service yet, and then its query
+/// ends at once, unanswered.
+fn answered_join(session: &zenoh::Session, key: &str, requested: UavId, timeout: Duration) -> Result<Vec<JoinReply>> {
+    let deadline = std::time::Instant::now() + timeout;
+    loop {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        let replies = join_replies(session, key, requested, left.max(Duration::from_millis(100)))?;
+        if !replies.is_empty() || std::time::Instant::now() >= deadline {
+            return Ok(replies);
         }
-        Err(_) => Ok(None),
+        std::thread::sleep(Duration::from_millis(20));
     }
 }
 
@@ -232,10 +259,11 @@ fn rogues_with_agent_2s_certificate_can_neither_command_nor_watch_other_uavs_and
         })
         .wait()
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-    // Its own join key, asking for another UAV: the world refuses (the key binds the id).
-    match try_join(&rogue, &keys.join_uav(2), 3, ANSWERED)? {
-        Some(JoinReply::Refused { reason }) => assert!(reason.contains("must ask for UAV 2"), "{reason}"),
-        other => panic!("a join on UAV 2's key asking for UAV 3 must be refused, got {other:?}"),
+    // Its own join key, asking for another UAV: the world refuses (the key binds the id), and
+    // the world alone answers: the forger's join service was dropped at the router.
+    match &answered_join(&rogue, &keys.join_uav(2), 3, ANSWERED)?[..] {
+        [JoinReply::Refused { reason }] => assert!(reason.contains("must ask for UAV 2"), "{reason}"),
+        other => panic!("a join on UAV 2's key asking for UAV 3 must be refused by the world alone, got {other:?}"),
     }
     // UAV 3's join key: the access control drops the query, nobody answers.
     assert_eq!(
@@ -410,7 +438,9 @@ fn no_certificate_another_runs_certificate_a_wrong_password_or_plain_tcp_cannot_
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("did not accept the certificate and login of agent 1"), "{err}");
     assert!(err.contains("agent-1.json5") && err.contains("agent-1.crt") && err.contains("--host"), "{err}");
-    assert!(!out.join(SUMMARY_FILE).exists(), "no run started");
+    // The world took nobody in: neither the refused agent nor the probes above.
+    let log = world.stderr_text();
+    assert!(log.contains("waiting for agents") && !log.contains("agent joined"), "{log}");
     Ok(())
 }
 

@@ -22,7 +22,7 @@ use swarm_common::protocol::report::WorldReport;
 use swarm_common::protocol::{self, AgentConfig, Command, Hello, JoinReply, RunEnd, WorldToAgent};
 use swarm_common::run_folder;
 use swarm_common::scenario::Scenario;
-use swarm_common::summary::{Reject, Status, Summary};
+use swarm_common::summary::{Status, Summary};
 use tokio::sync::{mpsc, watch};
 use tracing::{info, warn};
 use zenoh::liveliness::LivelinessToken;
@@ -55,10 +55,11 @@ pub struct WorldOptions {
     pub record: RecordOptions,
 }
 
-/// An event from the bus, funnelled into the clock loop.
+/// An event from the bus, funnelled into the clock loop. Messages refused on arrival are
+/// counted where they arrive ([`Bus::arrival_rejects`]) and never wake the clock loop: a
+/// flood of garbage costs the loop nothing.
 enum BusEvent {
     Command(Command),
-    Rejected(Reject),
     Liveliness { id: UavId, alive: bool },
 }
 
@@ -99,8 +100,8 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
     let endpoints = bus.listening().await;
     info!(endpoints = ?endpoints, "listening");
     report(&opts, WorldReport::Listening { endpoints });
+    admit(&mut bus, &opts).await?;
     let mut rejects = Rejects::default();
-    admit(&mut bus, &opts, &mut rejects).await?;
     let n = scenario.uav_count();
     report(&opts, WorldReport::ClockStarted { uavs: n as u32 });
 
@@ -122,6 +123,7 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
 
     let status = sim.ending().map(|e| e.status).expect("the loop ends with an ending");
     bus.tell_run_ended(&sim, status, &clock).await;
+    rejects.merge(&bus.arrival_rejects.lock().expect("rejects lock"));
     let info = RunInfo { run_id: opts.run_id.to_string(), clock: opts.clock, startup_s, wall_time_s };
     let summary = engine::finish(files, &mut sim, &scenario, &opts.out, &stats, rejects, info).await?;
     info!(status = %summary.status, reason = %summary.reason, "run ended");
@@ -156,6 +158,9 @@ struct Bus {
     /// Where each UAV is taken over from by a (re)joining agent: its start cell until the
     /// clock runs, then where its failsafe holds it. Read by the join task.
     resume_cells: Arc<Mutex<Vec<Cell>>>,
+    /// Messages refused as they arrived (undecodable joins and commands, a command from the
+    /// wrong UAV, non-finite or beyond the vehicle's limits), counted by the delivery callbacks.
+    arrival_rejects: Arc<Mutex<Rejects>>,
     _alive: LivelinessToken,
     _commands: Subscriber<()>,
 }
@@ -177,12 +182,13 @@ impl Bus {
         let registry = Arc::new(Mutex::new(Registry::new(n)));
         let (events_tx, events) = mpsc::unbounded_channel::<BusEvent>();
         let resume_cells = Arc::new(Mutex::new(scenario.uavs.iter().map(|u| u.start).collect::<Vec<Cell>>()));
+        let arrival_rejects = Arc::new(Mutex::new(Rejects::default()));
 
         // Joins, on the plain key or a UAV's own: answered from the registry, with the
         // agent's configuration.
         let queryable = session.declare_queryable(run.join_any()).await.map_err(anyhow::Error::from_boxed)?;
         let (join_run, join_registry, join_scenario) = (run.clone(), registry.clone(), scenario.clone());
-        let (join_events, join_resume) = (events_tx.clone(), resume_cells.clone());
+        let (join_rejects, join_resume) = (arrival_rejects.clone(), resume_cells.clone());
         tokio::spawn(async move {
             while let Ok(query) = queryable.recv_async().await {
                 let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
@@ -203,7 +209,7 @@ impl Bus {
                         }
                     }
                     Err(e) => {
-                        let _ = join_events.send(BusEvent::Rejected(e.reason()));
+                        join_rejects.lock().expect("rejects lock").count(e.reason());
                         JoinReply::Refused { reason: format!("join request refused: {e}") }
                     }
                 };
@@ -231,7 +237,7 @@ impl Bus {
 
         // Commands from every agent, checked in zenoh's delivery callback before they reach
         // the clock loop (one hop, no extra task).
-        let (cmd_run, cmd_events) = (run.clone(), events_tx);
+        let (cmd_run, cmd_events, cmd_rejects) = (run.clone(), events_tx, arrival_rejects.clone());
         let limits = sim::command_limits(&scenario.vehicle);
         let commands = session
             .declare_subscriber(run.cmd_all())
@@ -239,7 +245,10 @@ impl Bus {
                 let key_id = cmd_run.uav_of_key(sample.key_expr().as_str());
                 let event = match engine::arrival(&sample.payload().to_bytes(), key_id, n, limits) {
                     Arrival::Command(c) => BusEvent::Command(c),
-                    Arrival::Rejected(reason) => BusEvent::Rejected(reason),
+                    Arrival::Rejected(reason) => {
+                        cmd_rejects.lock().expect("rejects lock").count(reason);
+                        return;
+                    }
                     Arrival::Leave { id, reason } => {
                         info!(uav = id, %reason, "agent left");
                         return;
@@ -256,7 +265,17 @@ impl Bus {
         for id in 0..n as UavId {
             publishers.push(bus::tick_publisher(&session, run.obs(id)).await?);
         }
-        Ok(Self { session, run, registry, events, publishers, resume_cells, _alive: alive, _commands: commands })
+        Ok(Self {
+            session,
+            run,
+            registry,
+            events,
+            publishers,
+            resume_cells,
+            arrival_rejects,
+            _alive: alive,
+            _commands: commands,
+        })
     }
 
     /// The locators the session listens on, with the real port where port 0 was asked for.
@@ -312,7 +331,7 @@ impl Bus {
 
 /// Waits until every UAV has a live agent (its subscriber is declared before its token),
 /// then admits no new agents, only rejoins.
-async fn admit(bus: &mut Bus, opts: &WorldOptions, rejects: &mut Rejects) -> Result<()> {
+async fn admit(bus: &mut Bus, opts: &WorldOptions) -> Result<()> {
     let n = bus.publishers.len();
     let run = &bus.run;
     let deadline = tokio::time::Instant::now() + opts.join_timeout;
@@ -322,7 +341,6 @@ async fn admit(bus: &mut Bus, opts: &WorldOptions, rejects: &mut Rejects) -> Res
             Ok(Some(BusEvent::Liveliness { id, alive })) => {
                 bus.registry.lock().expect("registry lock").liveliness(id, alive)
             }
-            Ok(Some(BusEvent::Rejected(reason))) => rejects.count(reason),
             Ok(Some(BusEvent::Command(_))) => {}
             Ok(None) => bail!("the bus tasks stopped before the agents joined"),
             Err(_) => {
@@ -498,10 +516,6 @@ fn on_event(
 ) -> Result<bool> {
     match event {
         Some(BusEvent::Command(c)) => Ok(engine::take_command(c, tick, sim, clock, rejects)),
-        Some(BusEvent::Rejected(reason)) => {
-            rejects.count(reason);
-            Ok(false)
-        }
         Some(BusEvent::Liveliness { id, alive }) => {
             liveliness_changed(&bus.registry, sim, id, alive);
             Ok(true)
