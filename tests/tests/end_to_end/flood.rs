@@ -203,13 +203,20 @@ fn a_flood_of_large_messages_leaves_a_plain_run_unchanged() -> Result<()> {
 }
 
 /// Puts `count` messages of `len` bytes of garbage on `key`, each queued for delivery (the
-/// publisher blocks rather than drops when its link is busy).
+/// publisher blocks rather than drops when its link is busy), once the session knows that
+/// the world subscribes to it: a session that has just opened sends nothing to a key it
+/// knows no subscriber of.
 fn put_garbage(session: &zenoh::Session, key: &str, len: usize, count: usize) -> Result<()> {
     let publisher = session
         .declare_publisher(key.to_owned())
         .congestion_control(zenoh::qos::CongestionControl::Block)
         .wait()
         .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !publisher.matching_status().wait().map_err(|e| anyhow::anyhow!("{e}"))?.matching() {
+        anyhow::ensure!(Instant::now() < deadline, "the world's subscriber on {key} was not seen within 20 s");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     for _ in 0..count {
         publisher.put(vec![0xff; len]).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
     }
