@@ -45,11 +45,11 @@ pub fn max_agent_message_bytes(size: [u32; 3]) -> usize {
     command.max(leave as u64).min(MAX_MESSAGE_BYTES as u64) as usize
 }
 
-/// A cell with coordinates one past the room on every axis: its encoding is at least as long
-/// as that of any cell an agent names (inside the room, or one step outside when a temporary
-/// goal falls out of it).
+/// The cell one step past the room's last cell on every axis: its encoding is at least as
+/// long as that of any cell an agent names (inside the room, or one step outside it, on
+/// either side, when a temporary goal falls out of it).
 fn far_cell(size: [u32; 3]) -> Cell {
-    let coordinate = |s: u32| i32::try_from(s).unwrap_or(i32::MAX - 1) + 1;
+    let coordinate = |s: u32| i32::try_from(s).unwrap_or(i32::MAX);
     Cell::new(coordinate(size[0]), coordinate(size[1]), coordinate(size[2]))
 }
 
@@ -108,6 +108,19 @@ mod tests {
     }
 
     #[test]
+    fn a_command_naming_cells_one_step_outside_the_room_fits_where_the_varints_grow() {
+        // 64 and 8192 are the first coordinates whose encoding takes one byte more.
+        for size in [[63, 1, 1], [64, 2, 1], [8191, 1, 1], [8192, 1, 1]] {
+            let cells = size.iter().product::<u32>() as usize;
+            for outside in [Cell::new(size[0] as i32, 0, 0), Cell::new(-1, -1, -1)] {
+                let command = largest_command(outside, vec![outside; cells]);
+                let len = encode(&AgentToWorld::Command(command)).len();
+                assert!(len <= max_agent_message_bytes(size), "{size:?} {outside:?}: {len}");
+            }
+        }
+    }
+
+    #[test]
     fn varints_are_as_long_as_postcard_writes_them() {
         for v in [0u64, 1, 127, 128, 16_383, 16_384, u64::from(u32::MAX), u64::MAX] {
             assert_eq!(varint_len(v) as usize, postcard::to_stdvec(&v).unwrap().len(), "{v}");
@@ -126,6 +139,11 @@ mod tests {
         let cut = leave_reason(long);
         assert!(cut.len() <= MAX_LEAVE_REASON_BYTES && cut.len() >= MAX_LEAVE_REASON_BYTES - 1, "{}", cut.len());
         assert!(cut.chars().all(|c| c == 'é'));
+        // A cut that falls inside a character moves back to the character's start.
+        let odd = format!("a{}", "é".repeat(MAX_LEAVE_REASON_BYTES));
+        let cut = leave_reason(odd);
+        assert_eq!(cut.len(), MAX_LEAVE_REASON_BYTES - 1, "the last whole character before the limit");
+        assert!(cut.starts_with('a') && cut[1..].chars().all(|c| c == 'é'));
         assert_eq!(max_hello_bytes(), encode(&Hello { protocol: u16::MAX, requested: Some(UavId::MAX) }).len());
         assert!(max_hello_bytes() <= 16, "a join request is a few bytes: {}", max_hello_bytes());
     }
