@@ -66,6 +66,11 @@ pub const DEFAULT_SECURE_ENDPOINT: &str = "quic/127.0.0.1:7447";
 /// The locator prefixes secure mode accepts: both carry TLS 1.3 with the run's certificates.
 pub const ENCRYPTED_PROTOCOLS: [&str; 2] = ["quic/", "tls/"];
 
+/// True for an endpoint secure mode accepts (one of [`ENCRYPTED_PROTOCOLS`]).
+pub fn is_encrypted(endpoint: &str) -> bool {
+    ENCRYPTED_PROTOCOLS.iter().any(|p| endpoint.starts_with(p))
+}
+
 /// Why secure mode defaults to QUIC, said where a user chooses `tls/` anyway.
 pub const TLS_LINK_DEFECT: &str = "zenoh 1.10's tls/ link reads and writes one TLS stream from two tasks \
      (eclipse-zenoh/zenoh#2557): a client that publishes large messages while it reads can make the process abort; \
@@ -147,7 +152,7 @@ fn only_encrypted(config: &Config, key: &str, example: &str) -> Result<()> {
         )
     })?;
     anyhow::ensure!(!list.is_empty(), "secure mode needs an encrypted endpoint: give {example}");
-    if let Some(plain) = list.iter().find(|e| !ENCRYPTED_PROTOCOLS.iter().any(|p| e.starts_with(p))) {
+    if let Some(plain) = list.iter().find(|e| !is_encrypted(e)) {
         bail!("secure mode runs over QUIC or TLS only, and {plain} is neither: give {example}");
     }
     if let Some(tls) = list.iter().find(|e| e.starts_with("tls/")) {

@@ -174,8 +174,7 @@ impl RunArgs {
                      its own (drop --threads, or add --engine inproc)"
                 );
             }
-            let encrypted = |e: &&str| bus::ENCRYPTED_PROTOCOLS.iter().any(|p| e.starts_with(p));
-            if let Some(plain) = self.endpoint.as_deref().filter(|e| self.secure && !encrypted(e)) {
+            if let Some(plain) = self.endpoint.as_deref().filter(|e| self.secure && !bus::is_encrypted(e)) {
                 bail!(
                     "--secure runs over QUIC or TLS only, and {plain} is neither: give --endpoint quic/HOST:PORT, \
                      or drop --endpoint"
