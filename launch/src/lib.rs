@@ -10,6 +10,7 @@
 //! - [`inproc`]: the in-process engine: the world's tick and every agent's onboard logic in one
 //!   process, through the wire's encoding; the same files as the bus engine.
 //! - [`faults`]: fault injection (`--lose-agent UAV@TICK`).
+//! - [`motion`]: `--motion stop|continuous`, over the scenario file's `[motion] kind`.
 //! - [`children`]: the child processes, their logs, and the guarantee that none outlives launch.
 //! - [`salvage`]: the summary rebuilt from a world that died mid-run.
 //!
@@ -31,6 +32,7 @@ pub mod children;
 pub mod credentials;
 pub mod faults;
 pub mod inproc;
+pub mod motion;
 pub mod plot;
 pub mod report;
 pub mod router;

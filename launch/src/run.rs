@@ -2,7 +2,7 @@
 //! runs, a readable summary at the end.
 
 use std::io::{BufRead, BufReader, IsTerminal};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -11,9 +11,10 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use swarm_common::bus;
+use swarm_common::params::MotionKind;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::report::WorldReport;
-use swarm_common::run_folder;
+use swarm_common::run_folder::{self, SCENARIO_FILE};
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{ClockKind, Status, Summary};
 
@@ -54,6 +55,11 @@ pub struct RunArgs {
     /// in lockstep, with the same results (docs/running.md, "Engines").
     #[arg(long, value_enum, default_value_t = Engine::Bus)]
     pub engine: Engine,
+    /// How the UAVs fly between cells, over the file's `[motion] kind`: `stop` settles in every
+    /// cell (the paper's), `continuous` flies through them. When it changes the file's, the run
+    /// flies <out>/scenario.toml: the file with that one value changed.
+    #[arg(long, value_parser = crate::motion::parser())]
+    pub motion: Option<MotionKind>,
     /// Fault injection: the agent flying UAV is lost at TICK, as if killed (it answers
     /// nothing more and its liveliness ends; the world's failsafe takes over). Repeatable.
     #[arg(long, value_name = "UAV@TICK")]
@@ -207,7 +213,11 @@ pub fn run(args: RunArgs) -> Result<i32> {
     let launched_at = SystemTime::now().duration_since(UNIX_EPOCH)?.as_secs_f64();
     let started = Instant::now();
     // Every invalid value is refused here, before any process starts.
-    let scenario = Scenario::load(&args.scenario)?;
+    let file = Scenario::load(&args.scenario)?;
+    let (scenario, flown_text) = match crate::motion::overridden(&args.scenario, &file, args.motion)? {
+        Some(flown) => (flown.scenario, Some(flown.text)),
+        None => (file, None),
+    };
     args.check_engine()?;
     for lose in &args.lose_agent {
         lose.check(scenario.uav_count())?;
@@ -216,6 +226,15 @@ pub fn run(args: RunArgs) -> Result<i32> {
         scenario.notes.iter().for_each(|note| eprintln!("note: {}: {note}", args.scenario.display()));
     }
     run_folder::prepare_dir(&args.out)?;
+    // What the world or the in-process engine reads: the file, or with --motion changing it, the
+    // run folder's copy, which the folder keeps for replay.
+    let scenario_path = match &flown_text {
+        Some(text) => {
+            run_folder::write_scenario(&args.out, text)?;
+            args.out.join(SCENARIO_FILE)
+        }
+        None => args.scenario.clone(),
+    };
     let run_id = match &args.run_id {
         Some(r) => r.clone(),
         None => {
@@ -228,8 +247,8 @@ pub fn run(args: RunArgs) -> Result<i32> {
         ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C handler")?;
     }
     let summary = match args.engine {
-        Engine::Bus => run_bus(&args, &scenario, run_id, launched_at, started, &interrupted)?,
-        Engine::Inproc => run_inproc(&args, &scenario, run_id, started, &interrupted)?,
+        Engine::Bus => run_bus(&args, (&scenario_path, &scenario), run_id, launched_at, started, &interrupted)?,
+        Engine::Inproc => run_inproc(&args, (&scenario_path, &scenario), run_id, started, &interrupted)?,
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -244,7 +263,7 @@ pub fn run(args: RunArgs) -> Result<i32> {
 /// The in-process engine, with the progress bar of a bus run.
 fn run_inproc(
     args: &RunArgs,
-    scenario: &Scenario,
+    (scenario_path, scenario): (&Path, &Scenario),
     run_id: RunId,
     started: Instant,
     interrupted: &AtomicBool,
@@ -252,16 +271,17 @@ fn run_inproc(
     let chatty = !args.quiet && !args.json;
     if chatty {
         eprintln!(
-            "running {} ({} UAVs, policy {}, lockstep) in this process as run {run_id}",
+            "running {} ({} UAVs, policy {}, {} motion, lockstep) in this process as run {run_id}",
             args.scenario.display(),
             scenario.uav_count(),
-            crate::batch::policy_name(scenario.policy.kind)
+            crate::batch::policy_name(scenario.policy.kind),
+            scenario.motion.kind.as_str()
         );
     }
     let progress = Progress::new(chatty, scenario.sim.max_time);
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     let opts = crate::inproc::InprocOptions {
-        scenario_path: &args.scenario,
+        scenario_path,
         out: &args.out,
         run_id,
         record: swarm_world::record::RecordOptions { file: !args.no_record, live: args.live.clone() },
@@ -283,7 +303,7 @@ fn run_inproc(
 /// returns the summary the world wrote (or one rebuilt from its files if it died mid-run).
 fn run_bus(
     args: &RunArgs,
-    scenario: &Scenario,
+    (scenario_path, scenario): (&Path, &Scenario),
     run_id: RunId,
     launched_at: f64,
     started: Instant,
@@ -316,7 +336,7 @@ fn run_bus(
 
     let mut world_args: Vec<String> = vec![
         "world".into(),
-        args.scenario.display().to_string(),
+        scenario_path.display().to_string(),
         "--out".into(),
         args.out.display().to_string(),
         "--launched-at".into(),
@@ -410,10 +430,11 @@ fn run_bus(
     }
     if chatty {
         eprintln!(
-            "running {} ({} UAVs, policy {}, {}) as run {run_id}; world listening on {}; logs in {}",
+            "running {} ({} UAVs, policy {}, {} motion, {}) as run {run_id}; world listening on {}; logs in {}",
             args.scenario.display(),
             n,
             crate::batch::policy_name(scenario.policy.kind),
+            scenario.motion.kind.as_str(),
             if args.realtime { "real time" } else { "lockstep" },
             listening.join(", "),
             logs.display()
@@ -540,7 +561,7 @@ impl Progress {
 
 #[cfg(test)]
 mod tests {
-    use super::{agent_endpoint, RunArgs};
+    use super::{agent_endpoint, MotionKind, RunArgs};
     use clap::Parser;
 
     #[derive(Parser)]
@@ -563,6 +584,24 @@ mod tests {
         assert!(bus.contains("--threads only applies to `--engine inproc`"), "{bus}");
         let zero = check(&["s.toml", "--engine", "inproc", "--threads", "0"]).unwrap_err();
         assert!(zero.contains("'--threads <THREADS>'") && zero.contains("not in 1..=1024"), "{zero}");
+    }
+
+    #[test]
+    fn motion_is_one_of_the_two_words_for_either_engine() {
+        let parse = |args: &[&str]| {
+            Cli::try_parse_from(std::iter::once("run").chain(args.iter().copied())).map(|c| c.run.motion)
+        };
+        assert_eq!(parse(&["s.toml"]).unwrap(), None, "not given: the file's");
+        assert_eq!(parse(&["s.toml", "--motion", "continuous"]).unwrap(), Some(MotionKind::Continuous));
+        assert_eq!(parse(&["s.toml", "--motion", "stop", "--engine", "inproc"]).unwrap(), Some(MotionKind::Stop));
+        assert_eq!(parse(&["s.toml", "--realtime", "--motion", "continuous"]).unwrap(), Some(MotionKind::Continuous));
+        let bad = parse(&["s.toml", "--motion", "smooth"]).unwrap_err().to_string();
+        assert!(
+            bad.contains("invalid value 'smooth' for '--motion <MOTION>'")
+                && bad.contains("[possible values: stop, continuous]"),
+            "{bad}"
+        );
+        assert_eq!(check(&["s.toml", "--engine", "inproc", "--motion", "continuous"]), Ok(()));
     }
 
     #[test]
