@@ -7,11 +7,10 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use nalgebra::Vector3;
 use swarm_agent::coordination::{CoordInput, Coordinator, NeighbourView};
 use swarm_agent::local_map::LocalMap;
 use swarm_common::grid::{Cell, Room};
-use swarm_common::intent::{Intent, Mode, Priority, Push};
+use swarm_common::intent::{Intent, Mode, Priority, Push, Trail};
 use swarm_common::params::{PolicyKind, PolicyParams};
 
 const ROOM: Room = Room { size: [12, 12, 12], cell: 1.0 };
@@ -42,7 +41,15 @@ fn neighbours(pibt: bool) -> Vec<NeighbourView> {
                 refuses: false,
             });
             let proposal = (k % 5 == 1).then(|| cell.step(1, 1));
-            let intent = Intent { rank: id, occupied: cell, target: None, proposal, mode: Mode::Holding, push };
+            let intent = Intent {
+                rank: id,
+                occupied: cell,
+                target: None,
+                proposal,
+                mode: Mode::Holding,
+                push,
+                trail: Trail::EMPTY,
+            };
             NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: 99 }
         })
         .collect()
@@ -57,14 +64,14 @@ fn decision(c: &mut Criterion) {
     let input = |tick: u64, map: &'static LocalMap| CoordInput {
         tick,
         time: tick as f64 * 0.01,
-        position: ROOM.centre(ME),
-        velocity: Vector3::zeros(),
+        reached: Some(ME),
         map,
         neighbours: &views,
         predicted: &[],
+        trail: &[],
     };
     let (map, sensed): (&'static LocalMap, &'static LocalMap) = (Box::leak(Box::new(map)), Box::leak(Box::new(sensed)));
-    let mut warm = Coordinator::new(0, 0, ROOM, ME, Cell::new(11, 11, 11), policy, 0.05);
+    let mut warm = Coordinator::new(0, 0, ROOM, ME, Cell::new(11, 11, 11), policy);
     // The first step builds what the policy keeps between decisions (its distance field).
     warm.step(&input(99, map));
     c.bench_function("pibt: one decision, 60 neighbours in range", |b| {

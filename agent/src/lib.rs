@@ -10,6 +10,8 @@
 //! - [`prediction`]: a neighbour's next cell from its observed moves.
 //! - [`coordination`]: priorities, claims, waits and the stalemate rule
 //!   (docs/coordination.md §5–§7).
+//! - [`motion`]: continuous motion: the cells held ahead and the smooth reference flown
+//!   through them (docs/coordination.md §11, docs/model.md §7).
 //! - [`onboard`]: all of the above as one function: observation in, command out.
 //!
 //! Process shell:
@@ -21,6 +23,7 @@ pub mod cli;
 pub use swarm_common::controller;
 pub mod coordination;
 pub mod local_map;
+pub mod motion;
 pub mod onboard;
 pub mod prediction;
 pub mod runtime;

@@ -11,12 +11,16 @@ use tracing::{debug, info, info_span};
 use crate::controller::{Controller, Setpoint};
 use crate::coordination::{CoordEvent, CoordInput, Coordinator, NeighbourView};
 use crate::local_map::LocalMap;
+use crate::motion::{Limits, Motion};
 use crate::prediction::NeighbourTracker;
+use swarm_common::params::MotionKind;
 
 /// How long a neighbour's last step still predicts its next one [s]: a little over the
-/// ≈ 5 s one step takes with the paper's gains, so a UAV flying a straight line keeps a
-/// prediction ahead of it.
+/// ≈ 5 s one step takes with the paper's gains in stop motion, so a UAV flying a straight
+/// line keeps a prediction ahead of it.
 const PREDICTION_HOLD_S: f64 = 6.0;
+/// The same in continuous motion, where a cell takes about a second or less.
+const PREDICTION_HOLD_CONTINUOUS_S: f64 = 1.5;
 /// How long a neighbour out of sight is remembered by the tracker [s].
 const PREDICTION_FORGET_S: f64 = 10.0;
 
@@ -28,6 +32,8 @@ pub struct Onboard {
     tracker: NeighbourTracker,
     coordinator: Coordinator,
     controller: Controller,
+    /// Continuous motion's held chain and reference; `None` in stop motion.
+    motion: Option<Motion>,
     last: Option<Command>,
 }
 
@@ -35,20 +41,28 @@ impl Onboard {
     pub fn new(config: AgentConfig) -> Self {
         let room = config.room();
         let heading = Vector3::from(config.controller.heading).normalize();
-        let coordinator = Coordinator::new(
-            config.id,
-            config.rank,
-            room,
-            config.start,
-            config.goal,
-            config.policy.clone(),
-            config.arrive_tol,
-        );
+        let coordinator =
+            Coordinator::new(config.id, config.rank, room, config.start, config.goal, config.policy.clone());
+        let (motion, hold) = match config.motion.kind {
+            MotionKind::Stop => (None, PREDICTION_HOLD_S),
+            MotionKind::Continuous => {
+                let limits = Limits::new(
+                    &config.motion,
+                    &config.vehicle,
+                    &room,
+                    config.sensing_range,
+                    config.tick_period,
+                    config.arrive_tol,
+                );
+                (Some(Motion::new(room, limits, config.start)), PREDICTION_HOLD_CONTINUOUS_S)
+            }
+        };
         Self {
             room,
             heading,
             map: LocalMap::new(room),
-            tracker: NeighbourTracker::new(PREDICTION_HOLD_S, PREDICTION_FORGET_S),
+            tracker: NeighbourTracker::new(hold, PREDICTION_FORGET_S),
+            motion,
             controller: Controller::new(&config.vehicle, &config.controller),
             coordinator,
             config,
@@ -78,14 +92,23 @@ impl Onboard {
             .iter()
             .map(|n| NeighbourView { id: n.id, cell: n.cell, intent: n.intent, intent_tick: n.intent_tick })
             .collect();
-        let out = self.coordinator.step(&CoordInput {
+        let before = self.coordinator.intent();
+        let reached = match self.motion.as_mut() {
+            None => self.room.settled_cell(&state.x, &state.v, self.config.arrive_tol),
+            Some(motion) => {
+                motion.release(obs.time, &state.x, before.occupied);
+                motion.reached(obs.time, before.target, self.coordinator.goal(), &state.x, &state.v)
+            }
+        };
+        let barred: Vec<Cell> = self.motion.as_ref().map_or(Vec::new(), |m| m.barred(obs.time));
+        let mut out = self.coordinator.step(&CoordInput {
             tick: obs.tick,
             time: obs.time,
-            position: state.x,
-            velocity: state.v,
+            reached,
             map: &self.map,
             neighbours: &views,
             predicted: &predicted,
+            trail: &barred,
         });
         for event in &out.events {
             match event {
@@ -96,8 +119,15 @@ impl Onboard {
                 | CoordEvent::Stuck(_) => info!(?event),
             }
         }
-        let setpoint = self.room.centre(out.setpoint);
-        let control = self.controller.update(&state, &Setpoint::hold(setpoint, self.heading));
+        let reference = match self.motion.as_mut() {
+            None => Setpoint::hold(self.room.centre(out.setpoint), self.heading),
+            Some(motion) => {
+                out.intent.trail = motion.take(&out.intent);
+                motion.reference(obs.time, self.heading)
+            }
+        };
+        let setpoint = reference.x;
+        let control = self.controller.update(&state, &reference);
         let stats = self.coordinator.stats();
         let command = Command {
             id: self.config.id,

@@ -10,6 +10,7 @@ use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 use swarm_agent::coordination::{CoordEvent, CoordInput, Coordinator, NeighbourView};
 use swarm_agent::local_map::LocalMap;
+use swarm_agent::motion::{Limits, Motion};
 use swarm_agent::prediction::NeighbourTracker;
 use swarm_common::grid::{Cell, Occupancy, Room};
 use swarm_common::intent::{Intent, Mode, StuckReason};
@@ -250,8 +251,16 @@ struct Outcome {
 /// checks that no UAV hangs silently: one that has not committed to a move for
 /// `stuck_after` turns says it is stuck.
 fn run_and_check(room: Room, obstacles: &[Cell], specs: &[UavSpec], max_ticks: u64) -> Outcome {
+    run_and_check_in(room, obstacles, specs, max_ticks, false)
+}
+
+/// [`run_and_check`], in continuous motion when `continuous`.
+fn run_and_check_in(room: Room, obstacles: &[Cell], specs: &[UavSpec], max_ticks: u64, continuous: bool) -> Outcome {
     let policy = PolicyParams::default();
     let mut sim = Sim::with_specs(room, obstacles, specs, policy.clone());
+    if continuous {
+        sim = sim.continuous();
+    }
     sim.run_until(max_ticks, Sim::all_arrived);
     let turn_ticks = (policy.turn_time / DT) as u64;
     let silent_bound = (policy.stuck_after as u64 + 1) * (turn_ticks + 1) + 8;
@@ -294,6 +303,34 @@ proptest! {
         let (room, obstacles, specs) = random_scenario([size.0, size.1, size.2], n, density, seed);
         run_and_check(room, &obstacles, &specs, 600);
     }
+
+    /// The same in continuous motion: held chains stay disjoint on every tick, every sphere
+    /// stays inside its UAV's held cells, and no UAV hangs silently.
+    #[test]
+    fn random_scenarios_in_continuous_motion_never_break_the_invariants(
+        size in (3_u32..=6, 3_u32..=6, 1_u32..=3), n in 2_usize..=6, density in 0.0..0.2_f64, seed in any::<u64>()
+    ) {
+        let (room, obstacles, specs) = random_scenario([size.0, size.1, size.2], n, density, seed);
+        run_and_check_in(room, &obstacles, &specs, 600, true);
+    }
+}
+
+/// Continuous motion flies the same rules: in a 12-cell cube with 5 UAVs every UAV arrives in
+/// about as many runs as in stop motion.
+#[test]
+fn continuous_motion_arrives_as_often_as_stop_motion() {
+    let mut rng = SplitMix(77);
+    let (mut stop, mut continuous) = (0, 0);
+    for _ in 0..20 {
+        let (room, obstacles, specs) = random_scenario([12, 12, 12], 5, 0.05, rng.next());
+        let policy = PolicyParams::default();
+        let mut a = Sim::with_specs(room, &obstacles, &specs, policy.clone());
+        let mut b = Sim::with_specs(room, &obstacles, &specs, policy).continuous();
+        stop += a.run_until(4000, Sim::all_arrived).is_some() as u32;
+        continuous += b.run_until(4000, Sim::all_arrived).is_some() as u32;
+    }
+    eprintln!("all arrived in {stop} of 20 runs in stop motion, {continuous} in continuous motion");
+    assert!(continuous + 1 >= stop && continuous >= 15, "{continuous} against {stop}");
 }
 
 /// A seeded sweep that reports how the paper's rules fare: how many UAVs arrive, how many

@@ -7,6 +7,7 @@ use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 use swarm_agent::coordination::{CoordEvent, CoordInput, Coordinator, NeighbourView};
 use swarm_agent::local_map::LocalMap;
+use swarm_agent::motion::{Limits, Motion};
 use swarm_agent::prediction::NeighbourTracker;
 use swarm_common::graph::{biconnectivity, Biconnectivity};
 use swarm_common::grid::{Cell, Occupancy, Room};
@@ -113,7 +114,10 @@ fn biconnected_scenario(
 /// whether they were all on their goals at once, and whether each reached its goal at least
 /// once (PIBT's guarantee).
 fn run_random(room: Room, obstacles: &[Cell], specs: &[UavSpec]) -> (bool, bool, Sim) {
-    let mut sim = Sim::with_specs(room, obstacles, specs, pibt());
+    run_random_in(Sim::with_specs(room, obstacles, specs, pibt()), specs)
+}
+
+fn run_random_in(mut sim: Sim, specs: &[UavSpec]) -> (bool, bool, Sim) {
     let bound = 400 * specs.len() as u64 + 2000;
     let together = sim.run_until(bound, Sim::all_arrived).is_some();
     let each = sim.flyers.iter().all(|f| f.coord.stats().arrival_time.is_some());
@@ -142,6 +146,32 @@ proptest! {
         let (_, each, sim) = run_random(room, &obstacles, &specs);
         if !each {
             sim.report("random");
+        }
+        prop_assert!(each, "{} UAVs in {:?} with {} obstacles: some UAV never reached its goal in {} ticks",
+            specs.len(), room.size, obstacles.len(), sim.tick);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 300, rng_seed: RngSeed::Fixed(0xc0a7), failure_persistence: None,
+        max_global_rejects: 100_000, ..ProptestConfig::default()
+    })]
+    /// The same rooms in continuous motion: every UAV reaches its goal, held chains stay
+    /// disjoint and every sphere stays inside its held cells on every tick.
+    #[test]
+    fn every_uav_reaches_its_goal_in_continuous_motion(
+        size in (2_u32..=6, 2_u32..=6, 1_u32..=3),
+        share in 0.05..0.3_f64,
+        density in 0.0..0.25_f64,
+        seed in any::<u64>(),
+    ) {
+        let scenario = biconnected_scenario([size.0, size.1, size.2], share, density, true, seed);
+        prop_assume!(scenario.is_some());
+        let (room, obstacles, specs) = scenario.unwrap();
+        let (_, each, sim) = run_random_in(Sim::with_specs(room, &obstacles, &specs, pibt()).continuous(), &specs);
+        if !each {
+            sim.report("random continuous");
         }
         prop_assert!(each, "{} UAVs in {:?} with {} obstacles: some UAV never reached its goal in {} ticks",
             specs.len(), room.size, obstacles.len(), sim.tick);

@@ -25,6 +25,88 @@ pub struct Intent {
     /// the cell it asks a neighbour to vacate. `None` under the paper's rules, which rank by
     /// `rank` alone.
     pub push: Option<Push>,
+    /// Continuous motion only (docs/coordination.md §11): the cells the UAV still holds behind
+    /// `occupied`, oldest first, which its collision sphere has not left yet. Empty in stop
+    /// motion.
+    pub trail: Trail,
+}
+
+/// Cells held behind [`Intent::occupied`], oldest first: at most [`Trail::CAPACITY`].
+/// On the wire a sequence (a length, then the cells).
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct Trail {
+    len: u8,
+    /// Unused entries are always `Cell(0, 0, 0)`, so the derived equality is the list's.
+    cells: [Cell; Trail::CAPACITY],
+}
+
+impl Trail {
+    /// The most cells a trail holds: one more than the largest lookahead
+    /// ([`crate::params::MotionParams::MAX_LOOKAHEAD`]), for the cell being left.
+    pub const CAPACITY: usize = 5;
+    pub const EMPTY: Trail = Trail { len: 0, cells: [Cell::new(0, 0, 0); Trail::CAPACITY] };
+
+    /// The trail of `cells`, oldest first, or `None` when there are more than
+    /// [`Trail::CAPACITY`].
+    pub fn from_cells(cells: &[Cell]) -> Option<Trail> {
+        if cells.len() > Self::CAPACITY {
+            return None;
+        }
+        let mut t = Self::EMPTY;
+        t.cells[..cells.len()].copy_from_slice(cells);
+        t.len = cells.len() as u8;
+        Some(t)
+    }
+
+    pub fn as_slice(&self) -> &[Cell] {
+        &self.cells[..self.len as usize]
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+impl Default for Trail {
+    fn default() -> Self {
+        Self::EMPTY
+    }
+}
+
+impl std::fmt::Debug for Trail {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.as_slice()).finish()
+    }
+}
+
+impl Serialize for Trail {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(self.as_slice())
+    }
+}
+
+impl<'de> Deserialize<'de> for Trail {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Cells;
+        impl<'de> serde::de::Visitor<'de> for Cells {
+            type Value = Trail;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "at most {} cells", Trail::CAPACITY)
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Trail, A::Error> {
+                let mut t = Trail::EMPTY;
+                while let Some(cell) = seq.next_element::<Cell>()? {
+                    if t.len as usize == Trail::CAPACITY {
+                        return Err(serde::de::Error::invalid_length(Trail::CAPACITY + 1, &self));
+                    }
+                    t.cells[t.len as usize] = cell;
+                    t.len += 1;
+                }
+                Ok(t)
+            }
+        }
+        deserializer.deserialize_seq(Cells)
+    }
 }
 
 /// A PIBT priority: the tick since which the UAV has been away from its goal (smaller is
@@ -94,8 +176,48 @@ impl Intent {
         }
     }
 
-    /// The cells this UAV holds right now: its occupied cell and, while moving, its target.
-    pub fn held_cells(&self) -> impl Iterator<Item = Cell> {
-        std::iter::once(self.occupied).chain(self.target)
+    /// The cells this UAV holds right now: its trail (continuous motion), its occupied cell
+    /// and, while moving, its target.
+    pub fn held_cells(&self) -> impl Iterator<Item = Cell> + '_ {
+        self.trail.as_slice().iter().copied().chain(std::iter::once(self.occupied)).chain(self.target)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn intent(trail: &[Cell]) -> Intent {
+        Intent {
+            rank: 0,
+            occupied: Cell::new(2, 0, 0),
+            target: Some(Cell::new(3, 0, 0)),
+            proposal: None,
+            mode: Mode::Moving,
+            push: None,
+            trail: Trail::from_cells(trail).unwrap(),
+        }
+    }
+
+    #[test]
+    fn held_cells_are_the_trail_then_occupied_then_target() {
+        let held: Vec<Cell> = intent(&[Cell::new(0, 0, 0), Cell::new(1, 0, 0)]).held_cells().collect();
+        assert_eq!(held, [Cell::new(0, 0, 0), Cell::new(1, 0, 0), Cell::new(2, 0, 0), Cell::new(3, 0, 0)]);
+        assert_eq!(intent(&[]).held_cells().count(), 2);
+    }
+
+    #[test]
+    fn a_trail_holds_at_most_its_capacity_and_round_trips_on_the_wire() {
+        let cells: Vec<Cell> = (0..6).map(|i| Cell::new(i, 0, 0)).collect();
+        assert!(Trail::from_cells(&cells).is_none());
+        let full = Trail::from_cells(&cells[..Trail::CAPACITY]).unwrap();
+        assert_eq!(full.as_slice(), &cells[..Trail::CAPACITY]);
+        let bytes = postcard::to_stdvec(&full).unwrap();
+        assert_eq!(postcard::from_bytes::<Trail>(&bytes).unwrap(), full);
+        // Six cells on the wire are refused, not truncated.
+        let too_long = postcard::to_stdvec(&cells).unwrap();
+        assert!(postcard::from_bytes::<Trail>(&too_long).is_err());
+        assert_eq!(postcard::to_stdvec(&Trail::EMPTY).unwrap(), [0]);
+        assert_eq!(format!("{:?}", Trail::from_cells(&cells[..1]).unwrap()), "[Cell([0, 0, 0])]");
     }
 }

@@ -226,6 +226,88 @@ impl Default for PolicyParams {
     }
 }
 
+/// How a UAV flies from cell to cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionKind {
+    /// The paper's: the set-point jumps to the next cell's centre and the UAV settles there
+    /// before it decides again.
+    Stop,
+    /// The UAV holds a chain of cells ahead and flies a smooth reference through them, braking
+    /// in time to stop inside what it holds (docs/coordination.md §11, docs/model.md §7).
+    Continuous,
+}
+
+impl MotionKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MotionKind::Stop => "stop",
+            MotionKind::Continuous => "continuous",
+        }
+    }
+}
+
+impl std::str::FromStr for MotionKind {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "stop" => Ok(MotionKind::Stop),
+            "continuous" => Ok(MotionKind::Continuous),
+            other => Err(format!("unknown motion {other:?}: expected \"stop\" or \"continuous\"")),
+        }
+    }
+}
+
+/// `[motion]`: how UAVs fly between cells (docs/files.md §1.3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionParams {
+    /// `"stop"` (default) or `"continuous"`.
+    pub kind: MotionKind,
+    /// Continuous only: the fastest the reference flies [m/s], > 0. Default 2.
+    pub max_speed: f64,
+    /// Continuous only: the largest acceleration of the reference [m/s²], > 0 and at most what
+    /// the rotors can give in a climb. Default (`None`, the key left out): see
+    /// [`MotionParams::accel_limit`].
+    pub max_accel: Option<f64>,
+    /// Continuous only: how many cells a UAV may hold ahead of the one it is in, 1 to
+    /// [`MotionParams::MAX_LOOKAHEAD`]. Default 3.
+    pub lookahead: u32,
+}
+
+impl Default for MotionParams {
+    fn default() -> Self {
+        Self { kind: MotionKind::Stop, max_speed: 2.0, max_accel: None, lookahead: 3 }
+    }
+}
+
+impl MotionParams {
+    /// Most cells a UAV may hold ahead of the one it is in.
+    pub const MAX_LOOKAHEAD: u32 = 4;
+    /// Share of the rotors' total thrust the default acceleration may use in a straight climb;
+    /// the rest is left to the attitude loop and to tracking.
+    pub const THRUST_SHARE: f64 = 0.6;
+
+    /// The acceleration limit [m/s²]: `max_accel` as written, or the climb a share
+    /// [`Self::THRUST_SHARE`] of the rotors' total thrust gives, 0.6·4·f_max/m − g (0.5 g =
+    /// 4.905 m/s² for the default vehicle, thrust-to-weight 2.5). With rotors without an upper
+    /// limit, the default vehicle's 0.5 g.
+    pub fn accel_limit(&self, vehicle: &VehicleParams) -> f64 {
+        self.max_accel.unwrap_or_else(|| Self::climb_accel(vehicle))
+    }
+
+    /// 0.6·4·f_max/m − g, or 0.5 g for unlimited rotors (may be ≤ 0 for a weak vehicle).
+    pub fn climb_accel(vehicle: &VehicleParams) -> f64 {
+        let limit = vehicle.rotor_limit();
+        if limit.is_finite() {
+            Self::THRUST_SHARE * 4.0 * limit / vehicle.mass - GRAVITY
+        } else {
+            (Self::THRUST_SHARE * VehicleParams::DEFAULT_THRUST_TO_WEIGHT - 1.0) * GRAVITY
+        }
+    }
+}
+
 /// What the failsafe does once it has held for `[failsafe] hold_time`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -282,6 +364,20 @@ mod tests {
         assert_eq!(written.collision_radius(), 0.35);
         let small = VehicleParams { arm: 0.2, rotor_radius: 0.05, ..VehicleParams::default() };
         assert!((small.collision_radius() - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_default_acceleration_is_half_a_g_for_the_default_vehicle() {
+        let m = MotionParams::default();
+        assert_eq!(m.kind, MotionKind::Stop);
+        let a = m.accel_limit(&VehicleParams::default());
+        assert!((a - 0.5 * GRAVITY).abs() < 1e-9, "{a}");
+        let unlimited = VehicleParams { max_rotor_thrust: Some(f64::INFINITY), ..VehicleParams::default() };
+        assert!((m.accel_limit(&unlimited) - 0.5 * GRAVITY).abs() < 1e-9);
+        let written = MotionParams { max_accel: Some(3.0), ..m };
+        assert_eq!(written.accel_limit(&VehicleParams::default()), 3.0);
+        assert_eq!("continuous".parse::<MotionKind>(), Ok(MotionKind::Continuous));
+        assert!("smooth".parse::<MotionKind>().unwrap_err().contains("\"stop\" or \"continuous\""));
     }
 
     #[test]

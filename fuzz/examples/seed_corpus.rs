@@ -14,8 +14,8 @@ use serde::de::DeserializeOwned;
 use serde::Serialize;
 
 use swarm_common::grid::Cell;
-use swarm_common::intent::{Intent, Mode, StuckReason};
-use swarm_common::params::{ControllerGains, PolicyParams, VehicleParams};
+use swarm_common::intent::{Trail, Intent, Mode, StuckReason};
+use swarm_common::params::{ControllerGains, MotionParams, PolicyParams, VehicleParams};
 use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{
     decode, encode, encode_as, AgentConfig, AgentToWorld, Command, Hello, JoinReply, Neighbour, Observation, RunEnd,
@@ -48,6 +48,8 @@ fn main() {
         policy: PolicyParams::default(),
         arrive_tol: 0.05,
         tick_period: 0.01,
+        sensing_range: 3.0,
+        motion: MotionParams::default(),
     };
     let unlimited = AgentConfig {
         vehicle: VehicleParams {
@@ -74,6 +76,7 @@ fn main() {
         proposal: Some(Cell::new(1, 1, 0)),
         mode,
         push: None,
+        trail: Trail::EMPTY,
     };
     let neighbour = |id, mode| Neighbour {
         id,
@@ -133,6 +136,16 @@ fn main() {
             AgentToWorld::Command(command(Mode::Stuck(StuckReason::TemporaryGoalOutOfRoom), vec![])),
         ),
         ("command-stuck-no-progress", AgentToWorld::Command(command(Mode::Stuck(StuckReason::NoProgress), vec![]))),
+        (
+            "command-continuous-trail",
+            AgentToWorld::Command(Command {
+                intent: Intent {
+                    trail: Trail::from_cells(&[Cell::new(-1, 0, 0), Cell::new(0, 0, 0)]).expect("two cells"),
+                    ..intent(Mode::Moving)
+                },
+                ..command(Mode::Moving, vec![Cell::new(2, 0, 0), Cell::new(3, 0, 0)])
+            }),
+        ),
         ("leave", AgentToWorld::Leave { id: 1, reason: "the run ended: success".into() }),
     ];
     write_messages(&root.join("decode_agent_to_world"), &commands);

@@ -13,7 +13,6 @@
 //! A new policy implements [`Policy`] in its own file and gets one arm in
 //! [`Coordinator::new`].
 
-use nalgebra::Vector3;
 use swarm_common::grid::{Cell, Room};
 use swarm_common::intent::{Intent, StuckReason, UavId};
 use swarm_common::params::{PolicyKind, PolicyParams};
@@ -62,18 +61,10 @@ impl std::fmt::Debug for Coordinator {
 impl Coordinator {
     /// A UAV at `start` heading for `goal` (both cells of `room`); `rank` 0 is the highest
     /// static priority, ties broken by the lower id.
-    pub fn new(
-        id: UavId,
-        rank: u32,
-        room: Room,
-        start: Cell,
-        goal: Cell,
-        policy: PolicyParams,
-        arrive_tol: f64,
-    ) -> Self {
+    pub fn new(id: UavId, rank: u32, room: Room, start: Cell, goal: Cell, policy: PolicyParams) -> Self {
         let policy: Box<dyn Policy> = match policy.kind {
-            PolicyKind::Paper => Box::new(paper::Paper::new(id, rank, room, start, goal, policy, arrive_tol)),
-            PolicyKind::Pibt => Box::new(pibt::Pibt::new(id, room, start, goal, policy, arrive_tol)),
+            PolicyKind::Paper => Box::new(paper::Paper::new(id, rank, room, start, goal, policy)),
+            PolicyKind::Pibt => Box::new(pibt::Pibt::new(id, room, start, goal, policy)),
         };
         Self { id, policy }
     }
@@ -151,10 +142,15 @@ pub struct CoordInput<'a> {
     pub tick: u64,
     /// Simulated time [s].
     pub time: f64,
-    /// Position [m], world frame.
-    pub position: Vector3<f64>,
-    /// Velocity [m/s], world frame.
-    pub velocity: Vector3<f64>,
+    /// The cell the UAV has reached, as its motion decides (docs/coordination.md §11): in stop
+    /// motion the cell it has settled in ([`Room::settled_cell`]); in continuous motion also a
+    /// cell it is still flying to, once it may hold cells beyond it. A policy flying to a cell
+    /// enters it when it is `reached`.
+    pub reached: Option<Cell>,
+    /// Continuous motion: cells the UAV may not fly into (empty in stop motion): those it still
+    /// holds behind the one it occupies ([`Intent::trail`]) and those it released a tick or two
+    /// ago ([`crate::motion::Motion::barred`]).
+    pub trail: &'a [Cell],
     pub map: &'a LocalMap,
     pub neighbours: &'a [NeighbourView],
     /// Predicted next cells of neighbours (see [`crate::prediction`]), avoided when planning.

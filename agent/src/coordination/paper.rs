@@ -21,8 +21,9 @@
 //!   outranks us, and planning again with what it now knows must still give `next` as the
 //!   first step. Then it **commits** (Moving); otherwise the proposal is lost: a wait.
 //!   Intents that stay older than t0 for a whole turn also lose the proposal.
-//! - **Moving** from c to `next`: it holds both cells. Once settled in `next`
-//!   (‖x − centre‖ < `arrive_tol`, ‖v‖ < [`SimParams::ARRIVE_SPEED`]) it occupies `next`,
+//! - **Moving** from c to `next`: it holds both cells. Once it has reached `next`
+//!   ([`CoordInput::reached`]: in stop motion settled there, ‖x − centre‖ < `arrive_tol`,
+//!   ‖v‖ < 0.1 m/s; in continuous motion possibly still on its way) it occupies `next`,
 //!   counts a move, restores the real goal if a temporary one was active, and either has
 //!   arrived or decides again in the same tick.
 //! - **Arrived** in its real goal: it holds that cell for good (the paper's UAVs stay).
@@ -68,7 +69,7 @@
 //! on a hash order.
 
 use swarm_common::grid::{Cell, Room};
-use swarm_common::intent::{Intent, Mode, StuckReason, UavId};
+use swarm_common::intent::{Intent, Mode, StuckReason, Trail, UavId};
 use swarm_common::params::{PolicyParams, TemporaryGoal};
 
 use super::{contested, intents_fresh, CoordEvent, CoordInput, CoordOutput, CoordStats, Policy};
@@ -89,7 +90,6 @@ pub struct Paper {
     rank: u32,
     room: Room,
     policy: PolicyParams,
-    arrive_tol: f64,
     goal: Cell,
     temporary_goal: Option<Cell>,
     phase: Phase,
@@ -105,15 +105,7 @@ pub struct Paper {
 impl Paper {
     /// A UAV at `start` heading for `goal` (both cells of `room`); `rank` 0 is the highest
     /// priority, ties broken by the lower id.
-    pub fn new(
-        id: UavId,
-        rank: u32,
-        room: Room,
-        start: Cell,
-        goal: Cell,
-        policy: PolicyParams,
-        arrive_tol: f64,
-    ) -> Self {
+    pub fn new(id: UavId, rank: u32, room: Room, start: Cell, goal: Cell, policy: PolicyParams) -> Self {
         let arrived = start == goal;
         let phase = if arrived { Phase::Arrived { cell: start } } else { Phase::Holding { cell: start } };
         let stats = CoordStats { path: vec![start], arrival_time: arrived.then_some(0.0), ..CoordStats::default() };
@@ -122,7 +114,6 @@ impl Paper {
             rank,
             room,
             policy,
-            arrive_tol,
             goal,
             temporary_goal: None,
             phase,
@@ -177,14 +168,14 @@ impl Paper {
             Phase::Moving { from, to } => (from, Some(to), None, Mode::Moving),
             Phase::Arrived { cell } => (cell, None, None, Mode::Arrived),
         };
-        Intent { rank: self.rank, occupied, target, proposal, mode, push: None }
+        Intent { rank: self.rank, occupied, target, proposal, mode, push: None, trail: Trail::EMPTY }
     }
 
     /// Advances the state machine by one control tick.
     pub fn step(&mut self, input: &CoordInput) -> CoordOutput {
         let mut events = Vec::new();
         if let Phase::Moving { to, .. } = self.phase {
-            if self.settled_in(to, input) {
+            if input.reached == Some(to) {
                 self.enter(to, input.time, &mut events);
             }
         }
@@ -196,10 +187,6 @@ impl Paper {
             Phase::Holding { .. } | Phase::Proposing { .. } | Phase::Moving { .. } | Phase::Arrived { .. } => {}
         }
         CoordOutput { setpoint: self.setpoint(), intent: self.intent(), events }
-    }
-
-    fn settled_in(&self, cell: Cell, input: &CoordInput) -> bool {
-        self.room.settled_cell(&input.position, &input.velocity, self.arrive_tol) == Some(cell)
     }
 
     fn enter(&mut self, cell: Cell, time: f64, events: &mut Vec<CoordEvent>) {
@@ -269,6 +256,7 @@ impl Paper {
     fn first_step(&mut self, cell: Cell, input: &CoordInput) -> Option<Cell> {
         let me = self.intent();
         let mut in_the_way: Vec<Cell> = input.predicted.to_vec();
+        in_the_way.extend_from_slice(input.trail);
         for n in input.neighbours.iter().filter(|n| n.id != self.id) {
             in_the_way.extend(n.cell);
             if let Some(i) = n.intent {

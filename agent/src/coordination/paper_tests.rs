@@ -16,7 +16,15 @@ fn c(i: i32, j: i32, k: i32) -> Cell {
 
 /// A neighbour that holds `cell` and says so in an intent published at `tick`.
 fn holder(id: UavId, rank: u32, cell: Cell, tick: u64) -> NeighbourView {
-    let intent = Intent { rank, occupied: cell, target: None, proposal: None, mode: Mode::Holding, push: None };
+    let intent = Intent {
+        rank,
+        occupied: cell,
+        target: None,
+        proposal: None,
+        mode: Mode::Holding,
+        push: None,
+        trail: Trail::EMPTY,
+    };
     NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: tick }
 }
 
@@ -38,7 +46,7 @@ struct Bench {
 impl Bench {
     fn new(id: UavId, rank: u32, start: Cell, goal: Cell, policy: PolicyParams) -> Self {
         Self {
-            coord: Coordinator::new(id, rank, ROOM, start, goal, policy, TOL),
+            coord: Coordinator::new(id, rank, ROOM, start, goal, policy),
             map: LocalMap::new(ROOM),
             tick: 0,
             position: ROOM.centre(start),
@@ -52,11 +60,11 @@ impl Bench {
         let input = CoordInput {
             tick: self.tick,
             time: self.tick as f64,
-            position: self.position,
-            velocity: self.velocity,
+            reached: ROOM.settled_cell(&self.position, &self.velocity, TOL),
             map: &self.map,
             neighbours,
             predicted,
+            trail: &[],
         };
         self.coord.step(&input)
     }
@@ -73,7 +81,15 @@ fn start_at_the_goal_is_arrival_at_time_zero() {
     let out = b.step(&[], &[]);
     assert_eq!(
         out.intent,
-        Intent { rank: 0, occupied: c(1, 1, 0), target: None, proposal: None, mode: Mode::Arrived, push: None }
+        Intent {
+            rank: 0,
+            occupied: c(1, 1, 0),
+            target: None,
+            proposal: None,
+            mode: Mode::Arrived,
+            push: None,
+            trail: Trail::EMPTY
+        }
     );
     assert!(out.events.is_empty());
 }

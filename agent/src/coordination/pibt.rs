@@ -59,7 +59,7 @@
 
 use swarm_common::graph::DistanceField;
 use swarm_common::grid::{Cell, Room};
-use swarm_common::intent::{Intent, Mode, Priority, Push, StuckReason, UavId};
+use swarm_common::intent::{Intent, Mode, Priority, Push, StuckReason, Trail, UavId};
 use swarm_common::params::PolicyParams;
 
 use super::{contested, intents_fresh, CoordEvent, CoordInput, CoordOutput, CoordStats, NeighbourView, Policy};
@@ -86,7 +86,6 @@ pub struct Pibt {
     id: UavId,
     room: Room,
     policy: PolicyParams,
-    arrive_tol: f64,
     goal: Cell,
     phase: Phase,
     /// The tick it last left its goal (its own priority).
@@ -109,7 +108,7 @@ pub struct Pibt {
 }
 
 impl Pibt {
-    pub fn new(id: UavId, room: Room, start: Cell, goal: Cell, policy: PolicyParams, arrive_tol: f64) -> Self {
+    pub fn new(id: UavId, room: Room, start: Cell, goal: Cell, policy: PolicyParams) -> Self {
         let arrived = start == goal;
         let priority = Priority { since: 0, origin: id };
         let mode = if arrived { Mode::Arrived } else { Mode::Holding };
@@ -120,13 +119,13 @@ impl Pibt {
             proposal: None,
             mode,
             push: Some(Push { priority, request: None, serves: None, refuses: false }),
+            trail: Trail::EMPTY,
         };
         let stats = CoordStats { path: vec![start], arrival_time: arrived.then_some(0.0), ..CoordStats::default() };
         Self {
             id,
             room,
             policy,
-            arrive_tol,
             goal,
             phase: Phase::Settled { cell: start },
             since: 0,
@@ -172,7 +171,7 @@ impl Pibt {
     fn step(&mut self, input: &CoordInput) -> CoordOutput {
         let mut events = Vec::new();
         if let Phase::Moving { to, .. } = self.phase {
-            if self.room.settled_cell(&input.position, &input.velocity, self.arrive_tol) == Some(to) {
+            if input.reached == Some(to) {
                 self.enter(to, input, &mut events);
             }
         }
@@ -275,6 +274,7 @@ impl Pibt {
             proposal,
             mode,
             push: Some(Push { priority, request, serves, refuses }),
+            trail: Trail::EMPTY,
         };
         self.count_waits(cell, input.time, events);
     }
@@ -300,7 +300,7 @@ impl Pibt {
             .neighbours6()
             .into_iter()
             .enumerate()
-            .filter(|&(_, x)| Some(x) != server_cell && !input.map.is_known_obstacle(x))
+            .filter(|&(_, x)| Some(x) != server_cell && !input.map.is_known_obstacle(x) && !input.trail.contains(&x))
             .map(|(_, x)| {
                 (field.steps(x), Some(x) == straight_on, holder(x).is_some(), tie_break(self.id, input.tick, x), x)
             })
@@ -380,6 +380,7 @@ impl Pibt {
             proposal: None,
             mode: Mode::Moving,
             push: Some(Push { priority, request: None, serves, refuses: false }),
+            trail: Trail::EMPTY,
         };
         events.push(CoordEvent::Committed(to));
     }

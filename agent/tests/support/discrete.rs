@@ -6,6 +6,8 @@
 const DT: f64 = 0.125;
 const ARRIVE_TOL: f64 = 0.05;
 const RANGE: f64 = 3.0;
+/// Collision radius [m] (the default vehicle's).
+const RADIUS: f64 = 0.415;
 
 fn c(i: i32, j: i32, k: i32) -> Cell {
     Cell::new(i, j, k)
@@ -31,6 +33,8 @@ struct Flyer {
     /// The intent published at the last tick.
     intent: Intent,
     events: Vec<(u64, CoordEvent)>,
+    /// Continuous motion: the held chain and the reference the body follows exactly.
+    motion: Option<Motion>,
 }
 
 /// What one UAV saw and said at one tick, for tests that look inside a run.
@@ -70,7 +74,7 @@ impl Sim {
             .iter()
             .enumerate()
             .map(|(id, u)| {
-                let coord = Coordinator::new(id as u32, u.rank, room, u.start, u.goal, policy.clone(), ARRIVE_TOL);
+                let coord = Coordinator::new(id as u32, u.rank, room, u.start, u.goal, policy.clone());
                 Flyer {
                     intent: coord.intent(),
                     coord,
@@ -80,10 +84,30 @@ impl Sim {
                     map: LocalMap::new(room),
                     tracker: NeighbourTracker::new(2.0, 5.0),
                     events: Vec::new(),
+                    motion: None,
                 }
             })
             .collect();
         Self { room, truth, prediction: true, counterfactual: false, tick: 0, flyers, min_separation: f64::INFINITY }
+    }
+
+    /// The same UAVs in continuous motion with the default limits (docs/coordination.md §11).
+    #[allow(dead_code)]
+    fn continuous(mut self) -> Self {
+        let limits = Limits {
+            max_speed: 2.0,
+            max_accel: 4.905,
+            lookahead: 3,
+            reach: swarm_agent::motion::reach(RANGE, self.room.cell, RADIUS),
+            tick: DT,
+            radius: RADIUS,
+            arrive_tol: ARRIVE_TOL,
+        };
+        for f in &mut self.flyers {
+            let start = f.coord.intent().occupied;
+            f.motion = Some(Motion::new(self.room, limits, start));
+        }
+        self
     }
 
     /// One lockstep tick: everybody observes the same snapshot (intents of the previous
@@ -113,14 +137,22 @@ impl Sim {
             f.tracker.observe(time, &seen);
             let predicted: Vec<Cell> =
                 if self.prediction { f.tracker.predictions().map(|(_, c)| c).collect() } else { Vec::new() };
+            let barred: Vec<Cell> = f.motion.as_ref().map_or(Vec::new(), |m| m.barred(time));
             let input = CoordInput {
                 tick: self.tick,
                 time,
-                position: f.position,
-                velocity: f.velocity,
+                reached: match f.motion.as_mut() {
+                    None => self.room.settled_cell(&f.position, &f.velocity, ARRIVE_TOL),
+                    Some(m) => {
+                        let before = f.coord.intent();
+                        m.release(time, &f.position, before.occupied);
+                        m.reached(time, before.target, f.coord.goal(), &f.position, &f.velocity)
+                    }
+                },
                 map: &f.map,
                 neighbours: &neighbours,
                 predicted: &predicted,
+                trail: &barred,
             };
             let without_prediction = self
                 .counterfactual
@@ -129,8 +161,12 @@ impl Sim {
                     twin.step(&CoordInput { predicted: &[], ..input }).intent.proposal
                 })
                 .flatten();
-            let out = f.coord.step(&input);
+            let mut out = f.coord.step(&input);
             assert_eq!(out.intent, f.coord.intent());
+            if let Some(m) = f.motion.as_mut() {
+                out.intent.trail = m.take(&out.intent);
+                m.reference(time, Vector3::x());
+            }
             f.events.extend(out.events.iter().map(|&e| (self.tick, e)));
             setpoints.push(out.setpoint);
             records.push(TickRecord { predicted, intent: out.intent, without_prediction });
@@ -140,12 +176,36 @@ impl Sim {
         }
         self.check_invariants();
         for (f, &s) in self.flyers.iter_mut().zip(&setpoints) {
+            if let Some(m) = &f.motion {
+                (f.position, f.velocity) = m.peek(time + DT);
+                continue;
+            }
             let to_go = self.room.centre(s) - f.position;
             let step = if to_go.norm() <= f.speed { to_go } else { to_go.normalize() * f.speed };
             f.position += step;
             f.velocity = step / DT;
         }
+        self.check_containment();
         records
+    }
+
+    /// Continuous motion: every sphere lies inside the cells its UAV holds.
+    fn check_containment(&self) {
+        for (i, f) in self.flyers.iter().enumerate().filter(|(_, f)| f.motion.is_some()) {
+            let held: Vec<Cell> = f.intent.held_cells().collect();
+            let home = self.room.cell_containing(&f.position).expect("inside the room");
+            let around = (0..27).map(|k| [k % 3 - 1, k / 3 % 3 - 1, k / 9 - 1]);
+            for cell in around.map(|d| home.offset(d)) {
+                let gap = swarm_agent::motion::distance_to_cell(&self.room, cell, &f.position);
+                assert!(
+                    held.contains(&cell) || gap >= RADIUS - 1e-9,
+                    "tick {}: UAV {i} at {:?} pokes {} m into {cell}, holding {held:?}",
+                    self.tick,
+                    f.position,
+                    RADIUS - gap
+                );
+            }
+        }
     }
 
     fn check_invariants(&mut self) {
@@ -169,7 +229,10 @@ impl Sim {
                 let swap = a.intent.target == Some(b.intent.occupied) && b.intent.target == Some(a.intent.occupied);
                 assert!(!swap, "tick {}: UAVs {i} and {j} swap cells", self.tick);
                 let separation = (a.position - b.position).norm();
-                assert!(separation >= self.room.cell - 1e-9, "tick {}: UAVs {i}, {j} {separation} m apart", self.tick);
+                // In stop motion UAVs settle at cell centres; in continuous motion their spheres
+                // stay inside disjoint held cells.
+                let closest = if a.motion.is_some() || b.motion.is_some() { 2.0 * RADIUS } else { self.room.cell };
+                assert!(separation >= closest - 1e-9, "tick {}: UAVs {i}, {j} {separation} m apart", self.tick);
                 self.min_separation = self.min_separation.min(separation);
             }
         }

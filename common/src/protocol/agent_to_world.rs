@@ -50,7 +50,7 @@ impl Command {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::intent::{Mode, Priority, Push, StuckReason};
+    use crate::intent::{Mode, Priority, Push, StuckReason, Trail};
     use crate::protocol::{decode, encode, golden::hex};
 
     #[test]
@@ -68,6 +68,7 @@ mod tests {
                 proposal: None,
                 mode: Mode::Moving,
                 push: None,
+                trail: Trail::from_cells(&[Cell::new(0, 0, 0)]).unwrap(),
             },
             waits: 2,
             temporary_goals: 1,
@@ -79,7 +80,7 @@ mod tests {
         let zero = "0000000000000000";
         let half = "000000000000e03f";
         let expected = [
-            "05", // envelope version
+            "06", // envelope version
             "00",
             "03",
             "01",
@@ -97,6 +98,8 @@ mod tests {
             "00",
             "01", // intent: Moving is variant 1
             "00", // no push (the paper's rules)
+            "01",
+            "000000", // trail: 1 cell, [0, 0, 0]
             "02",
             "01",
             "060000", // goal [3, 0, 0], zig-zag varints
@@ -116,10 +119,12 @@ mod tests {
                 proposal: None,
                 mode: Mode::Holding,
                 push: None,
+                trail: Trail::EMPTY,
             }
         };
-        // envelope, rank 0, occupied [0,0,0], no target, no proposal, Stuck (3) of TemporaryGoalOutOfRoom (1)
-        assert_eq!(hex(&encode(&stuck)), ["05", "00", "000000", "00", "00", "03", "01", "00"].concat());
+        // envelope, rank 0, occupied [0,0,0], no target, no proposal, Stuck (3) of TemporaryGoalOutOfRoom (1),
+        // no push, empty trail
+        assert_eq!(hex(&encode(&stuck)), ["06", "00", "000000", "00", "00", "03", "01", "00", "00"].concat());
         // A PIBT intent: pushed by UAV 2, it acts with UAV 2's priority (away from its goal since
         // tick 300) and asks for the cell [1,1,0] to be vacated.
         let pushed = Intent {
@@ -136,18 +141,20 @@ mod tests {
                 proposal: None,
                 mode: Mode::Holding,
                 push: None,
+                trail: Trail::EMPTY,
             }
         };
         let expected = [
-            "05", "00", "000000", "00", "00", "00", // envelope, rank 0, occupied, no target or proposal, Holding
+            "06", "00", "000000", "00", "00", "00", // envelope, rank 0, occupied, no target or proposal, Holding
             "01", "ac02", "02", // push: priority since 300, origin 2
             "01", "020200", // request [1,1,0]
             "01", "02", // serves UAV 2
             "00", // does not refuse
+            "00", // empty trail
         ];
         assert_eq!(hex(&encode(&pushed)), expected.concat());
         assert_eq!(decode::<Intent>(&encode(&pushed)), Ok(pushed));
         let leave = AgentToWorld::Leave { id: 1, reason: "bye".into() };
-        assert_eq!(hex(&encode(&leave)), "05010103627965");
+        assert_eq!(hex(&encode(&leave)), "06010103627965");
     }
 }

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::grid::{Cell, Room};
 use crate::intent::UavId;
-use crate::params::{ControllerGains, PolicyParams, VehicleParams};
+use crate::params::{ControllerGains, MotionParams, PolicyParams, VehicleParams};
 use crate::scenario::Scenario;
 
 /// Agent → world, as the payload of a query on `swarm/<run>/join`.
@@ -43,6 +43,9 @@ pub struct AgentConfig {
     pub arrive_tol: f64,
     /// Control period [s] (simulated time between ticks).
     pub tick_period: f64,
+    /// SensingParams::range [m]: how far the UAVs whose claims it sees may be.
+    pub sensing_range: f64,
+    pub motion: MotionParams,
 }
 
 impl AgentConfig {
@@ -62,6 +65,8 @@ impl AgentConfig {
             policy: scenario.policy.clone(),
             arrive_tol: scenario.sim.arrive_tol,
             tick_period: scenario.sim.tick_period(),
+            sensing_range: scenario.sensing.range,
+            motion: scenario.motion.clone(),
         }
     }
 
@@ -80,11 +85,11 @@ mod tests {
         let bytes = encode(&Hello { protocol: 1, requested: Some(3) });
         assert_eq!(
             hex(&bytes),
-            "0501" /* envelope v5, protocol 1 */
+            "0601" /* envelope v6, protocol 1 */
                 .to_owned()
                 + "0103"
         );
-        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "050100");
+        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "060100");
     }
 
     #[test]
@@ -101,6 +106,8 @@ mod tests {
             policy: PolicyParams::default(),
             arrive_tol: 0.05,
             tick_period: 0.01,
+            sensing_range: 3.0,
+            motion: MotionParams::default(),
         };
         let reply = JoinReply::Welcome(config);
         let bytes = encode(&reply);
@@ -108,7 +115,7 @@ mod tests {
         assert_eq!(
             hex(&bytes),
             concat!(
-                "05", // envelope version
+                "06", // envelope version
                 "00", // Welcome
                 "02",
                 "02",               // id, rank
@@ -140,9 +147,14 @@ mod tests {
                 "00",               // temporary_goal: goal (+ e1)
                 "9a9999999999a93f", // arrive_tol 0.05
                 "7b14ae47e17a843f", // tick_period 0.01
+                "0000000000000840", // sensing_range 3
+                "00",               // motion: stop
+                "0000000000000040", // max_speed 2
+                "00",               // max_accel None: from the rotors
+                "03",               // lookahead 3
             )
         );
         let refused = JoinReply::Refused { reason: "no".into() };
-        assert_eq!(hex(&encode(&refused)), "0501026e6f");
+        assert_eq!(hex(&encode(&refused)), "0601026e6f");
     }
 }

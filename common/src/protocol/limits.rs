@@ -8,7 +8,7 @@
 //! room exceeds it.
 
 use crate::grid::Cell;
-use crate::intent::{Intent, Mode, Priority, Push, StuckReason, UavId};
+use crate::intent::{Intent, Mode, Priority, Push, StuckReason, Trail, UavId};
 use crate::protocol::{encode, AgentToWorld, Command, Hello, MAX_MESSAGE_BYTES};
 
 /// The longest reason an agent gives when it leaves [bytes]; longer ones are cut
@@ -72,6 +72,7 @@ fn largest_command(far: Cell, plan: Vec<Cell>) -> Command {
         proposal: Some(far),
         mode: Mode::Stuck(StuckReason::NoPath),
         push: Some(push),
+        trail: Trail::from_cells(&[far; Trail::CAPACITY]).expect("a full trail"),
     };
     Command {
         id: UavId::MAX,
@@ -184,6 +185,7 @@ mod tests {
                     serves: Some(waits),
                     refuses: stuck,
                 }),
+                trail: Trail::from_cells(&[a, b, c, d, e]).unwrap(),
             };
             let command = Command {
                 id: waits,

@@ -86,7 +86,7 @@ impl From<&StateMsg> for RigidBodyState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::intent::Mode;
+    use crate::intent::{Mode, Trail};
     use crate::protocol::{decode, encode, golden::hex};
 
     #[test]
@@ -122,6 +122,7 @@ mod tests {
                     proposal: Some(Cell::new(2, 0, 0)),
                     mode: Mode::Holding,
                     push: None,
+                    trail: Trail::EMPTY,
                 }),
                 intent_tick: 299,
             }],
@@ -132,7 +133,7 @@ mod tests {
         let one = "000000000000f03f";
         let zero = "0000000000000000";
         let expected = [
-            "05",               // envelope version
+            "06",               // envelope version
             "00",               // Observation
             "01",               // id
             "ac02",             // tick 300
@@ -175,14 +176,15 @@ mod tests {
             "040000",
             "00",   // intent: rank 4, occupied, no target, proposal, Holding
             "00",   // no push
+            "00",   // empty trail
             "ab02", // intent_tick 299
         ]
         .concat();
         assert_eq!(hex(&bytes), expected);
         let end = WorldToAgent::End(RunEnd { tick: 5, status: Status::Success });
-        assert_eq!(hex(&encode(&end)), "05010500" /* End, tick 5, Success is variant 0 */);
+        assert_eq!(hex(&encode(&end)), "06010500" /* End, tick 5, Success is variant 0 */);
         let end = WorldToAgent::End(RunEnd { tick: 300, status: Status::Aborted });
-        assert_eq!(hex(&encode(&end)), "0501ac0204" /* End, tick 300, Aborted is variant 4 */);
+        assert_eq!(hex(&encode(&end)), "0601ac0204" /* End, tick 300, Aborted is variant 4 */);
         assert_eq!(decode::<WorldToAgent>(&encode(&end)), Ok(end));
     }
 }

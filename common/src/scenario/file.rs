@@ -10,7 +10,9 @@ use serde::de::{Deserializer, Error, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 
 use super::ObstacleBox;
-use crate::params::{ControllerGains, FailsafeParams, PolicyParams, SensingParams, SimParams, VehicleParams};
+use crate::params::{
+    ControllerGains, FailsafeParams, MotionParams, PolicyParams, SensingParams, SimParams, VehicleParams,
+};
 
 /// The whole file. Missing tables and keys take the paper's values.
 #[derive(Debug, Deserialize)]
@@ -42,6 +44,8 @@ pub(super) struct ScenarioFile {
     pub policy: PolicyParams,
     #[serde(default)]
     pub failsafe: FailsafeParams,
+    #[serde(default)]
+    pub motion: MotionParams,
 }
 
 fn default_name() -> String {

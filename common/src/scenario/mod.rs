@@ -72,7 +72,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::grid::{Cell, Occupancy, Room};
-use crate::params::{ControllerGains, FailsafeParams, PolicyParams, SensingParams, SimParams, VehicleParams};
+use crate::params::{
+    ControllerGains, FailsafeParams, MotionParams, PolicyParams, SensingParams, SimParams, VehicleParams,
+};
 use crate::state::RigidBodyState;
 
 /// Most cells a room may have along one axis.
@@ -105,6 +107,7 @@ pub struct Scenario {
     pub sensing: SensingParams,
     pub policy: PolicyParams,
     pub failsafe: FailsafeParams,
+    pub motion: MotionParams,
     /// What the loader changed in what the file says, in file order; the world logs them.
     pub notes: Vec<Note>,
 }
@@ -216,6 +219,7 @@ impl Scenario {
         validate::sensing(&room, &file.sim, &file.sensing)?;
         validate::policy(&file.policy)?;
         validate::failsafe(&file.failsafe)?;
+        validate::motion(&room, &file.vehicle, &file.sensing, &file.motion)?;
         let mut notes = Vec::new();
         let uavs = uavs::setups(&file, &obstacles, &mut notes)?;
         Ok(Scenario {
@@ -232,6 +236,7 @@ impl Scenario {
             sensing: file.sensing,
             policy: file.policy,
             failsafe: file.failsafe,
+            motion: file.motion,
             notes,
         })
     }

@@ -7,7 +7,9 @@ use nalgebra::Vector3;
 use super::file::RoomFile;
 use super::{ObstacleBox, ScenarioError, MAX_AXIS_CELLS, MAX_ROOM_CELLS};
 use crate::grid::{Occupancy, Room};
-use crate::params::{ControllerGains, FailsafeParams, PolicyParams, SensingParams, SimParams, VehicleParams};
+use crate::params::{
+    ControllerGains, FailsafeParams, MotionKind, MotionParams, PolicyParams, SensingParams, SimParams, VehicleParams,
+};
 use crate::GRAVITY;
 
 /// Tolerance on 1/(dt·control_hz) being a whole number, relative.
@@ -314,6 +316,65 @@ pub(super) fn failsafe(f: &FailsafeParams) -> Result<(), ScenarioError> {
             "failsafe.hold_time",
             format!("must be a number >= 0 (inf holds forever), got {}", f.hold_time),
         ));
+    }
+    Ok(())
+}
+
+pub(super) fn motion(
+    room: &Room,
+    vehicle: &VehicleParams,
+    sensing: &SensingParams,
+    m: &MotionParams,
+) -> Result<(), ScenarioError> {
+    positive("motion.max_speed", m.max_speed)?;
+    if !(1..=MotionParams::MAX_LOOKAHEAD).contains(&m.lookahead) {
+        return Err(ScenarioError::invalid(
+            "motion.lookahead",
+            format!(
+                "{} is out of range: a UAV holds from 1 to {} cells ahead of the one it is in",
+                m.lookahead,
+                MotionParams::MAX_LOOKAHEAD
+            ),
+        ));
+    }
+    let full_climb = 4.0 * vehicle.rotor_limit() / vehicle.mass - crate::GRAVITY;
+    if let Some(a) = m.max_accel {
+        positive("motion.max_accel", a)?;
+        if a > full_climb {
+            return Err(ScenarioError::invalid(
+                "motion.max_accel",
+                format!(
+                    "{a} m/s² is more than the rotors can give in a climb at full thrust, 4·max_rotor_thrust/mass − g = \
+                     {full_climb:.3} m/s²; leave the key out for the default ({:.3} m/s²)",
+                    MotionParams::climb_accel(vehicle)
+                ),
+            ));
+        }
+    }
+    if m.kind == MotionKind::Continuous {
+        let a = m.accel_limit(vehicle);
+        if a <= 0.0 {
+            return Err(ScenarioError::invalid(
+                "motion.max_accel",
+                format!(
+                    "the default, {:.0} % of the rotors' thrust minus gravity, is {a:.3} m/s²: this vehicle cannot climb \
+                     with that margin; write motion.max_accel (at most {full_climb:.3} m/s²)",
+                    MotionParams::THRUST_SHARE * 100.0
+                ),
+            ));
+        }
+        let needed = 2.0 * room.cell + 2.0 * (room.cell / 2.0 - vehicle.collision_radius());
+        if sensing.range < needed {
+            return Err(ScenarioError::invalid(
+                "sensing.range",
+                format!(
+                    "{} m is too short for continuous motion: a UAV may claim a cell only within half the range \
+                     (less its tracking margin room.cell/2 − radius), and must reach at least the next cell, so the \
+                     range must be at least 3·room.cell − 2·radius = {needed:.3} m",
+                    sensing.range
+                ),
+            ));
+        }
     }
     Ok(())
 }

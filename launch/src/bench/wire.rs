@@ -8,7 +8,7 @@
 
 use anyhow::{ensure, Result};
 use swarm_common::grid::Cell;
-use swarm_common::intent::{Intent, Mode};
+use swarm_common::intent::{Intent, Mode, Trail};
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{self, AgentToWorld, Command, Neighbour, Observation, WorldToAgent};
@@ -79,6 +79,7 @@ pub fn observation_len() -> usize {
         proposal: None,
         mode: Mode::Moving,
         push: None,
+        trail: Trail::EMPTY,
     };
     let neighbour = |id| Neighbour {
         id,
@@ -119,6 +120,7 @@ pub fn command_len() -> usize {
             proposal: None,
             mode: Mode::Moving,
             push: None,
+            trail: Trail::EMPTY,
         },
         waits: 2,
         temporary_goals: 0,

@@ -18,7 +18,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use swarm_common::bus::{self, BusOptions, Secure};
 use swarm_common::grid::Cell;
-use swarm_common::intent::{Intent, Mode, UavId};
+use swarm_common::intent::{Intent, Mode, Trail, UavId};
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::{self, AgentToWorld, Command, Hello, JoinReply, PROTOCOL_VERSION};
 use swarm_common::run_folder::TRAJECTORY_FILE;
@@ -105,7 +105,15 @@ fn session_as(endpoint: &str, creds: &Path, id: UavId) -> Result<zenoh::Session>
 /// A command UAV 3's own agent could send for `tick`, but with no thrust: the UAV would fall.
 fn forged_command(tick: u64) -> Vec<u8> {
     let cell = Cell::new(0, 0, 0);
-    let intent = Intent { rank: 3, occupied: cell, target: None, proposal: None, mode: Mode::Holding, push: None };
+    let intent = Intent {
+        rank: 3,
+        occupied: cell,
+        target: None,
+        proposal: None,
+        mode: Mode::Holding,
+        push: None,
+        trail: Trail::EMPTY,
+    };
     let command = Command {
         id: 3,
         tick,

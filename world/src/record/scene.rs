@@ -424,7 +424,7 @@ impl Scene {
 mod tests {
     use super::*;
     use swarm_common::geometry::so3_exp;
-    use swarm_common::intent::Intent;
+    use swarm_common::intent::{Intent, Trail};
     use swarm_common::state::{RigidBodyState, Wrench};
 
     const TOML: &str = r#"
@@ -446,7 +446,15 @@ mod tests {
             thrust: 42.0,
             moment: [0.0; 3],
             setpoint: [2.5, 2.5, 1.5],
-            intent: Intent { rank: 0, occupied, target: None, proposal: None, mode: Mode::Moving, push: None },
+            intent: Intent {
+                rank: 0,
+                occupied,
+                target: None,
+                proposal: None,
+                mode: Mode::Moving,
+                push: None,
+                trail: Trail::EMPTY,
+            },
             waits: 3,
             temporary_goals: 1,
             goal,

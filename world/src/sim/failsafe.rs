@@ -11,7 +11,7 @@
 use nalgebra::Vector3;
 use swarm_common::controller::{Controller, Setpoint};
 use swarm_common::grid::{Cell, Occupancy, Room};
-use swarm_common::intent::{Intent, Mode};
+use swarm_common::intent::{Intent, Mode, Trail};
 use swarm_common::params::{FailsafeAction, FailsafeParams, SimParams};
 use swarm_common::state::{RigidBodyState, Wrench};
 
@@ -75,7 +75,15 @@ impl Failsafe {
     pub fn intent(&self) -> Intent {
         let target = (self.cell != self.occupied).then_some(self.cell);
         let mode = if target.is_some() { Mode::Moving } else { Mode::Holding };
-        Intent { rank: self.rank, occupied: self.occupied, target, proposal: None, mode, push: None }
+        Intent {
+            rank: self.rank,
+            occupied: self.occupied,
+            target,
+            proposal: None,
+            mode,
+            push: None,
+            trail: Trail::EMPTY,
+        }
     }
 
     /// One control tick: updates the phase from the UAV's settled cell (`settled`, if it is
@@ -167,7 +175,15 @@ mod tests {
         assert_eq!(t, Some(Transition::Descending(below)));
         assert_eq!(
             fs.intent(),
-            Intent { rank: 3, occupied: start, target: Some(below), proposal: None, mode: Mode::Moving, push: None }
+            Intent {
+                rank: 3,
+                occupied: start,
+                target: Some(below),
+                proposal: None,
+                mode: Mode::Moving,
+                push: None,
+                trail: Trail::EMPTY
+            }
         );
         // Not settled yet: no further move.
         let (_, t) = fs.step(6.0, &state, None, &params, &room, &obstacles, |_| false, &controller);
