@@ -31,7 +31,8 @@ enum Command {
     /// Write a secure run's credentials (a certificate authority, the world's certificate, one
     /// certificate and login per UAV) for `world --secure` and `agent --secure`.
     Credentials(credentials::CredentialsArgs),
-    /// Draw the paper's figures (Fig. 5a/5b paths, Fig. 6 one step, a timeline) from a run folder.
+    /// Draw the paper's figures (Fig. 5a/5b paths, Fig. 6 one step, a timeline) from a run folder,
+    /// or with `speed` the UAVs' speed over time of one or more runs side by side.
     Plot(plot::PlotArgs),
     /// Run a bare zenoh router that worlds and agents of several runs or machines share.
     Router(router::RouterArgs),

@@ -27,6 +27,8 @@ pub struct Sample {
     pub t: f64,
     /// Position [m].
     pub x: [f64; 3],
+    /// Velocity [m/s].
+    pub v: [f64; 3],
     /// Body angular velocity [rad/s].
     pub w: [f64; 3],
     /// Set-point [m].
@@ -93,6 +95,7 @@ pub fn read_tracks(path: &Path) -> Result<BTreeMap<u32, Vec<Sample>>> {
         tracks.entry(row.id).or_default().push(Sample {
             t: row.time,
             x: [s.x.x, s.x.y, s.x.z],
+            v: [s.v.x, s.v.y, s.v.z],
             w: [s.omega.x, s.omega.y, s.omega.z],
             xd: [xd.x, xd.y, xd.z],
         });
@@ -112,13 +115,16 @@ mod tests {
     fn tracks_hold_the_columns_the_figures_use_per_uav() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join(TRAJECTORY_FILE);
-        let row =
-            |t: &str, id: u32, zd: &str| format!("{t},{id},1,2,3,0,0,0,1,0,0,0,1,0,0,0,1,4,5,6,9.81,0,0,0,7,8,{zd}\n");
+        let row = |t: &str, id: u32, zd: &str| {
+            format!("{t},{id},1,2,3,0.5,0,-2,1,0,0,0,1,0,0,0,1,4,5,6,9.81,0,0,0,7,8,{zd}\n")
+        };
         let text = format!("{TRAJECTORY_HEADER}\n{}{}{}", row("0", 1, "9"), row("0", 0, "9"), row("0.01", 1, "9.5"));
         std::fs::write(&path, text).unwrap();
         let t = read_tracks(&path).unwrap();
         assert_eq!((t[&0].len(), t[&1].len()), (1, 2));
-        assert_eq!(t[&1][1], Sample { t: 0.01, x: [1.0, 2.0, 3.0], w: [4.0, 5.0, 6.0], xd: [7.0, 8.0, 9.5] });
+        let sample =
+            Sample { t: 0.01, x: [1.0, 2.0, 3.0], v: [0.5, 0.0, -2.0], w: [4.0, 5.0, 6.0], xd: [7.0, 8.0, 9.5] };
+        assert_eq!(t[&1][1], sample);
         std::fs::write(&path, format!("{TRAJECTORY_HEADER}\n")).unwrap();
         assert!(read_tracks(&path).unwrap_err().to_string().contains("no rows after the header"));
     }

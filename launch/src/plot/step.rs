@@ -179,7 +179,7 @@ mod tests {
     use super::*;
 
     fn at(t: f64, xd: f64) -> Sample {
-        Sample { t, x: [0.0; 3], w: [0.0; 3], xd: [xd, 0.5, 0.5] }
+        Sample { t, x: [0.0; 3], v: [0.0; 3], w: [0.0; 3], xd: [xd, 0.5, 0.5] }
     }
 
     #[test]
