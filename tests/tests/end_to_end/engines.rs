@@ -106,6 +106,16 @@ fn every_scenario_file_runs_the_same_on_both_engines() -> Result<()> {
 }
 
 #[test]
+fn continuous_motion_runs_the_same_on_both_engines() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let scenario = repo().join("scenarios/paper.toml");
+    let (bus, inproc) = (dir.path().join("bus"), dir.path().join("inproc"));
+    run(&scenario, &bus, "bus", &["--motion", "continuous"])?;
+    run(&scenario, &inproc, "inproc", &["--motion", "continuous"])?;
+    assert_same_run(&bus, &inproc)
+}
+
+#[test]
 fn random_seeds_run_the_same_on_both_engines_through_launch_batch() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let batch = |engine: &str| -> Result<std::path::PathBuf> {

@@ -13,6 +13,7 @@ mod flood;
 mod interrupt;
 mod launch_faults;
 mod live;
+mod motion;
 mod paper;
 mod plot;
 mod recording;

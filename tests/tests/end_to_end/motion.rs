@@ -1,0 +1,71 @@
+//! Continuous motion through the command a user types: `launch run … --motion continuous` on the
+//! paper scenario flies it in a fraction of stop motion's time with no sphere ever outside the
+//! cells its UAV holds, the same bytes on both engines; and the world's containment check,
+//! which relies on nothing an agent computes, catches a run built to break it.
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::{ensure, Result};
+use swarm_common::run_folder::EVENTS_FILE;
+use swarm_common::summary::Status;
+use swarm_tests::{launch, repo, run_id, summary};
+
+const TIMEOUT: Duration = Duration::from_secs(300);
+/// The paper scenario's makespan in stop motion [s of simulated time] (docs/measured.md).
+const STOP_MAKESPAN_S: f64 = 88.73;
+
+fn run(scenario: &Path, out: &Path, extra: &[&str]) -> Result<std::process::Output> {
+    let id = run_id("motion");
+    let mut args = vec![
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--run-id",
+        &id,
+        "--quiet",
+        "--no-record",
+    ];
+    args.extend_from_slice(extra);
+    launch(&args, TIMEOUT)
+}
+
+#[test]
+fn the_paper_scenario_in_continuous_motion_takes_under_a_third_of_stop_motions_time_inside_its_cells() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("continuous");
+    let output = run(&repo().join("scenarios/paper.toml"), &out, &["--motion", "continuous", "--engine", "inproc"])?;
+    ensure!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let s = summary(&out)?;
+    ensure!(s.status == Status::Success, "{:?}", s.status);
+    ensure!(s.sim_time_s <= 0.3 * STOP_MAKESPAN_S, "makespan {} s", s.sim_time_s);
+    ensure!(s.collisions.is_empty(), "{:?}", s.collisions);
+    ensure!(s.containment.violations == 0, "{:?}", s.containment);
+    for u in &s.uavs {
+        let t = u.tracking_error_m.as_ref().expect("every UAV was commanded");
+        ensure!(t.max < 0.085, "UAV {} strays {} m from its reference", u.id, t.max);
+    }
+    Ok(())
+}
+
+#[test]
+fn a_reference_faster_than_the_rotors_can_follow_leaves_its_cells_and_the_world_says_so() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let text = std::fs::read_to_string(repo().join("scenarios/paper.toml"))?;
+    ensure!(!text.contains("[motion]") && !text.contains("[sensing]"), "scenarios/paper.toml keeps the defaults");
+    // An acceleration limit just under the full-thrust climb (14.7 m/s²) leaves the attitude
+    // loop no thrust to spare, and a long sensing range lets the UAVs fly fast: the rotors
+    // saturate and the UAVs fall behind or overshoot their references.
+    let fast = format!("{text}\n[motion]\nkind = \"continuous\"\nmax_accel = 14.5\n[sensing]\nrange = 8\n");
+    let scenario = dir.path().join("fast.toml");
+    std::fs::write(&scenario, fast)?;
+    let out = dir.path().join("fast");
+    run(&scenario, &out, &["--engine", "inproc"])?;
+    let s = summary(&out)?;
+    ensure!(s.containment.violations > 0 && s.containment.max_excursion_m > 0.0, "{:?}", s.containment);
+    let events = std::fs::read_to_string(out.join(EVENTS_FILE))?;
+    let excursions = events.lines().filter(|l| l.contains(",excursion,")).count();
+    ensure!(excursions as u64 == s.containment.violations, "{excursions} excursion events, {:?}", s.containment);
+    Ok(())
+}
