@@ -121,6 +121,9 @@ words! {
         Faulted = "faulted",
         /// It settled in a cell other than its goal after arriving (pushed off its goal).
         LeftGoal = "left_goal",
+        /// Its collision sphere left the cells its intent holds: noted when it is back inside
+        /// them, or when the run ends (docs/files.md §5).
+        Excursion = "excursion",
     }
 }
 
@@ -136,6 +139,7 @@ impl EventKind {
                 | EventKind::Stuck
                 | EventKind::Arrived
                 | EventKind::LeftGoal
+                | EventKind::Excursion
         )
     }
 }
@@ -224,6 +228,22 @@ pub struct Summary {
     /// The coordination policy of the run and whether its guarantee applies.
     #[serde(default)]
     pub policy: PolicyReport,
+    /// Whether every UAV's collision sphere stayed inside the cells it held.
+    #[serde(default)]
+    pub containment: Containment,
+}
+
+/// `summary.json` `containment`: the world's check, at every physics step, that each UAV's
+/// collision sphere lies inside the cells of its latest intent (its start cell before the
+/// first). From true state and relayed intents only, whatever the agents believe.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Containment {
+    /// Episodes of a UAV going from inside its held cells to outside them (each one an
+    /// `excursion` event).
+    pub violations: u64,
+    /// The furthest any sphere reached into a cell its UAV did not hold, over all physics
+    /// steps [m]; at most the collision radius. 0 when none did.
+    pub max_excursion_m: f64,
 }
 
 /// `summary.json` `policy`: which rules the agents flew by, and whether the policy's liveness
@@ -302,6 +322,20 @@ pub struct UavSummary {
     /// How many times it arrived on its goal.
     #[serde(default)]
     pub arrivals: u32,
+    /// Distance from its position to its command's set-point [m], once per command, against
+    /// the state its agent saw; null when no command was applied.
+    #[serde(default)]
+    pub tracking_error_m: Option<TrackingError>,
+}
+
+/// `summary.json` `uavs[].tracking_error_m`: nearest-rank percentiles and the largest sample
+/// [m]. The percentiles are read from a log-binned histogram: at most 0.8 % above the sample
+/// they stand for; `max` is exact.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrackingError {
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -388,6 +422,14 @@ mod tests {
         let text = serde_json::to_string(&counts).unwrap();
         assert_eq!(text, r#"{"duplicate":3,"stale_tick":2}"#);
         assert_eq!(serde_json::from_str::<BTreeMap<Reject, u64>>(&text).unwrap(), counts);
+    }
+
+    #[test]
+    fn containment_and_tracking_error_keep_their_keys() {
+        let c = Containment { violations: 2, max_excursion_m: 0.0125 };
+        assert_eq!(serde_json::to_string(&c).unwrap(), r#"{"violations":2,"max_excursion_m":0.0125}"#);
+        let t = TrackingError { p50: 0.5, p99: 1.0, max: 1.25 };
+        assert_eq!(serde_json::to_string(&t).unwrap(), r#"{"p50":0.5,"p99":1.0,"max":1.25}"#);
     }
 
     #[test]

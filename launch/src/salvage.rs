@@ -58,6 +58,7 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
             faulted: None,
             first_arrival_s: None,
             arrivals: 0,
+            tracking_error_m: None,
         })
         .collect();
     // The kept rows, read back as `launch plot` and tests read them; a row the world did not
@@ -111,6 +112,7 @@ pub fn salvage(out: &Path, scenario: &Scenario, run_id: &RunId, clock: ClockKind
         rejected_messages: BTreeMap::new(),
         faults: Vec::new(),
         policy: swarm_world::sim::policy_report(scenario),
+        containment: Default::default(),
     };
     run_folder::write_summary(out, &summary)?;
     Ok(summary)

@@ -220,6 +220,7 @@ pub async fn finish(
         rejected_messages: rejects.counts,
         faults: sim.faults(),
         policy: sim.policy_report().clone(),
+        containment: sim.containment(),
     };
     run_folder::write_summary(out, &summary)?;
     Ok(summary)

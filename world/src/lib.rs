@@ -6,7 +6,7 @@
 //! - [`physics`]: the mixer, the rigid-body dynamics, the Lie-group integrator, the fleet
 //!   stepped under zero-order hold, collisions, and the spatial hash they search.
 //! - [`sim`]: the world tick by tick: sensing, observations out, commands in, physics, the
-//!   failsafe, per-UAV books, end conditions.
+//!   failsafe, per-UAV books, the containment check and tracking errors, end conditions.
 //! - [`clock`]: the lockstep and real-time clocks' rules: which commands apply, whom a
 //!   tick waits for, what a missed deadline does.
 //! - [`engine`]: what both engines (the bus world and `launch run --engine inproc`) do the same

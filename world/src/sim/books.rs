@@ -10,7 +10,9 @@ use swarm_common::scenario::UavSetup;
 use swarm_common::state::Wrench;
 use swarm_common::summary::{EventKind, EventRecord, UavSummary};
 
+use super::containment::Tracker;
 use super::failsafe::Failsafe;
+use super::histogram::LogHistogram;
 use super::WorldSim;
 
 /// At arrival, the body's b3 axis must be within about 10° of vertical (cos 10° ≈ 0.985).
@@ -49,6 +51,10 @@ pub(super) struct UavBook {
     /// counts from zero).
     pub(super) waits_before: u32,
     pub(super) temporary_goals_before: u32,
+    /// Whether its sphere stays inside the cells it holds (`containment`).
+    pub(super) containment: Tracker,
+    /// Its tracking errors [m] (`tracking`).
+    pub(super) tracking: LogHistogram,
 }
 
 impl UavBook {
@@ -85,6 +91,8 @@ impl UavBook {
             faulted: None,
             waits_before: 0,
             temporary_goals_before: 0,
+            containment: Tracker::default(),
+            tracking: LogHistogram::default(),
         }
     }
 }
@@ -259,6 +267,7 @@ impl WorldSim {
                 faulted: b.faulted.clone(),
                 first_arrival_s: b.first_arrival,
                 arrivals: b.arrivals,
+                tracking_error_m: super::tracking::summary(&b.tracking),
             })
             .collect()
     }

@@ -192,6 +192,7 @@ impl WorldSim {
     pub fn abort(&mut self, reason: String) {
         if self.ending.is_none() {
             self.ending = Some(Ending { status: Status::Aborted, reason });
+            self.close_excursions();
         }
     }
 

@@ -11,6 +11,8 @@
 //! - [`failsafe`]: the world's onboard failsafe for a UAV whose agent is gone.
 //! - `books`: what the world keeps per UAV (cells, arrival, events, summaries).
 //! - `ending`: collisions, diverged states and the end conditions.
+//! - [`containment`]: whether each UAV's collision sphere stays inside the cells it holds.
+//! - `tracking`: how far each UAV is from its command's set-point (`histogram`: its percentiles).
 //! - `progress`: whether the UAVs still get closer to their goals, and livelocks.
 //! - `guarantee`: whether the policy's guarantee applies to the scenario.
 
@@ -23,18 +25,23 @@ use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{Command, Neighbour, Observation};
 use swarm_common::scenario::Scenario;
 use swarm_common::state::{RigidBodyState, Wrench};
-use swarm_common::summary::{CollisionRecord, EventKind, EventRecord, PolicyReport, Reject};
+use swarm_common::summary::{CollisionRecord, Containment, EventKind, EventRecord, PolicyReport, Reject};
 
 use crate::physics::fleet::Fleet;
 use crate::sim::sensing::{ObstacleColumns, Sensing};
 
 mod books;
 mod command;
+pub mod containment;
 mod ending;
 pub mod failsafe;
+#[cfg(test)]
+mod fixture;
 mod guarantee;
+mod histogram;
 mod progress;
 pub mod sensing;
+mod tracking;
 
 pub use command::{check_command, check_command_within, command_limits, COMMAND_LIMIT_FACTOR};
 pub use ending::Ending;
@@ -62,6 +69,10 @@ pub struct WorldSim {
     rows_until: Option<u64>,
     collisions: Vec<CollisionRecord>,
     min_separation: Option<f64>,
+    containment: Containment,
+    /// Every UAV's position at the start of the last integrated tick: what its agent saw for a
+    /// command that comes a tick late (`tracking`).
+    previous_positions: Vec<Vector3<f64>>,
     progress: Progress,
     policy: PolicyReport,
     ending: Option<Ending>,
@@ -108,6 +119,8 @@ impl WorldSim {
             rows_until: None,
             collisions: Vec::new(),
             min_separation: None,
+            containment: Containment::default(),
+            previous_positions: Vec::new(),
             progress: Progress::new(
                 &scenario.obstacles,
                 &scenario.uavs.iter().map(|u| (u.start, u.goal)).collect::<Vec<_>>(),
@@ -237,6 +250,7 @@ impl WorldSim {
                 "a rejoined agent flies the UAV again".into(),
             ));
         }
+        self.sample_tracking(&command);
         let book = &mut self.books[command.id as usize];
         let (waits, temps) = book.command.as_ref().map_or((0, 0), |c| (c.waits, c.temporary_goals));
         let restarted = command.waits < waits || command.temporary_goals < temps;
@@ -316,6 +330,7 @@ impl WorldSim {
         }
         let start: Vec<Vector3<f64>> = start_states.iter().map(|s| s.x).collect();
         self.check_collisions(time, &start, &positions);
+        self.previous_positions = start;
         for (book, a) in self.books.iter_mut().zip(&actuations) {
             book.saturated_ticks += a.saturated as u64;
             book.reversed_ticks += a.reversed as u64;
@@ -325,6 +340,7 @@ impl WorldSim {
         self.rows_until = Some(self.tick);
         self.tick += 1;
         self.update_occupancy();
+        self.check_containment(time, &positions);
         // The failsafes' claims, fresh every tick, so the agents can commit around them.
         for book in &mut self.books {
             if let Some(fs) = &book.failsafe {
@@ -332,6 +348,9 @@ impl WorldSim {
             }
         }
         self.check_end();
+        if self.ending.is_some() {
+            self.close_excursions();
+        }
         rows
     }
 
@@ -426,7 +445,7 @@ impl WorldSim {
 mod tests {
     use super::*;
     use swarm_common::controller::Setpoint;
-    use swarm_common::intent::{Intent, Mode};
+    use swarm_common::intent::{Intent, Mode, Trail};
     use swarm_common::summary::Status;
 
     fn command(thrust: f64, setpoint: [f64; 3]) -> Command {
@@ -443,6 +462,7 @@ mod tests {
                 proposal: None,
                 mode: Mode::Holding,
                 push: None,
+                trail: Trail::EMPTY,
             },
             waits: 0,
             temporary_goals: 0,
