@@ -5,6 +5,7 @@
 use nalgebra::Vector3;
 use swarm_common::grid::Cell;
 use swarm_common::intent::{Intent, StuckReason, UavId};
+use swarm_common::params::MotionKind;
 use swarm_common::protocol::Command;
 use swarm_common::scenario::UavSetup;
 use swarm_common::state::Wrench;
@@ -200,7 +201,7 @@ impl WorldSim {
     }
 
     /// A UAV occupies a cell once it is within `arrive_tol` of its centre and slower than
-    /// 0.1 m/s (docs/coordination.md §1). It has arrived while it occupies its goal, once it
+    /// 0.1 m/s (docs/coordination.md §1); in continuous motion once its centre is in it. It has arrived while it occupies its goal, once it
     /// was also upright and not turning there; settling in another cell ends the arrival.
     /// Progress and livelocks are judged from the cells entered (`progress`).
     pub(super) fn update_occupancy(&mut self) {
@@ -211,7 +212,9 @@ impl WorldSim {
         for (i, (book, s)) in self.books.iter_mut().zip(self.fleet.states()).enumerate() {
             let Some(cell) = self.room.cell_containing(&s.x) else { continue };
             let settled = self.room.settled_cell(&s.x, &s.v, self.sim.arrive_tol) == Some(cell);
-            if settled && cell != book.occupied {
+            // In continuous motion a UAV flies through cells without settling in them.
+            let passing = settled || self.motion == MotionKind::Continuous;
+            if passing && cell != book.occupied {
                 book.occupied = cell;
                 book.path.push(cell);
                 entered.push(i);

@@ -20,7 +20,7 @@ use nalgebra::Vector3;
 use swarm_common::controller::Controller;
 use swarm_common::grid::{Cell, Occupancy, Room};
 use swarm_common::intent::{Mode, UavId};
-use swarm_common::params::{FailsafeParams, SimParams};
+use swarm_common::params::{FailsafeParams, MotionKind, SimParams};
 use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{Command, Neighbour, Observation};
 use swarm_common::scenario::Scenario;
@@ -77,6 +77,9 @@ pub struct WorldSim {
     policy: PolicyReport,
     ending: Option<Ending>,
     failsafe: FailsafeParams,
+    /// How the UAVs fly between cells: in continuous motion a UAV occupies the cell containing
+    /// its centre, without settling there.
+    motion: MotionKind,
     /// The failsafe's controller (the scenario's vehicle and gains).
     controller: Controller,
     heading: Vector3<f64>,
@@ -129,6 +132,7 @@ impl WorldSim {
             policy: guarantee::report(scenario),
             ending: None,
             failsafe: scenario.failsafe.clone(),
+            motion: scenario.motion.kind,
             controller: Controller::new(&scenario.vehicle, &scenario.controller),
             heading: Vector3::from(scenario.controller.heading).normalize(),
             events: Vec::new(),
