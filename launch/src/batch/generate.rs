@@ -7,9 +7,12 @@
 //! - a base scenario file: everything is kept but `name`, `seed` and the UAVs, which become
 //!   `[random] uavs = N` (any `[[uav]]` tables are dropped), and the run's variant in
 //!   `[policy]`: `kind`, and `temporary_goal` for the paper's policy (dropped for any other,
-//!   which does not read it); `max_wait`, `turn_time` and `stuck_after` are kept.
+//!   which does not read it); `max_wait`, `turn_time` and `stuck_after` are kept. The variant's
+//!   motion is written as `[motion] kind` only when the file flies another (its other `[motion]`
+//!   keys are kept), so a batch without `--motion` writes the texts it wrote before the flag.
 //! - a generated room: `size` cells of 1 m, the paper's parameters, obstacles drawn from the
-//!   seed (below), and a `[policy]` table of the variant's `kind` (and `temporary_goal`).
+//!   seed (below), a `[policy]` table of the variant's `kind` (and `temporary_goal`), and a
+//!   `[motion]` table of its `kind` when that is not stop (the default).
 //!
 //! A scenario's `name` ends with its run's name (`<N>u-seed<S>`, or `<variant>-<N>u-seed<S>`
 //! when the batch has several variants), like its folder.
@@ -32,21 +35,23 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use swarm_common::grid::{Cell, Occupancy};
-use swarm_common::params::{PolicyKind, PolicyParams, TemporaryGoal};
+use swarm_common::params::{MotionKind, MotionParams, PolicyParams, TemporaryGoal};
 use swarm_common::scenario::random::random_obstacles;
 use swarm_common::scenario::{ObstacleBox, Scenario};
 
 use super::args::policy_name;
-use super::plan::{Job, Variant};
+use super::plan::{Defaults, Job, Variant};
 
 /// Where a batch's scenarios come from.
 #[derive(Debug, Clone)]
 pub enum Source {
-    /// A base scenario file, parsed, and its `[policy]` (its defaults where it has none).
+    /// A base scenario file, parsed, its `[policy]` and its `[motion] kind` (the defaults
+    /// where it has none).
     Base {
         path: PathBuf,
         table: toml::Table,
         policy: PolicyParams,
+        motion: MotionKind,
     },
     Room {
         size: [u32; 3],
@@ -68,17 +73,27 @@ impl Source {
                 .try_into::<PolicyParams>()
                 .with_context(|| format!("--base {}: its [policy] table", path.display()))?,
         };
-        Ok(Source::Base { path: path.to_path_buf(), table, policy })
+        let motion = match table.get("motion") {
+            None => MotionParams::default(),
+            Some(v) => v
+                .clone()
+                .try_into::<MotionParams>()
+                .with_context(|| format!("--base {}: its [motion] table", path.display()))?,
+        };
+        Ok(Source::Base { path: path.to_path_buf(), table, policy, motion: motion.kind })
     }
 
-    /// The policy and temporary-goal reading a batch runs when `--policy` and
-    /// `--temporary-goal` are not given: the base file's, or the paper's rules with goal + e1.
-    pub fn default_policy(&self) -> (PolicyKind, TemporaryGoal) {
+    /// The policy, temporary-goal reading and motion a batch runs when `--policy`,
+    /// `--temporary-goal` and `--motion` are not given: the base file's, or the paper's rules
+    /// with goal + e1, in stop motion.
+    pub fn defaults(&self) -> Defaults {
         match self {
-            Source::Base { policy, .. } => (policy.kind, policy.temporary_goal),
+            Source::Base { policy, motion, .. } => {
+                Defaults { kind: policy.kind, reading: policy.temporary_goal, motion: *motion }
+            }
             Source::Room { .. } => {
                 let paper = PolicyParams::default();
-                (paper.kind, paper.temporary_goal)
+                Defaults { kind: paper.kind, reading: paper.temporary_goal, motion: MotionParams::default().kind }
             }
         }
     }
@@ -97,7 +112,7 @@ impl Source {
 /// The scenario text of `job` (its variant, UAV count and seed), validated.
 pub fn scenario_text(source: &Source, job: &Job) -> Result<String> {
     let text = match source {
-        Source::Base { path, table, .. } => from_base(path, table, job)?,
+        Source::Base { path, table, motion, .. } => from_base(path, table, *motion, job)?,
         Source::Room { size, density } => generated(*size, *density, job)?,
     };
     Scenario::from_toml_str(&text).with_context(|| {
@@ -106,7 +121,7 @@ pub fn scenario_text(source: &Source, job: &Job) -> Result<String> {
     Ok(text)
 }
 
-fn from_base(path: &Path, table: &toml::Table, job: &Job) -> Result<String> {
+fn from_base(path: &Path, table: &toml::Table, base_motion: MotionKind, job: &Job) -> Result<String> {
     let (uavs, seed) = (job.uavs, job.seed);
     let mut t = table.clone();
     let name = t.get("name").and_then(|v| v.as_str()).unwrap_or("unnamed").to_owned();
@@ -125,12 +140,30 @@ fn from_base(path: &Path, table: &toml::Table, job: &Job) -> Result<String> {
         Some(reading) => policy_table.insert("temporary_goal".into(), reading.as_str().into()),
         None => policy_table.remove("temporary_goal"),
     };
+    let motion = job.variant.motion;
+    if motion != base_motion {
+        let entry = t.entry("motion").or_insert_with(|| toml::Table::new().into());
+        let Some(motion_table) = entry.as_table_mut() else {
+            bail!("--base {}: `motion` is not a table", path.display());
+        };
+        motion_table.insert("kind".into(), motion.as_str().into());
+    }
     let body = toml::to_string(&t).context("writing the scenario as TOML")?;
     Ok(format!(
-        "# launch batch: {} with seed {seed} and {uavs} random UAVs (its [[uav]] tables, if any, dropped), policy {}\n{body}",
+        "# launch batch: {} with seed {seed} and {uavs} random UAVs (its [[uav]] tables, if any, dropped), policy {}{}\n{body}",
         path.display(),
-        job.variant
+        job.variant.policy(),
+        motion_note(motion, base_motion)
     ))
+}
+
+/// What the header of a run's scenario adds when the run's motion is not its source's.
+fn motion_note(motion: MotionKind, source: MotionKind) -> String {
+    if motion == source {
+        String::new()
+    } else {
+        format!(", {} motion", motion.as_str())
+    }
 }
 
 #[derive(Serialize)]
@@ -141,6 +174,13 @@ struct GeneratedFile {
     obstacle: Vec<ObstacleBox>,
     random: RandomTable,
     policy: PolicyTable,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    motion: Option<MotionTable>,
+}
+
+#[derive(Serialize)]
+struct MotionTable {
+    kind: &'static str,
 }
 
 #[derive(Serialize)]
@@ -185,14 +225,16 @@ fn generated(size: [u32; 3], density: f64, job: &Job) -> Result<String> {
         obstacle: x_runs(&obstacles),
         random: RandomTable { uavs },
         policy: PolicyTable::of(job.variant),
+        motion: (job.variant.motion != MotionKind::Stop).then(|| MotionTable { kind: job.variant.motion.as_str() }),
     };
     let body = toml::to_string(&file).context("writing the scenario as TOML")?;
     let blocked = obstacles.room().cell_count() - free;
     Ok(format!(
         "# launch batch: a generated room, obstacle density {density} asked, {blocked} of {} cells blocked (isolated \
-         pockets included), seed {seed}, {uavs} random UAVs, policy {}\n{body}",
+         pockets included), seed {seed}, {uavs} random UAVs, policy {}{}\n{body}",
         obstacles.room().cell_count(),
-        job.variant
+        job.variant.policy(),
+        motion_note(job.variant.motion, MotionKind::Stop)
     ))
 }
 
@@ -223,6 +265,7 @@ fn x_runs(occupancy: &Occupancy) -> Vec<ObstacleBox> {
 mod tests {
     use super::*;
     use swarm_common::grid::Room;
+    use swarm_common::params::PolicyKind;
     use swarm_common::scenario::random::keep_largest_free_region;
 
     /// Whether the free cells form one 6-connected region (filling pockets changes nothing).
@@ -232,7 +275,8 @@ mod tests {
         &filled == o
     }
 
-    const PAPER: Variant = Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Goal) };
+    const PAPER: Variant =
+        Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Goal), motion: MotionKind::Stop };
 
     /// A run of a batch of one variant, the paper's rules with goal + e1.
     fn job(uavs: u32, seed: u64) -> Job {
@@ -291,7 +335,8 @@ mod tests {
     fn a_base_file_keeps_its_room_and_takes_the_seed_and_uavs() {
         let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/goal_swap.toml"));
         let source = Source::base(path).unwrap();
-        assert_eq!(source.default_policy(), (PolicyKind::Paper, TemporaryGoal::Goal), "no [policy]: the paper's");
+        let paper = Defaults { kind: PolicyKind::Paper, reading: TemporaryGoal::Goal, motion: MotionKind::Stop };
+        assert_eq!(source.defaults(), paper, "no [policy], no [motion]: the paper's");
         let base = Scenario::load(path).unwrap();
         let s = Scenario::from_toml_str(&scenario_text(&source, &job(3, 42)).unwrap()).unwrap();
         assert_eq!((s.seed, s.uav_count(), s.name.as_str()), (42, 3, "goal_swap-3u-seed42"));
@@ -313,11 +358,12 @@ mod tests {
         )
         .unwrap();
         let source = Source::base(&path).unwrap();
-        assert_eq!(source.default_policy(), (PolicyKind::Pibt, TemporaryGoal::Position));
+        let base = Defaults { kind: PolicyKind::Pibt, reading: TemporaryGoal::Position, motion: MotionKind::Stop };
+        assert_eq!(source.defaults(), base);
         let variants = [
             PAPER,
-            Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Position) },
-            Variant { kind: PolicyKind::Pibt, temporary_goal: None },
+            Variant::new(PolicyKind::Paper, TemporaryGoal::Position),
+            Variant::new(PolicyKind::Pibt, TemporaryGoal::Goal),
         ];
         for variant in variants {
             let job = Job { variant, uavs: 2, seed: 5, tagged: true };
@@ -346,5 +392,64 @@ mod tests {
         std::fs::write(&path, "[room]\nsize = [6, 5, 3]\n[policy]\nkind = \"greedy\"\n").unwrap();
         let e = format!("{:#}", Source::base(&path).unwrap_err());
         assert!(e.contains("[policy]") && e.contains("greedy"), "{e}");
+    }
+
+    /// The variant's motion is written only where the source flies another, so a batch without
+    /// `--motion` writes the texts it wrote before the flag existed; the base's other `[motion]`
+    /// keys stay.
+    #[test]
+    fn the_motion_is_written_only_where_the_source_flies_another() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("base.toml");
+        std::fs::write(&path, "name = \"b\"\n[room]\nsize = [6, 5, 3]\n[random]\nuavs = 2\n[motion]\nlookahead = 2\n")
+            .unwrap();
+        let source = Source::base(&path).unwrap();
+        assert_eq!(source.defaults().motion, MotionKind::Stop, "no kind: stop");
+        let continuous = PAPER.with_motion(MotionKind::Continuous);
+        let run = |variant: Variant, source: &Source| {
+            let text = scenario_text(source, &Job { variant, uavs: 2, seed: 5, tagged: true }).unwrap();
+            let table: toml::Table = toml::from_str(&text).unwrap();
+            (
+                text.lines().next().unwrap().to_owned(),
+                table.get("motion").cloned(),
+                Scenario::from_toml_str(&text).unwrap(),
+            )
+        };
+        let header = format!(
+            "# launch batch: {} with seed 5 and 2 random UAVs (its [[uav]] tables, if any, dropped), policy paper",
+            path.display()
+        );
+        let (first, motion, s) = run(PAPER, &source);
+        assert_eq!(first, header, "stop on a stopping base: the text of a batch without --motion");
+        assert_eq!(motion, Some(toml::toml! { lookahead = 2 }.into()), "the base's [motion] as it was");
+        assert_eq!((s.motion.kind, s.name.as_str()), (MotionKind::Stop, "b-paper-2u-seed5"));
+        let (first, motion, s) = run(continuous, &source);
+        assert_eq!(first, format!("{header}, continuous motion"));
+        assert_eq!(motion, Some(toml::toml! { lookahead = 2 kind = "continuous" }.into()));
+        assert_eq!((s.motion.kind, s.motion.lookahead), (MotionKind::Continuous, 2));
+        assert_eq!(s.name, "b-paper-continuous-2u-seed5");
+
+        std::fs::write(&path, "[room]\nsize = [6, 5, 3]\n[random]\nuavs = 2\n[motion]\nkind = \"continuous\"\n")
+            .unwrap();
+        let flowing = Source::base(&path).unwrap();
+        assert_eq!(flowing.defaults().motion, MotionKind::Continuous, "the base's kind is the default");
+        let (first, _, s) = run(continuous, &flowing);
+        assert!(first.ends_with("policy paper"), "the base's own motion is not a change: {first}");
+        assert_eq!(s.motion.kind, MotionKind::Continuous);
+        let (first, motion, s) = run(PAPER, &flowing);
+        assert!(first.ends_with("policy paper, stop motion"), "{first}");
+        assert_eq!((motion, s.motion.kind), (Some(toml::toml! { kind = "stop" }.into()), MotionKind::Stop));
+
+        let generated = room([6, 6, 2], 0.1);
+        assert_eq!(generated.defaults().motion, MotionKind::Stop);
+        let (first, motion, _) = run(PAPER, &generated);
+        assert!(first.ends_with("policy paper") && motion.is_none(), "stop: no [motion] table, as before: {first}");
+        let (first, motion, s) = run(continuous, &generated);
+        assert!(first.ends_with("policy paper, continuous motion"), "{first}");
+        assert_eq!((motion, s.motion.kind), (Some(toml::toml! { kind = "continuous" }.into()), MotionKind::Continuous));
+
+        std::fs::write(&path, "[room]\nsize = [6, 5, 3]\n[motion]\nkind = \"smooth\"\n").unwrap();
+        let e = format!("{:#}", Source::base(&path).unwrap_err());
+        assert!(e.contains("[motion]") && e.contains("smooth"), "{e}");
     }
 }

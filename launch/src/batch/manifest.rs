@@ -75,7 +75,7 @@ impl BatchIdentity {
             ("the source", source(&self.source), source(&other.source)),
             ("--seeds", self.seeds.to_string(), other.seeds.to_string()),
             ("--uavs", counts(&self.uavs), counts(&other.uavs)),
-            ("the variants (--policy, --temporary-goal)", words(&self.variants), words(&other.variants)),
+            ("the variants (--policy, --temporary-goal, --motion)", words(&self.variants), words(&other.variants)),
             ("--engine", self.engine.flag().to_owned(), other.engine.flag().to_owned()),
             ("--keep", value_word(&self.keep), value_word(&other.keep)),
         ];
@@ -217,7 +217,7 @@ fn value_enum<'de, T: ValueEnum, D: Deserializer<'de>>(d: D) -> Result<T, D::Err
 
 #[cfg(test)]
 mod tests {
-    use swarm_common::params::{PolicyKind, TemporaryGoal};
+    use swarm_common::params::{MotionKind, PolicyKind, TemporaryGoal};
 
     use super::*;
 
@@ -229,6 +229,7 @@ mod tests {
             variants: vec![
                 Variant::new(PolicyKind::Paper, TemporaryGoal::Position),
                 Variant::new(PolicyKind::Pibt, TemporaryGoal::Goal),
+                Variant::new(PolicyKind::Pibt, TemporaryGoal::Goal).with_motion(MotionKind::Continuous),
             ],
             engine: Engine::Inproc,
             keep: Keep::Failed,
@@ -240,7 +241,7 @@ mod tests {
         let a = identity();
         let text = serde_json::to_string(&a).unwrap();
         assert!(text.contains("\"seeds\":\"0..3\"") && text.contains("\"engine\":\"inproc\""), "{text}");
-        assert!(text.contains("\"variants\":[\"paper-position\",\"pibt\"]"), "{text}");
+        assert!(text.contains("\"variants\":[\"paper-position\",\"pibt\",\"pibt-continuous\"]"), "{text}");
         assert_eq!(serde_json::from_str::<BatchIdentity>(&text).unwrap(), a);
         assert_eq!(a.difference(&a), None);
         let b = BatchIdentity { seeds: SeedRange { start: 0, end: 4 }, ..a.clone() };
@@ -255,7 +256,9 @@ mod tests {
         assert!(a
             .difference(&b)
             .unwrap()
-            .starts_with("the variants (--policy, --temporary-goal): paper-position,pibt"));
+            .starts_with("the variants (--policy, --temporary-goal, --motion): paper-position,pibt,pibt-continuous"));
+        let stopping = BatchIdentity { variants: vec![a.variants[0], a.variants[1], a.variants[1]], ..a.clone() };
+        assert!(a.difference(&stopping).unwrap().ends_with("against paper-position,pibt,pibt"), "--motion differs");
         let base = |scenario: &str| BatchIdentity {
             source: SourceIdentity::Base { path: "b.toml".into(), scenario: scenario.into() },
             ..a.clone()

@@ -2,9 +2,10 @@
 //! seed), several at a time, each its own `launch run`, then the tables of how they went and a
 //! plot of the success rate against the UAV count.
 //!
-//! A variant is a coordination policy (`--policy paper,pibt`) and, for the paper's rules, a
-//! reading of its temporary goal (`--temporary-goal goal,position`): `paper`,
-//! `paper-position`, `pibt` (see `plan`). Every variant runs the same seeds.
+//! A variant is a coordination policy (`--policy paper,pibt`), for the paper's rules a reading
+//! of its temporary goal (`--temporary-goal goal,position`), and a motion (`--motion
+//! stop,continuous`): `paper`, `paper-position`, `pibt`, `pibt-continuous`, … (see `plan`).
+//! Every variant runs the same seeds.
 //!
 //! What `--out` holds afterwards:
 //! - `runs/<N>u-seed<S>/` (a batch of one variant) or `runs/<variant>-<N>u-seed<S>/` (several):
@@ -67,7 +68,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
-use swarm_common::params::{PolicyKind, TemporaryGoal};
+use swarm_common::params::{MotionKind, PolicyKind, TemporaryGoal};
 
 use crate::run::Engine;
 use args::SeedRange;
@@ -110,6 +111,11 @@ pub struct BatchArgs {
     /// of the paper policy; other policies run once [default: the base file's, or goal].
     #[arg(long, value_delimiter = ',', value_parser = args::parse_temporary_goal)]
     pub temporary_goal: Vec<TemporaryGoal>,
+    /// How the UAVs fly between cells, `[motion] kind`, comma-separated (stop: settle in every
+    /// cell; continuous: fly through them): every policy variant runs once per motion, on the same
+    /// seeds [default: the base file's, or stop].
+    #[arg(long, value_delimiter = ',', value_parser = crate::motion::parser())]
+    pub motion: Vec<MotionKind>,
     /// Runs at a time [default: the number of cores].
     #[arg(long, value_parser = parse_jobs)]
     pub jobs: Option<usize>,
@@ -179,8 +185,7 @@ pub fn run(args: BatchArgs) -> Result<i32> {
             (Source::Room { size, density }, flags)
         }
     };
-    let (default_kind, default_reading) = source.default_policy();
-    let variants = plan::variants(&args.policy, &args.temporary_goal, default_kind, default_reading)?;
+    let variants = plan::variants(&args.policy, &args.temporary_goal, &args.motion, source.defaults())?;
     let several = variants.len() > 1;
     let mut counts = args.uavs.clone();
     counts.sort_unstable();
@@ -337,6 +342,10 @@ mod tests {
         assert_eq!((a.policy, a.temporary_goal), (vec![PolicyKind::Pibt], vec![]));
         let a = parse(&[]).unwrap();
         assert!(a.policy.is_empty() && a.temporary_goal.is_empty(), "not given: the base file's");
+        assert!(a.motion.is_empty(), "not given: the base file's");
+        let a = parse(&["--motion", "stop,continuous", "--policy", "pibt"]).unwrap();
+        assert_eq!(a.motion, [MotionKind::Stop, MotionKind::Continuous]);
+        assert_eq!(parse(&["--motion", "continuous"]).unwrap().motion, [MotionKind::Continuous]);
     }
 
     #[test]
@@ -363,5 +372,11 @@ mod tests {
         assert!(e.contains("--policy") && e.contains("greedy") && e.contains("`paper`") && e.contains("`pibt`"), "{e}");
         let e = parse(&["--temporary-goal", "sideways"]).unwrap_err();
         assert!(e.contains("--temporary-goal") && e.contains("`goal`") && e.contains("`position`"), "{e}");
+        let e = parse(&["--motion", "stop,smooth"]).unwrap_err();
+        assert!(
+            e.contains("invalid value 'smooth' for '--motion <MOTION>'")
+                && e.contains("[possible values: stop, continuous]"),
+            "{e}"
+        );
     }
 }

@@ -1,11 +1,12 @@
-//! What a batch runs: its variants (a coordination policy and, for the paper's rules, a reading
-//! of the temporary goal) and its jobs (every variant × every UAV count × every seed), with the
-//! names of their run folders.
+//! What a batch runs: its variants (a coordination policy, for the paper's rules a reading of
+//! the temporary goal, and a motion) and its jobs (every variant × every UAV count × every seed),
+//! with the names of their run folders.
 //!
 //! The variants, in the order they are run and tabled: for each policy of `--policy` in order,
 //! the paper's once per reading of `--temporary-goal` (in that flag's order), any other policy
-//! once, since the temporary goal is a rule of the paper's policy only. Every variant runs the
-//! same seeds, so a seed gives the same room and the same starts and goals to each.
+//! once, since the temporary goal is a rule of the paper's policy only; and each of those once
+//! per motion of `--motion`, in that flag's order. Every variant runs the same seeds, so a seed
+//! gives the same room and the same starts and goals to each.
 //!
 //! A batch of one variant names its runs `<N>u-seed<S>`, as batches did before variants
 //! existed; a batch of several names them `<variant>-<N>u-seed<S>`.
@@ -14,36 +15,53 @@ use std::fmt;
 
 use anyhow::{bail, Result};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
-use swarm_common::params::{PolicyKind, TemporaryGoal};
+use swarm_common::params::{MotionKind, PolicyKind, TemporaryGoal};
 
 use super::args::{parse_policy, parse_temporary_goal, policy_name, SeedRange};
 use super::output::RUNS_DIR;
 
-/// The rules one part of a batch flies by: the scenario's `[policy] kind` and, for the paper's
-/// rules only, its `[policy] temporary_goal`.
+/// The rules one part of a batch flies by: the scenario's `[policy] kind`, for the paper's
+/// rules only its `[policy] temporary_goal`, and its `[motion] kind`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Variant {
     pub kind: PolicyKind,
     /// `Some` exactly when `kind` is [`PolicyKind::Paper`]: no other policy reads the key.
     pub temporary_goal: Option<TemporaryGoal>,
+    pub motion: MotionKind,
 }
 
 impl Variant {
-    /// `kind`, with `reading` of the temporary goal when it is the paper's policy.
+    /// `kind`, with `reading` of the temporary goal when it is the paper's policy, flown with
+    /// stop motion (the paper's).
     pub fn new(kind: PolicyKind, reading: TemporaryGoal) -> Self {
-        Self { kind, temporary_goal: (kind == PolicyKind::Paper).then_some(reading) }
+        Self { kind, temporary_goal: (kind == PolicyKind::Paper).then_some(reading), motion: MotionKind::Stop }
+    }
+
+    /// The same rules flown with `motion`.
+    pub fn with_motion(self, motion: MotionKind) -> Self {
+        Self { motion, ..self }
+    }
+
+    /// The coordination part of its name: `paper`, `paper-position`, `pibt`.
+    pub fn policy(&self) -> String {
+        let name = policy_name(self.kind);
+        match self.temporary_goal {
+            None | Some(TemporaryGoal::Goal) => name,
+            Some(reading) => format!("{name}-{}", reading.as_str()),
+        }
     }
 }
 
 /// Its name in the tables, folders and messages: the policy's name as the scenario file writes
-/// it (`paper`, `pibt`), and `-position` for the paper's rules with the temporary goal read as
-/// the UAV's own cell (the paper's rules with goal + e1 are just `paper`).
+/// it (`paper`, `pibt`), `-position` for the paper's rules with the temporary goal read as the
+/// UAV's own cell (the paper's rules with goal + e1 are just `paper`), and `-continuous` for
+/// continuous motion (stop motion, the paper's, adds nothing): `pibt-continuous`.
 impl fmt::Display for Variant {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&policy_name(self.kind))?;
-        match self.temporary_goal {
-            None | Some(TemporaryGoal::Goal) => Ok(()),
-            Some(reading) => write!(f, "-{}", reading.as_str()),
+        f.write_str(&self.policy())?;
+        match self.motion {
+            MotionKind::Stop => Ok(()),
+            MotionKind::Continuous => write!(f, "-{}", self.motion.as_str()),
         }
     }
 }
@@ -64,40 +82,57 @@ impl<'de> Deserialize<'de> for Variant {
 }
 
 impl Variant {
-    /// The variant named `name` (`paper`, `paper-position`, `pibt`).
+    /// The variant named `name` (`paper`, `paper-position`, `pibt`, `pibt-continuous`, …).
     pub fn from_name(name: &str) -> Result<Self, String> {
-        let variant = match parse_policy(name) {
+        let not_one = || format!("`{name}` is not a variant of a batch (e.g. paper, paper-position, pibt-continuous)");
+        let continuous = format!("-{}", MotionKind::Continuous.as_str());
+        let (policy, motion) = match name.strip_suffix(&continuous) {
+            Some(policy) => (policy, MotionKind::Continuous),
+            None => (name, MotionKind::Stop),
+        };
+        let variant = match parse_policy(policy) {
             Ok(kind) => Variant::new(kind, TemporaryGoal::Goal),
             Err(_) => {
-                let Some((kind, reading)) = name.rsplit_once('-') else {
-                    return Err(format!("`{name}` is not a variant of a batch (e.g. paper, paper-position, pibt)"));
-                };
+                let Some((kind, reading)) = policy.rsplit_once('-') else { return Err(not_one()) };
                 let (kind, reading) = (parse_policy(kind)?, parse_temporary_goal(reading)?);
-                Variant { kind, temporary_goal: (kind == PolicyKind::Paper).then_some(reading) }
+                Variant::new(kind, reading)
             }
-        };
+        }
+        .with_motion(motion);
         if variant.to_string() != name {
-            return Err(format!("`{name}` is not a variant of a batch (e.g. paper, paper-position, pibt)"));
+            return Err(not_one());
         }
         Ok(variant)
     }
 }
 
-/// The batch's variants from `--policy` and `--temporary-goal` (module docs). An empty list
-/// is the flag not given: `default_kind` and `default_reading` (the base file's, or paper and
-/// goal) stand in for it. A word listed twice is refused, and so is `--temporary-goal` when
-/// no paper policy runs.
+/// What a batch runs when a flag of [`variants`] is not given: the base file's, or the paper's
+/// rules with goal + e1, in stop motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Defaults {
+    pub kind: PolicyKind,
+    pub reading: TemporaryGoal,
+    pub motion: MotionKind,
+}
+
+/// The batch's variants from `--policy`, `--temporary-goal` and `--motion` (module docs). An
+/// empty list is the flag not given: `defaults` stand in for it. A word listed twice is
+/// refused, and so is `--temporary-goal` when no paper policy runs.
 pub fn variants(
     policies: &[PolicyKind],
     readings: &[TemporaryGoal],
-    default_kind: PolicyKind,
-    default_reading: TemporaryGoal,
+    motions: &[MotionKind],
+    defaults: Defaults,
 ) -> Result<Vec<Variant>> {
+    let Defaults { kind: default_kind, reading: default_reading, motion: default_motion } = defaults;
     if let Some(twice) = policies.iter().enumerate().find_map(|(i, p)| policies[..i].contains(p).then_some(p)) {
         bail!("--policy lists {} twice: give each policy once", policy_name(*twice));
     }
     if let Some(twice) = readings.iter().enumerate().find_map(|(i, r)| readings[..i].contains(r).then_some(r)) {
         bail!("--temporary-goal lists {} twice: give each reading once", twice.as_str());
+    }
+    if let Some(twice) = motions.iter().enumerate().find_map(|(i, m)| motions[..i].contains(m).then_some(m)) {
+        bail!("--motion lists {} twice: give each motion once", twice.as_str());
     }
     let given = !policies.is_empty();
     let policies = if given { policies.to_vec() } else { vec![default_kind] };
@@ -111,12 +146,14 @@ pub fn variants(
         );
     }
     let readings = if readings.is_empty() { vec![default_reading] } else { readings.to_vec() };
+    let motions = if motions.is_empty() { vec![default_motion] } else { motions.to_vec() };
     Ok(policies
         .iter()
         .flat_map(|&kind| {
             let per_kind: &[TemporaryGoal] = if kind == PolicyKind::Paper { &readings } else { &readings[..1] };
             per_kind.iter().map(move |&reading| Variant::new(kind, reading))
         })
+        .flat_map(|rules| motions.iter().map(move |&motion| rules.with_motion(motion)))
         .collect())
 }
 
@@ -182,44 +219,57 @@ mod tests {
     const PIBT: PolicyKind = PolicyKind::Pibt;
     const GOAL: TemporaryGoal = TemporaryGoal::Goal;
     const POSITION: TemporaryGoal = TemporaryGoal::Position;
+    const STOP: MotionKind = MotionKind::Stop;
+    const CONTINUOUS: MotionKind = MotionKind::Continuous;
 
     fn named(v: &[Variant]) -> Vec<String> {
         v.iter().map(Variant::to_string).collect()
     }
 
+    /// The variants of `--policy` and `--temporary-goal` without `--motion`, on a base that
+    /// stops in every cell.
+    fn policies(
+        p: &[PolicyKind],
+        r: &[TemporaryGoal],
+        kind: PolicyKind,
+        reading: TemporaryGoal,
+    ) -> Result<Vec<Variant>> {
+        variants(p, r, &[], Defaults { kind, reading, motion: STOP })
+    }
+
     #[test]
     fn variants_cross_the_readings_with_the_paper_policy_only() {
-        let v = variants(&[PAPER, PIBT], &[GOAL, POSITION], PAPER, GOAL).unwrap();
+        let v = policies(&[PAPER, PIBT], &[GOAL, POSITION], PAPER, GOAL).unwrap();
         assert_eq!(named(&v), ["paper", "paper-position", "pibt"]);
-        assert_eq!(v[1], Variant { kind: PAPER, temporary_goal: Some(POSITION) });
-        assert_eq!(v[2], Variant { kind: PIBT, temporary_goal: None });
+        assert_eq!(v[1], Variant { kind: PAPER, temporary_goal: Some(POSITION), motion: STOP });
+        assert_eq!(v[2], Variant { kind: PIBT, temporary_goal: None, motion: STOP });
         // The listed order is kept, for policies and readings alike.
-        let v = variants(&[PIBT, PAPER], &[POSITION, GOAL], PAPER, GOAL).unwrap();
+        let v = policies(&[PIBT, PAPER], &[POSITION, GOAL], PAPER, GOAL).unwrap();
         assert_eq!(named(&v), ["pibt", "paper-position", "paper"]);
-        assert_eq!(named(&variants(&[PAPER, PIBT], &[], PAPER, POSITION).unwrap()), ["paper-position", "pibt"]);
+        assert_eq!(named(&policies(&[PAPER, PIBT], &[], PAPER, POSITION).unwrap()), ["paper-position", "pibt"]);
     }
 
     #[test]
     fn flags_not_given_take_the_base_files_policy() {
-        assert_eq!(named(&variants(&[], &[], PAPER, GOAL).unwrap()), ["paper"]);
-        assert_eq!(named(&variants(&[], &[], PAPER, POSITION).unwrap()), ["paper-position"]);
-        assert_eq!(named(&variants(&[], &[], PIBT, POSITION).unwrap()), ["pibt"]);
-        assert_eq!(named(&variants(&[], &[GOAL, POSITION], PAPER, POSITION).unwrap()), ["paper", "paper-position"]);
-        assert_eq!(named(&variants(&[PIBT], &[], PAPER, GOAL).unwrap()), ["pibt"]);
+        assert_eq!(named(&policies(&[], &[], PAPER, GOAL).unwrap()), ["paper"]);
+        assert_eq!(named(&policies(&[], &[], PAPER, POSITION).unwrap()), ["paper-position"]);
+        assert_eq!(named(&policies(&[], &[], PIBT, POSITION).unwrap()), ["pibt"]);
+        assert_eq!(named(&policies(&[], &[GOAL, POSITION], PAPER, POSITION).unwrap()), ["paper", "paper-position"]);
+        assert_eq!(named(&policies(&[PIBT], &[], PAPER, GOAL).unwrap()), ["pibt"]);
     }
 
     #[test]
     fn a_temporary_goal_without_the_paper_policy_and_repeated_words_are_refused() {
-        let e = variants(&[PIBT], &[POSITION], PAPER, GOAL).unwrap_err().to_string();
+        let e = policies(&[PIBT], &[POSITION], PAPER, GOAL).unwrap_err().to_string();
         assert!(
             e.contains("--temporary-goal applies only to the paper policy") && e.contains("runs pibt (--policy)"),
             "{e}"
         );
-        let e = variants(&[], &[GOAL], PIBT, GOAL).unwrap_err().to_string();
+        let e = policies(&[], &[GOAL], PIBT, GOAL).unwrap_err().to_string();
         assert!(e.contains("the base file's [policy] kind"), "{e}");
-        let e = variants(&[PAPER, PIBT, PAPER], &[], PAPER, GOAL).unwrap_err().to_string();
+        let e = policies(&[PAPER, PIBT, PAPER], &[], PAPER, GOAL).unwrap_err().to_string();
         assert!(e.contains("--policy lists paper twice"), "{e}");
-        let e = variants(&[PAPER], &[GOAL, GOAL], PAPER, GOAL).unwrap_err().to_string();
+        let e = policies(&[PAPER], &[GOAL, GOAL], PAPER, GOAL).unwrap_err().to_string();
         assert!(e.contains("--temporary-goal lists goal twice"), "{e}");
     }
 
@@ -229,7 +279,7 @@ mod tests {
         let one = jobs(&[Variant::new(PAPER, GOAL)], &[2, 4], seeds);
         let folders: Vec<String> = one.iter().map(Job::folder).collect();
         assert_eq!(folders, ["runs/2u-seed3", "runs/4u-seed3", "runs/2u-seed4", "runs/4u-seed4"]);
-        let several = variants(&[PAPER, PIBT], &[GOAL, POSITION], PAPER, GOAL).unwrap();
+        let several = policies(&[PAPER, PIBT], &[GOAL, POSITION], PAPER, GOAL).unwrap();
         let all = jobs(&several, &[2], seeds);
         let folders: Vec<String> = all.iter().map(Job::folder).collect();
         assert_eq!(
@@ -251,6 +301,45 @@ mod tests {
             assert_eq!(serde_json::from_str::<Variant>(&serde_json::to_string(v).unwrap()).unwrap(), *v);
         }
         for bad in ["pibt-position", "paper-goal", "greedy", "paper-sideways", ""] {
+            assert!(Variant::from_name(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn every_policy_variant_runs_once_per_motion() {
+        let d = Defaults { kind: PAPER, reading: GOAL, motion: STOP };
+        let v = variants(&[PAPER, PIBT], &[GOAL, POSITION], &[STOP, CONTINUOUS], d).unwrap();
+        assert_eq!(
+            named(&v),
+            ["paper", "paper-continuous", "paper-position", "paper-position-continuous", "pibt", "pibt-continuous"]
+        );
+        assert_eq!(v[3], Variant { kind: PAPER, temporary_goal: Some(POSITION), motion: CONTINUOUS });
+        assert_eq!((v[3].policy(), v[5].policy()), ("paper-position".to_owned(), "pibt".to_owned()));
+        // The flag's order is kept; without it, the base file's motion.
+        assert_eq!(named(&variants(&[PIBT], &[], &[CONTINUOUS, STOP], d).unwrap()), ["pibt-continuous", "pibt"]);
+        let continuous_base = Defaults { motion: CONTINUOUS, ..d };
+        assert_eq!(named(&variants(&[], &[], &[], continuous_base).unwrap()), ["paper-continuous"]);
+        assert_eq!(named(&variants(&[], &[], &[STOP], continuous_base).unwrap()), ["paper"]);
+        let e = variants(&[], &[], &[CONTINUOUS, STOP, CONTINUOUS], d).unwrap_err().to_string();
+        assert!(e.contains("--motion lists continuous twice"), "{e}");
+        // Every variant on the same seeds, a folder each.
+        let all = jobs(&variants(&[PIBT], &[], &[STOP, CONTINUOUS], d).unwrap(), &[3], SeedRange { start: 0, end: 2 });
+        let folders: Vec<String> = all.iter().map(Job::folder).collect();
+        assert_eq!(
+            folders,
+            [
+                "runs/pibt-3u-seed0",
+                "runs/pibt-continuous-3u-seed0",
+                "runs/pibt-3u-seed1",
+                "runs/pibt-continuous-3u-seed1"
+            ]
+        );
+        for variant in v {
+            let name = variant.to_string();
+            assert_eq!(Variant::from_name(&name), Ok(variant), "{name}");
+            assert_eq!(serde_json::from_str::<Variant>(&serde_json::to_string(&variant).unwrap()).unwrap(), variant);
+        }
+        for bad in ["continuous", "pibt-stop", "paper-continuous-position", "pibt-continuous-continuous"] {
             assert!(Variant::from_name(bad).is_err(), "{bad}");
         }
     }

@@ -32,7 +32,8 @@ impl Outcome {
 #[serde(deny_unknown_fields)]
 pub struct RunRecord {
     pub uavs: u32,
-    /// The run's variant (`paper`, `paper-position`, `pibt`).
+    /// The run's variant (`paper`, `paper-position`, `pibt`, `pibt-continuous`, …): its motion
+    /// too.
     pub policy: Variant,
     pub seed: u64,
     #[serde(serialize_with = "outcome_name", deserialize_with = "outcome_from_name")]

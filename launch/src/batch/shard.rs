@@ -115,7 +115,7 @@ pub fn select(jobs: &[Job], variants: &[Variant], shard: ShardSpec) -> Vec<Job> 
 mod tests {
     use std::collections::BTreeMap;
 
-    use swarm_common::params::{PolicyKind, TemporaryGoal};
+    use swarm_common::params::{MotionKind, PolicyKind, TemporaryGoal};
 
     use super::super::args::SeedRange;
     use super::super::plan;
@@ -154,9 +154,8 @@ mod tests {
     }
 
     fn batch(counts: &[u32], seeds: u64) -> (Vec<Variant>, Vec<Job>) {
-        let variants =
-            plan::variants(&[PolicyKind::Paper, PolicyKind::Pibt], &[], PolicyKind::Paper, TemporaryGoal::Goal)
-                .unwrap();
+        let paper = plan::Defaults { kind: PolicyKind::Paper, reading: TemporaryGoal::Goal, motion: MotionKind::Stop };
+        let variants = plan::variants(&[PolicyKind::Paper, PolicyKind::Pibt], &[], &[], paper).unwrap();
         let jobs = plan::jobs(&variants, counts, SeedRange { start: 0, end: seeds });
         (variants, jobs)
     }

@@ -210,7 +210,7 @@ fn csv_field(s: &str) -> String {
 
 pub const BATCH_CSV_HEADER: &str =
     "uavs,policy,seed,status,makespan_s,sum_path_length_m,sum_grid_path_m,waits,temporary_goals,\
-collisions,min_separation_m,sim_time_s,wall_time_s,folder,reason,guarantee";
+collisions,min_separation_m,sim_time_s,wall_time_s,folder,reason,guarantee,motion";
 
 /// The `guarantee` column: whether the policy's guarantee applies to the run's scenario, empty
 /// for a policy without one (or a run without a summary).
@@ -223,7 +223,8 @@ fn guarantee_word(applies: Option<bool>) -> &'static str {
 }
 
 /// `batch.csv`: one row per run, in the order given (the batch's: by variant, UAV count, then
-/// seed).
+/// seed). `policy` is the run's variant, whose name carries its motion; `motion`, the last
+/// column, says the motion alone (`stop`, `continuous`).
 pub fn batch_csv(records: &[RunRecord]) -> String {
     let mut out = format!("{BATCH_CSV_HEADER}\n");
     let num = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
@@ -231,7 +232,7 @@ pub fn batch_csv(records: &[RunRecord]) -> String {
     for r in records {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{},{},{}",
             r.uavs,
             r.policy,
             r.seed,
@@ -247,7 +248,8 @@ pub fn batch_csv(records: &[RunRecord]) -> String {
             r.wall_time_s,
             csv_field(&r.folder),
             csv_field(&r.reason),
-            guarantee_word(r.guarantee)
+            guarantee_word(r.guarantee),
+            r.policy.motion.as_str()
         );
     }
     out
@@ -406,14 +408,16 @@ pub fn results_md(groups: &[Group], common: &[CommonSeeds], records: &[RunRecord
 
 #[cfg(test)]
 mod tests {
-    use swarm_common::params::{PolicyKind, TemporaryGoal};
+    use swarm_common::params::{MotionKind, PolicyKind, TemporaryGoal};
 
     use super::super::plan::Job;
     use super::*;
 
-    const PAPER: Variant = Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Goal) };
-    const POSITION: Variant = Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Position) };
-    const PIBT: Variant = Variant { kind: PolicyKind::Pibt, temporary_goal: None };
+    const STOP: MotionKind = MotionKind::Stop;
+    const PAPER: Variant = Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Goal), motion: STOP };
+    const POSITION: Variant =
+        Variant { kind: PolicyKind::Paper, temporary_goal: Some(TemporaryGoal::Position), motion: STOP };
+    const PIBT: Variant = Variant { kind: PolicyKind::Pibt, temporary_goal: None, motion: STOP };
 
     fn run(
         variant: Variant,
@@ -501,7 +505,7 @@ mod tests {
         assert_eq!(lines.len(), 1 + records.len());
         assert_eq!(lines[0], BATCH_CSV_HEADER);
         assert!(lines[1].starts_with("2,paper,0,success,10,20.000,"), "{}", lines[1]);
-        assert!(lines[1].ends_with(",runs/2u-seed0,\"why, \"\"quoted\"\"\","), "no guarantee: {}", lines[1]);
+        assert!(lines[1].ends_with(",runs/2u-seed0,\"why, \"\"quoted\"\"\",,stop"), "no guarantee: {}", lines[1]);
         let g = groups(&records, &[PAPER]);
         let results = results_csv(&g);
         assert_eq!(results.lines().count(), 3);
@@ -539,7 +543,7 @@ mod tests {
         records[1].guarantee = Some(false);
         let csv = batch_csv(&records);
         let lines: Vec<&str> = csv.lines().collect();
-        assert!(lines[1].ends_with("\",applies") && lines[2].ends_with("\",does not apply"), "{csv}");
+        assert!(lines[1].ends_with("\",applies,stop") && lines[2].ends_with("\",does not apply,stop"), "{csv}");
     }
 
     /// Three variants on seeds 0..4 of 2 UAVs and seed 0 of 3: the records in the batch's order.
@@ -634,5 +638,48 @@ mod tests {
         );
         assert!(tail.contains("| 2 | 2 | 20.0 | 22.5 | 17.0 |\n| 3 | 0 | – | – | – |\n"), "{tail}");
         assert!(tail.ends_with("| 3 | 0 | – | – | – |\n"), "the comparison ends the file: {tail}");
+    }
+
+    #[test]
+    fn each_motion_of_a_policy_is_a_variant_of_its_own() {
+        let continuous = PIBT.with_motion(MotionKind::Continuous);
+        let variants = [PIBT, continuous];
+        let mut records = Vec::new();
+        for variant in variants {
+            for seed in 0..2 {
+                let makespan = if variant == PIBT { 20.0 + seed as f64 } else { 10.0 + seed as f64 };
+                records.push(run(variant, true, 3, seed, OK, Some(makespan), Some(0)));
+            }
+        }
+        records[3].status = Outcome::Run(Status::Deadlock);
+        let csv = batch_csv(&records);
+        let rows: Vec<&str> = csv.lines().skip(1).collect();
+        assert!(
+            csv.starts_with("uavs,policy,seed,status,") && csv.lines().next().unwrap().ends_with(",guarantee,motion")
+        );
+        assert!(rows[0].starts_with("3,pibt,0,success,") && rows[0].ends_with(",stop"), "{csv}");
+        assert!(rows[2].starts_with("3,pibt-continuous,0,success,") && rows[2].ends_with(",continuous"), "{csv}");
+        assert!(rows[2].contains(",runs/pibt-continuous-3u-seed0,"), "{csv}");
+        for row in &rows {
+            assert_eq!(
+                row.split(',').count(),
+                BATCH_CSV_HEADER.split(',').count() + 1,
+                "reason holds one comma: {row}"
+            );
+        }
+
+        let g = groups(&records, &variants);
+        let keys: Vec<(String, u32, u32)> = g.iter().map(|g| (g.policy.to_string(), g.runs, g.success)).collect();
+        assert_eq!(keys, [("pibt".to_owned(), 2, 2), ("pibt-continuous".to_owned(), 2, 1)]);
+        let results = results_csv(&g);
+        let policies: Vec<&str> = results.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+        assert_eq!(policies, ["pibt", "pibt-continuous"]);
+        let common = common_seeds(&records, &variants);
+        assert_eq!((common[0].seeds, common[0].makespan_median_s[1].makespan_median_s), (1, Some(10.0)));
+        let md = results_md(&g, &common, &records, &context(&variants));
+        assert!(md.contains("; variants pibt, pibt-continuous, each on the same seeds;"), "{md}");
+        assert!(md.contains("\n| pibt-continuous | 3 | 2 | 50 % ["), "{md}");
+        assert!(md.contains("- pibt-continuous, 3 UAVs, seed 1: deadlock"), "{md}");
+        assert!(md.contains("| UAVs | seeds | pibt | pibt-continuous |\n"), "{md}");
     }
 }

@@ -456,3 +456,68 @@ fn an_interrupted_batch_writes_the_tables_of_the_runs_it_finished() -> Result<()
     assert_eq!(processes_mentioning(s(&out)), Vec::<u32>::new(), "no process is left behind");
     Ok(())
 }
+
+/// `--motion stop,continuous` runs every seed once per motion: a folder, a batch.csv row (its
+/// `motion` column) and a results row per variant, a curve each in the plot. Without the flag a
+/// batch flies the base file's motion and writes the scenarios it wrote before the flag existed.
+#[test]
+fn a_batch_of_two_motions_runs_each_on_the_same_seeds() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let base = dir.path().join("goal_swap.toml");
+    std::fs::write(&base, std::fs::read_to_string(scenario("goal_swap.toml"))? + "\n[sim]\nmax_time = 120.0\n")?;
+    let out = dir.path().join("batch");
+    let args = ["batch", "--base", s(&base), "--uavs", "2", "--seeds", "0..2", "--engine", "inproc", "--quiet"];
+    let o = launch(&[&args[..], &["--motion", "stop,continuous", "--out", s(&out)]].concat(), BATCH_TIMEOUT)?;
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let runs = csv(&out.join("batch.csv"))?;
+    let keys: Vec<(&str, &str, &str)> =
+        runs.iter().map(|r| (r["policy"].as_str(), r["motion"].as_str(), r["seed"].as_str())).collect();
+    let expected = [
+        ("paper", "stop", "0"),
+        ("paper", "stop", "1"),
+        ("paper-continuous", "continuous", "0"),
+        ("paper-continuous", "continuous", "1"),
+    ];
+    assert_eq!(keys, expected, "one row per run, by variant, then seed");
+    let header = std::fs::read_to_string(out.join("batch.csv"))?;
+    assert!(header.lines().next().unwrap().ends_with(",guarantee,motion"), "the motion column comes last");
+    for r in &runs {
+        let folder = out.join(&r["folder"]);
+        assert_eq!(r["folder"], format!("runs/{}-2u-seed{}", r["policy"], r["seed"]));
+        let flown = Scenario::load(&folder.join(SCENARIO_FILE))?;
+        assert_eq!(flown.motion.kind.as_str(), r["motion"], "{}", r["folder"]);
+        let stop = Scenario::load(&out.join(format!("runs/paper-2u-seed{}", r["seed"])).join(SCENARIO_FILE))?;
+        assert_eq!(
+            (&flown.uavs, &flown.obstacles),
+            (&stop.uavs, &stop.obstacles),
+            "the same scenario but for [motion]"
+        );
+        assert_eq!(summary(&folder)?.status.as_str(), r["status"]);
+    }
+    let results = csv(&out.join("results.csv"))?;
+    assert_eq!(results.iter().map(|g| g["policy"].as_str()).collect::<Vec<_>>(), ["paper", "paper-continuous"]);
+    let md = std::fs::read_to_string(out.join("results.md"))?;
+    assert!(md.contains("variants paper, paper-continuous, each on the same seeds"), "{md}");
+    let svg = std::fs::read_to_string(out.join("success_vs_uavs.svg"))?;
+    let texts: Vec<&str> =
+        svg.split("<text").skip(1).filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.trim())).collect();
+    for name in ["paper", "paper-continuous"] {
+        assert!(texts.contains(&name), "the legend names {name}: {texts:?}");
+    }
+
+    // Without --motion: the base file's (stop), and the scenarios a batch wrote before the flag.
+    let plain = dir.path().join("plain");
+    let o = launch(&[&args[..], &["--out", s(&plain)]].concat(), BATCH_TIMEOUT)?;
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
+    let runs = csv(&plain.join("batch.csv"))?;
+    assert!(runs.iter().all(|r| r["policy"] == "paper" && r["motion"] == "stop"), "{runs:?}");
+    for r in &runs {
+        let text = std::fs::read_to_string(plain.join(&r["folder"]).join(SCENARIO_FILE))?;
+        assert!(!text.contains("motion"), "{text}");
+        let stop = std::fs::read_to_string(out.join(format!("runs/paper-2u-seed{}", r["seed"])).join(SCENARIO_FILE))?;
+        let renamed = stop.replace(&format!("paper-2u-seed{}", r["seed"]), &format!("2u-seed{}", r["seed"]));
+        assert_eq!(text, renamed, "stop with --motion is the text without it, but for the run's name");
+    }
+    Ok(())
+}
