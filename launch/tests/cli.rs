@@ -117,3 +117,42 @@ fn bad_batch_policies_are_refused_and_nothing_is_written() {
         assert!(!out_dir.exists(), "{flags:?} created the output folder");
     }
 }
+
+/// `--motion` takes `stop` or `continuous` (for `launch batch`, a list of them, each once), and
+/// anything else is refused naming both before anything is written; so is a motion the scenario
+/// cannot fly.
+#[test]
+fn bad_motions_are_refused_naming_the_two_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("out");
+    let out = out_dir.to_str().unwrap();
+    let crossing = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/crossing.toml");
+    // A sensing range long enough for stop motion (2.1 m) but not for continuous motion (2.17 m).
+    let short_sight = dir.path().join("short-sight.toml");
+    std::fs::write(&short_sight, "[room]\nsize = [6, 5, 3]\n[random]\nuavs = 2\n[sensing]\nrange = 2.15\n").unwrap();
+    let short_sight = short_sight.to_str().unwrap();
+    let both = ["invalid value", "[possible values: stop, continuous]"];
+    let cases: [(&[&str], &[&str]); 6] = [
+        (&["run", crossing, "--motion", "smooth"], &both),
+        (&["run", crossing, "--motion", "smooth", "--engine", "inproc"], &both),
+        (&["run", short_sight, "--motion", "continuous"], &["--motion continuous", "sensing.range"]),
+        (&["batch", "--room", "5,5,2", "--uavs", "1", "--seeds", "0..2", "--motion", "stop,Smooth"], &both),
+        (
+            &["batch", "--room", "5,5,2", "--uavs", "1", "--seeds", "0", "--motion", "stop,stop"],
+            &["--motion lists stop twice"],
+        ),
+        (
+            &["batch", "--base", short_sight, "--uavs", "1", "--seeds", "0", "--motion", "continuous"],
+            &["sensing.range"],
+        ),
+    ];
+    for (args, expected) in cases {
+        let o = launch(&[args, &["--out", out]].concat());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        for e in expected {
+            assert!(err.contains(e), "{args:?}: expected `{e}` in: {err}");
+        }
+        assert!(!out_dir.exists(), "{args:?} created the output folder");
+    }
+}

@@ -1,6 +1,6 @@
 //! `launch plot speed OUT…`: every UAV's speed |v| over time, from `trajectory.csv`, one panel
 //! per run folder, side by side on the same axes. Each panel is titled with the motion its run
-//! flew (`[motion] kind` of the folder's `scenario.toml`), so a stop-and-go run, whose UAVs come
+//! flew (`[motion] kind` of the folder's `scenario.toml`), so a stop-motion run, whose UAVs come
 //! to rest in every cell, and a continuous one, whose UAVs fly through them, compare at a glance;
 //! a continuous run's `[motion] max_speed` is drawn dashed across its panel.
 

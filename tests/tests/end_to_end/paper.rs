@@ -5,7 +5,8 @@ use std::time::Duration;
 use anyhow::Result;
 use sha2::{Digest, Sha256};
 use swarm_common::grid::{Cell, Room};
-use swarm_common::run_folder::{FlownPath, TRAJECTORY_FILE};
+use swarm_common::params::MotionKind;
+use swarm_common::run_folder::{FlownPath, SCENARIO_FILE, TRAJECTORY_FILE};
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::Status;
 use swarm_tests::{launch, processes_mentioning, run_id, scenario, summary, trajectory};
@@ -124,5 +125,64 @@ fn real_time_mode_completes_the_paper_scenario() -> Result<()> {
         "real time ×4: {} ticks, {} late commands, wall {:.2} s, achieved {:.2}×, clock waited {:.2} s",
         s.ticks, s.late_commands, s.wall_time_s, s.achieved_speed, s.clock_wait_s
     );
+    Ok(())
+}
+
+/// `launch run --motion continuous` flies the paper scenario with continuous motion and its run
+/// folder says so: its scenario.toml is the paper file with `[motion] kind` added and a first
+/// line saying why, which replays the same run without the flag; `--motion stop` on that copy
+/// flies the paper's stop-motion run again; and the world process over the bus flies it too.
+#[test]
+fn motion_continuous_is_flown_and_recorded_in_the_run_folder() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let paper = scenario("paper.toml");
+    let folder = |name: &str| dir.path().join(name);
+    let run = |scenario: &std::path::Path, out: &std::path::Path, extra: &[&str]| -> Result<()> {
+        let mut args = vec!["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+        args.extend_from_slice(extra);
+        let o = launch(&args, TIMEOUT)?;
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "launch run {extra:?}: {stdout}{}", String::from_utf8_lossy(&o.stderr));
+        assert!(stdout.starts_with("success:"), "{stdout}");
+        Ok(())
+    };
+    let flown = |out: &std::path::Path| -> Result<Scenario> { Ok(Scenario::load(&out.join(SCENARIO_FILE))?) };
+
+    let continuous = folder("continuous");
+    run(&paper, &continuous, &["--motion", "continuous", "--engine", "inproc"])?;
+    assert_eq!(summary(&continuous)?.status, Status::Success);
+    assert_eq!(flown(&continuous)?.motion.kind, MotionKind::Continuous);
+    let copy = std::fs::read_to_string(continuous.join(SCENARIO_FILE))?;
+    let (first, rest) = copy.split_once('\n').expect("a first line");
+    assert_eq!(
+        first,
+        format!(
+            "# launch run --motion continuous: [motion] kind is \"continuous\" here, \"stop\" in {}",
+            paper.display()
+        )
+    );
+    let file = std::fs::read_to_string(&paper)?;
+    assert_eq!(rest, format!("{file}\n[motion]\nkind = \"continuous\"\n"), "the paper file, [motion] added");
+    assert_eq!(Scenario::load(&paper)?.motion.kind, MotionKind::Stop, "the file given is left as it was");
+
+    let replay = folder("replay");
+    run(&continuous.join(SCENARIO_FILE), &replay, &["--engine", "inproc"])?;
+    let trajectory = |out: &std::path::Path| std::fs::read(out.join(TRAJECTORY_FILE));
+    assert!(trajectory(&replay)? == trajectory(&continuous)?, "the run folder replays the continuous run");
+
+    let (stop, plain) = (folder("stop"), folder("plain"));
+    run(&continuous.join(SCENARIO_FILE), &stop, &["--motion", "stop", "--engine", "inproc"])?;
+    run(&paper, &plain, &["--engine", "inproc", "--motion", "stop"])?;
+    assert_eq!(flown(&stop)?.motion.kind, MotionKind::Stop);
+    assert!(trajectory(&stop)? == trajectory(&plain)?, "--motion stop flies the paper's run");
+    assert!(trajectory(&stop)? != trajectory(&continuous)?, "and not the continuous one");
+    assert_eq!(std::fs::read(plain.join(SCENARIO_FILE))?, file.as_bytes(), "the file's own motion: copied as it is");
+
+    // Over the bus the world process reads the same copy: the same bytes as in-process.
+    let bus = folder("bus");
+    run(&paper, &bus, &["--motion", "continuous", "--run-id", &run_id("motion-bus")])?;
+    assert_eq!(std::fs::read(bus.join(SCENARIO_FILE))?, copy.as_bytes());
+    assert!(trajectory(&bus)? == trajectory(&continuous)?, "the bus run flew the continuous run");
+    assert!(processes_mentioning(bus.to_str().unwrap()).is_empty());
     Ok(())
 }

@@ -233,3 +233,60 @@ fn a_foreign_folder_is_refused_and_left_alone() -> Result<()> {
     assert_refused(&out, &["is not a folder"]);
     Ok(())
 }
+
+/// The speed figure's size with `panels` run folders side by side, and where its legend begins.
+fn speed_size(panels: u32) -> ((u32, u32), u32) {
+    ((620 * panels + 150, 520), 620 * panels)
+}
+
+#[test]
+fn the_speed_figure_puts_a_stop_run_beside_a_continuous_one() -> Result<()> {
+    let tmp = tempfile::tempdir()?;
+    let paper = scenario("paper.toml");
+    let (stop, continuous) = (tmp.path().join("stop"), tmp.path().join("continuous"));
+    for (out, motion) in [(&stop, "stop"), (&continuous, "continuous")] {
+        let args = ["run", s(&paper), "--out", s(out), "--engine", "inproc", "--motion", motion, "--quiet"];
+        let run = launch(&args, RUN_TIMEOUT)?;
+        assert!(run.status.success(), "launch run --motion {motion} failed; {}", text(&run));
+    }
+
+    let figure = tmp.path().join("compare").join("speed.png");
+    let done = plot(&["speed", s(&stop), s(&continuous), "--to", s(&figure)])?;
+    assert!(done.status.success(), "launch plot speed failed; {}", text(&done));
+    let svg_path = figure.with_extension("svg");
+    let stdout = String::from_utf8_lossy(&done.stdout);
+    assert!(stdout.contains(s(&figure)) && stdout.contains(s(&svg_path)), "{}", text(&done));
+    let (size, legend) = speed_size(2);
+    check_png(&figure, size, legend, &UAV_COLOURS)?;
+    let svg = check_svg(&svg_path, size, &UAV_COLOURS)?;
+    for title in ["stop motion: paper (success)", "continuous motion: paper (success)"] {
+        assert!(svg.contains(title), "{title} is not a panel's title");
+    }
+    // Both panels share the axes: each UAV's line left and right of the middle.
+    let img = decode_png(&figure)?;
+    for [r, g, b] in UAV_COLOURS {
+        let half = |from: u32, to: u32| {
+            img.pixels
+                .iter()
+                .enumerate()
+                .filter(|(i, p)| (from..to).contains(&(*i as u32 % img.width)) && **p == [r, g, b])
+                .count()
+        };
+        assert!(half(0, 620) > 50 && half(620, 1240) > 50, "colour {:?} in both panels", [r, g, b]);
+    }
+
+    // One folder: the figure goes into its figures/ by default.
+    let alone = plot(&["speed", s(&continuous)])?;
+    assert!(alone.status.success(), "{}", text(&alone));
+    let (size, legend) = speed_size(1);
+    check_png(&continuous.join("figures/speed.png"), size, legend, &UAV_COLOURS)?;
+
+    // Several folders and no --to, or a folder that is not a run's: refused, nothing written.
+    let before = snapshot(figure.parent().unwrap())?;
+    assert_refused(&plot(&["speed", s(&stop), s(&continuous)])?, &["2 run folders", "--to FILE"]);
+    assert!(!stop.join("figures").exists(), "nothing written into a run folder");
+    let missing = tmp.path().join("no-such-run");
+    assert_refused(&plot(&["speed", s(&stop), s(&missing), "--to", s(&figure)])?, &["does not exist"]);
+    assert_eq!(snapshot(figure.parent().unwrap())?, before, "a refused figure replaced the earlier one");
+    Ok(())
+}
