@@ -1,13 +1,13 @@
 //! Throughput of the world's physics core: the integrator (target ≥ 5 M UAV-steps/s per core),
-//! a fleet tick for 5 and 1000 UAVs, and sensing and collision detection for 1000 UAVs in a big
-//! room (target ≤ 1 ms per tick for sensing).
+//! a fleet tick for 5 and 1000 UAVs, and sensing, collision detection and the containment check
+//! for 1000 UAVs in a big room (target ≤ 1 ms per tick for sensing).
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use nalgebra::Vector3;
 use swarm_common::geometry::so3_exp;
-use swarm_common::grid::{Occupancy, Room};
+use swarm_common::grid::{Cell, Occupancy, Room};
 use swarm_common::params::{SensingParams, SimParams, VehicleParams};
 use swarm_common::state::{RigidBodyState, Wrench};
 use swarm_common::GRAVITY;
@@ -15,6 +15,7 @@ use swarm_world::physics::collision::{detect, min_separation};
 use swarm_world::physics::dynamics::BodyParams;
 use swarm_world::physics::fleet::Fleet;
 use swarm_world::physics::integrator::step;
+use swarm_world::sim::containment::excursion;
 use swarm_world::sim::sensing::{ObstacleColumns, Sensing};
 
 /// SplitMix64: a reproducible stream of uniform numbers in [0, 1) without a rand dependency.
@@ -113,5 +114,28 @@ fn collision(c: &mut Criterion) {
     c.bench_function("collision/min_separation_1000_uavs", |b| b.iter(|| min_separation(black_box(&positions))));
 }
 
-criterion_group!(benches, integrator, fleet, sensing, collision);
+/// One physics step's containment check for 1000 UAVs, each holding the cell it is in and the
+/// next one along x (as a UAV flying between two cells does): scattered anywhere in those
+/// cells (many poke out), and flying inside them, on the line between their centres.
+fn containment(c: &mut Criterion) {
+    let (occ, scattered) = big_room(1000);
+    let room = *occ.room();
+    let radius = VehicleParams::default().collision_radius();
+    let held: Vec<[Cell; 2]> = scattered
+        .iter()
+        .map(|p| room.cell_containing(p).map(|c| [c, c.step(0, 1)]).expect("inside the room"))
+        .collect();
+    let mut rng = Uniform(11);
+    let flying: Vec<Vector3<f64>> = held.iter().map(|[a, _]| room.centre(*a) + Vector3::x() * rng.next()).collect();
+    let check = |positions: &[Vector3<f64>]| -> f64 {
+        positions.iter().zip(&held).map(|(p, h)| excursion(p, radius, h, &room)).sum()
+    };
+    eprintln!("containment 1000 UAVs: {:.1} m scattered, {:.1} m flying", check(&scattered), check(&flying));
+    let mut group = c.benchmark_group("containment_1000_uavs");
+    group.bench_function("scattered", |b| b.iter(|| check(black_box(&scattered))));
+    group.bench_function("flying", |b| b.iter(|| check(black_box(&flying))));
+    group.finish();
+}
+
+criterion_group!(benches, integrator, fleet, sensing, collision, containment);
 criterion_main!(benches);
