@@ -59,6 +59,13 @@ pub struct RunRecord {
     /// Whether the policy's liveness guarantee applies to the run's scenario (`summary.json`
     /// `policy.guarantee.applies`); `None` for a policy without one, or without a summary.
     pub guarantee: Option<bool>,
+    /// Times a UAV's collision sphere left the cells it held (`summary.json`
+    /// `containment.violations`).
+    pub containment_violations: Option<u64>,
+    /// How far any sphere poked outside its held cells [m] (`containment.max_excursion_m`).
+    pub max_excursion_m: Option<f64>,
+    /// The largest of the UAVs' tracking error p99s [m] (`uavs[].tracking_error_m.p99`).
+    pub tracking_error_p99_m: Option<f64>,
 }
 
 fn outcome_name<S: serde::Serializer>(o: &Outcome, s: S) -> Result<S::Ok, S::Error> {
@@ -94,6 +101,9 @@ impl RunRecord {
             wall_time_s,
             folder: job.folder(),
             guarantee: None,
+            containment_violations: None,
+            max_excursion_m: None,
+            tracking_error_p99_m: None,
         }
     }
 
@@ -120,6 +130,9 @@ impl RunRecord {
             wall_time_s,
             folder: job.folder(),
             guarantee: s.policy.guarantee.as_ref().map(|g| g.applies),
+            containment_violations: Some(s.containment.violations),
+            max_excursion_m: Some(s.containment.max_excursion_m),
+            tracking_error_p99_m: s.uavs.iter().filter_map(|u| u.tracking_error_m.map(|t| t.p99)).reduce(f64::max),
         }
     }
 

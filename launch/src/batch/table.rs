@@ -51,6 +51,11 @@ pub struct Group {
     /// The smallest over every run that wrote a summary.
     pub min_separation_m: Option<f64>,
     pub wall_time_mean_s: f64,
+    /// Summed over every run that wrote a summary.
+    pub containment_violations: Option<u64>,
+    /// The largest over every run that wrote a summary [m].
+    pub max_excursion_m: Option<f64>,
+    pub tracking_error_p99_m: Option<f64>,
 }
 
 impl Group {
@@ -114,6 +119,9 @@ pub fn groups(records: &[RunRecord], variants: &[Variant]) -> Vec<Group> {
                 temporary_goals_mean: mean(rows.iter().filter_map(|r| r.temporary_goals.map(f64::from))),
                 min_separation_m: rows.iter().filter_map(|r| r.min_separation_m).reduce(f64::min),
                 wall_time_mean_s: mean(rows.iter().map(|r| r.wall_time_s)).unwrap_or(0.0),
+                containment_violations: rows.iter().filter_map(|r| r.containment_violations).reduce(|a, b| a + b),
+                max_excursion_m: rows.iter().filter_map(|r| r.max_excursion_m).reduce(f64::max),
+                tracking_error_p99_m: rows.iter().filter_map(|r| r.tracking_error_p99_m).reduce(f64::max),
             }
         })
         .filter(|g| g.runs > 0)
@@ -210,7 +218,8 @@ fn csv_field(s: &str) -> String {
 
 pub const BATCH_CSV_HEADER: &str =
     "uavs,policy,seed,status,makespan_s,sum_path_length_m,sum_grid_path_m,waits,temporary_goals,\
-collisions,min_separation_m,sim_time_s,wall_time_s,folder,reason,guarantee,motion";
+collisions,min_separation_m,sim_time_s,wall_time_s,folder,reason,guarantee,motion,containment_violations,\
+max_excursion_m,tracking_error_p99_m";
 
 /// The `guarantee` column: whether the policy's guarantee applies to the run's scenario, empty
 /// for a policy without one (or a run without a summary).
@@ -232,7 +241,7 @@ pub fn batch_csv(records: &[RunRecord]) -> String {
     for r in records {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{}",
             r.uavs,
             r.policy,
             r.seed,
@@ -249,7 +258,10 @@ pub fn batch_csv(records: &[RunRecord]) -> String {
             csv_field(&r.folder),
             csv_field(&r.reason),
             guarantee_word(r.guarantee),
-            r.policy.motion.as_str()
+            r.policy.motion.as_str(),
+            r.containment_violations.map_or(String::new(), |c| c.to_string()),
+            num(r.max_excursion_m),
+            num(r.tracking_error_p99_m)
         );
     }
     out
@@ -258,7 +270,7 @@ pub fn batch_csv(records: &[RunRecord]) -> String {
 pub const RESULTS_CSV_HEADER: &str = "policy,uavs,runs,success,deadlock,collision,timeout,aborted,livelock,error,\
 success_rate,deadlock_rate,collision_rate,timeout_rate,aborted_rate,livelock_rate,error_rate,success_ci95_low,\
 success_ci95_high,makespan_mean_s,makespan_median_s,sum_path_length_mean_m,sum_grid_path_mean_m,waits_mean,\
-temporary_goals_mean,min_separation_m,wall_time_mean_s";
+temporary_goals_mean,min_separation_m,wall_time_mean_s,containment_violations,max_excursion_m,tracking_error_p99_m";
 
 /// `results.csv`: one row per variant and UAV count.
 pub fn results_csv(groups: &[Group]) -> String {
@@ -268,7 +280,7 @@ pub fn results_csv(groups: &[Group]) -> String {
         let rates: Vec<String> = OUTCOMES.iter().map(|&o| format!("{:.4}", g.rate(o))).collect();
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{:.4},{:.4},{},{},{},{},{},{},{},{:.3}",
+            "{},{},{},{},{},{:.4},{:.4},{},{},{},{},{},{},{},{:.3},{},{},{}",
             g.policy,
             g.uavs,
             g.runs,
@@ -283,7 +295,10 @@ pub fn results_csv(groups: &[Group]) -> String {
             opt(g.waits_mean, 3),
             opt(g.temporary_goals_mean, 3),
             opt(g.min_separation_m, 3),
-            g.wall_time_mean_s
+            g.wall_time_mean_s,
+            g.containment_violations.map_or(String::new(), |c| c.to_string()),
+            opt(g.max_excursion_m, 4),
+            opt(g.tracking_error_p99_m, 4)
         );
     }
     out
@@ -346,9 +361,11 @@ pub fn results_md(groups: &[Group], common: &[CommonSeeds], records: &[RunRecord
     let _ = writeln!(
         out,
         "{policy_head}| UAVs | runs | success [95 % CI] | deadlock | collision | timeout | aborted | livelock | error | \
-         makespan mean / median [s] | path length [m] | waits | temp. goals | min separation [m] |"
+         makespan mean / median [s] | path length [m] | waits | temp. goals | min separation [m] | \
+         containment violations | tracking p99 [m] |"
     );
-    let _ = writeln!(out, "{policy_rule}|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ =
+        writeln!(out, "{policy_rule}|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let pct = |r: f64| format!("{:.1} %", 100.0 * r).replace(".0 %", " %");
     let dash = |v: Option<f64>, d: usize| v.map_or("–".into(), |v| format!("{v:.d$}"));
     for g in groups {
@@ -360,7 +377,7 @@ pub fn results_md(groups: &[Group], common: &[CommonSeeds], records: &[RunRecord
         let policy = if several { format!("| {} ", g.policy) } else { String::new() };
         let _ = writeln!(
             out,
-            "{policy}| {} | {} | {} [{}, {}] | {} | {makespan} | {} | {} | {} | {} |",
+            "{policy}| {} | {} | {} [{}, {}] | {} | {makespan} | {} | {} | {} | {} | {} | {} |",
             g.uavs,
             g.runs,
             pct(g.rate(OUTCOMES[0])),
@@ -371,13 +388,17 @@ pub fn results_md(groups: &[Group], common: &[CommonSeeds], records: &[RunRecord
             dash(g.waits_mean, 2),
             dash(g.temporary_goals_mean, 2),
             dash(g.min_separation_m, 2),
+            g.containment_violations.map_or("–".into(), |c| c.to_string()),
+            dash(g.tracking_error_p99_m, 4),
         );
     }
     out.push_str(
         "\nMakespan (the last arrival, simulated time) and path length (the distance flown, summed over the UAVs, \
          from trajectory.csv at the control rate) are means over the successful runs; waits and temporary goals are \
          per run, summed over its UAVs, over every run that wrote a summary; min separation is the smallest distance \
-         between two UAV centres in any run. Rates are of the runs counted; the interval is Wilson's.\n",
+         between two UAV centres in any run. Containment violations are the times a UAV's collision sphere left the \
+         cells it held, summed over the runs; tracking p99 is the largest of the UAVs' 99th-percentile distances from \
+         their references in any run. Rates are of the runs counted; the interval is Wilson's.\n",
     );
     let failed: Vec<&RunRecord> =
         records.iter().filter(|r| !r.succeeded() && r.status != Outcome::Interrupted).collect();
@@ -505,7 +526,7 @@ mod tests {
         assert_eq!(lines.len(), 1 + records.len());
         assert_eq!(lines[0], BATCH_CSV_HEADER);
         assert!(lines[1].starts_with("2,paper,0,success,10,20.000,"), "{}", lines[1]);
-        assert!(lines[1].ends_with(",runs/2u-seed0,\"why, \"\"quoted\"\"\",,stop"), "no guarantee: {}", lines[1]);
+        assert!(lines[1].ends_with(",runs/2u-seed0,\"why, \"\"quoted\"\"\",,stop,,,"), "no guarantee: {}", lines[1]);
         let g = groups(&records, &[PAPER]);
         let results = results_csv(&g);
         assert_eq!(results.lines().count(), 3);
@@ -532,7 +553,7 @@ mod tests {
         assert!(sharded.contains("\n**Shard 1/3** of a batch of 15 runs: this table counts only this shard's runs;"));
         assert!(sharded.contains("all 3 shards (0/3, 1/3, 2/3)"), "{sharded}");
         for line in md.lines().filter(|l| l.starts_with('|')) {
-            assert_eq!(line.matches('|').count(), 15, "every row has the header's columns: {line}");
+            assert_eq!(line.matches('|').count(), 17, "every row has the header's columns: {line}");
         }
     }
 
@@ -543,7 +564,7 @@ mod tests {
         records[1].guarantee = Some(false);
         let csv = batch_csv(&records);
         let lines: Vec<&str> = csv.lines().collect();
-        assert!(lines[1].ends_with("\",applies,stop") && lines[2].ends_with("\",does not apply,stop"), "{csv}");
+        assert!(lines[1].ends_with("\",applies,stop,,,") && lines[2].ends_with("\",does not apply,stop,,,"), "{csv}");
     }
 
     /// Three variants on seeds 0..4 of 2 UAVs and seed 0 of 3: the records in the batch's order.
@@ -608,7 +629,7 @@ mod tests {
         );
         assert!(md.contains("- pibt, 3 UAVs, seed 0: livelock"), "failures name the variant: {md}");
         for line in md.lines().filter(|l| l.starts_with("| p") || l.starts_with("|---|")) {
-            assert_eq!(line.matches('|').count(), 16, "{line}");
+            assert_eq!(line.matches('|').count(), 18, "{line}");
         }
     }
 
@@ -652,13 +673,28 @@ mod tests {
             }
         }
         records[3].status = Outcome::Run(Status::Deadlock);
+        for (i, r) in records.iter_mut().enumerate() {
+            let continuous = i >= 2;
+            r.containment_violations = Some(if continuous { 2 } else { 0 });
+            r.max_excursion_m = Some(if continuous { 0.25 * (i - 1) as f64 } else { 0.0 });
+            r.tracking_error_p99_m = Some(0.125 * (i + 1) as f64);
+        }
+        records[1].tracking_error_p99_m = None;
         let csv = batch_csv(&records);
         let rows: Vec<&str> = csv.lines().skip(1).collect();
         assert!(
-            csv.starts_with("uavs,policy,seed,status,") && csv.lines().next().unwrap().ends_with(",guarantee,motion")
+            csv.starts_with("uavs,policy,seed,status,")
+                && csv
+                    .lines()
+                    .next()
+                    .unwrap()
+                    .ends_with(",guarantee,motion,containment_violations,max_excursion_m,tracking_error_p99_m")
         );
-        assert!(rows[0].starts_with("3,pibt,0,success,") && rows[0].ends_with(",stop"), "{csv}");
-        assert!(rows[2].starts_with("3,pibt-continuous,0,success,") && rows[2].ends_with(",continuous"), "{csv}");
+        assert!(rows[0].starts_with("3,pibt,0,success,") && rows[0].ends_with(",stop,0,0,0.125"), "{csv}");
+        assert!(
+            rows[2].starts_with("3,pibt-continuous,0,success,") && rows[2].ends_with(",continuous,2,0.25,0.375"),
+            "{csv}"
+        );
         assert!(rows[2].contains(",runs/pibt-continuous-3u-seed0,"), "{csv}");
         for row in &rows {
             assert_eq!(
@@ -671,6 +707,13 @@ mod tests {
         let g = groups(&records, &variants);
         let keys: Vec<(String, u32, u32)> = g.iter().map(|g| (g.policy.to_string(), g.runs, g.success)).collect();
         assert_eq!(keys, [("pibt".to_owned(), 2, 2), ("pibt-continuous".to_owned(), 2, 1)]);
+        let air: Vec<_> =
+            g.iter().map(|g| (g.containment_violations, g.max_excursion_m, g.tracking_error_p99_m)).collect();
+        assert_eq!(
+            air,
+            [(Some(0), Some(0.0), Some(0.125)), (Some(4), Some(0.5), Some(0.5))],
+            "summed, largest, largest"
+        );
         let results = results_csv(&g);
         let policies: Vec<&str> = results.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
         assert_eq!(policies, ["pibt", "pibt-continuous"]);
@@ -679,6 +722,7 @@ mod tests {
         let md = results_md(&g, &common, &records, &context(&variants));
         assert!(md.contains("; variants pibt, pibt-continuous, each on the same seeds;"), "{md}");
         assert!(md.contains("\n| pibt-continuous | 3 | 2 | 50 % ["), "{md}");
+        assert!(md.contains(" | 4 | 0.5000 |\n"), "violations and tracking p99 end the row: {md}");
         assert!(md.contains("- pibt-continuous, 3 UAVs, seed 1: deadlock"), "{md}");
         assert!(md.contains("| UAVs | seeds | pibt | pibt-continuous |\n"), "{md}");
     }

@@ -481,7 +481,14 @@ fn a_batch_of_two_motions_runs_each_on_the_same_seeds() -> Result<()> {
     ];
     assert_eq!(keys, expected, "one row per run, by variant, then seed");
     let header = std::fs::read_to_string(out.join("batch.csv"))?;
-    assert!(header.lines().next().unwrap().ends_with(",guarantee,motion"), "the motion column comes last");
+    assert!(
+        header
+            .lines()
+            .next()
+            .unwrap()
+            .ends_with(",guarantee,motion,containment_violations,max_excursion_m,tracking_error_p99_m"),
+        "the motion column, then the containment check's"
+    );
     for r in &runs {
         let folder = out.join(&r["folder"]);
         assert_eq!(r["folder"], format!("runs/{}-2u-seed{}", r["policy"], r["seed"]));
@@ -493,7 +500,11 @@ fn a_batch_of_two_motions_runs_each_on_the_same_seeds() -> Result<()> {
             (&stop.uavs, &stop.obstacles),
             "the same scenario but for [motion]"
         );
-        assert_eq!(summary(&folder)?.status.as_str(), r["status"]);
+        let s = summary(&folder)?;
+        assert_eq!(s.status.as_str(), r["status"]);
+        assert_eq!(r["containment_violations"], "0", "{}: every sphere inside its held cells", r["folder"]);
+        let p99 = s.uavs.iter().filter_map(|u| u.tracking_error_m.map(|t| t.p99)).fold(0.0, f64::max);
+        assert_eq!(r["tracking_error_p99_m"].parse::<f64>()?, p99, "{}: the largest p99", r["folder"]);
     }
     let results = csv(&out.join("results.csv"))?;
     assert_eq!(results.iter().map(|g| g["policy"].as_str()).collect::<Vec<_>>(), ["paper", "paper-continuous"]);
