@@ -9,7 +9,7 @@ use std::time::{Duration, SystemTime};
 
 use anyhow::{Context, Result};
 use swarm_common::run_folder::{SUMMARY_FILE, TRAJECTORY_FILE};
-use swarm_common::summary::{Status, Summary};
+use swarm_common::summary::{EventKind, Status, Summary};
 use swarm_tests::{processes_mentioning, run_id, scenario, summary, wait_for_ticks, Guard};
 use zenoh::Wait;
 
@@ -308,5 +308,21 @@ fn in_real_time_a_stopped_agent_is_marked_silent_and_the_failsafe_flies_its_uav(
     assert_eq!(&events[..2], ["silent", "failsafe"], "{:?}", s.faults);
     // The clock waited for the stopped agent once, up to the deadline, then flew on.
     assert!(s.clock_wait_s >= 0.5, "clock waited {} s", s.clock_wait_s);
+    Ok(())
+}
+
+#[test]
+fn in_continuous_motion_a_stopped_agent_is_taken_over_at_once_and_its_uav_stays_in_its_cells() -> Result<()> {
+    // Holding the stopped agent's last wrench for [failsafe] loss_timeout (1 s), as in stop
+    // motion, flies a UAV cruising between cells out of them; here the failsafe flies it
+    // two control ticks after its last command.
+    let extra = ["--motion", "continuous", "--tick-timeout", "0.5", "--no-record"];
+    let f = signal_agent_1_mid_run("launch-stop-continuous", "paper.toml", &extra, (5, 500), libc::SIGSTOP)?;
+    let s = &f.summary;
+    let events = fault_events(s, 1);
+    assert_eq!(&events[..2], ["silent", "failsafe"], "{:?}", s.faults);
+    let engaged = s.faults.iter().find(|e| e.uav == 1 && e.event == EventKind::Failsafe).unwrap();
+    assert!(engaged.detail.contains("(continuous motion: 2 control ticks)"), "{}", engaged.detail);
+    assert_eq!(s.containment.violations, 0, "{:?}", s.containment);
     Ok(())
 }

@@ -1,14 +1,15 @@
 //! Continuous motion through the command a user types: `launch run … --motion continuous` on the
 //! paper scenario flies it in a fraction of stop motion's time with no sphere ever outside the
 //! cells its UAV holds, the same bytes on both engines; and the world's containment check,
-//! which relies on nothing an agent computes, catches a run built to break it.
+//! which relies on nothing an agent computes, catches a run built to break it. An agent lost
+//! mid-flight leaves its UAV to the world's failsafe, which stops it inside what it held.
 
 use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{ensure, Result};
-use swarm_common::run_folder::EVENTS_FILE;
-use swarm_common::summary::Status;
+use swarm_common::run_folder::{EVENTS_FILE, TRAJECTORY_FILE};
+use swarm_common::summary::{EventKind, Status};
 use swarm_tests::{launch, repo, run_id, summary};
 
 const TIMEOUT: Duration = Duration::from_secs(300);
@@ -67,5 +68,42 @@ fn a_reference_faster_than_the_rotors_can_follow_leaves_its_cells_and_the_world_
     let events = std::fs::read_to_string(out.join(EVENTS_FILE))?;
     let excursions = events.lines().filter(|l| l.contains(",excursion,")).count();
     ensure!(excursions as u64 == s.containment.violations, "{excursions} excursion events, {:?}", s.containment);
+    Ok(())
+}
+
+#[test]
+fn an_agent_lost_mid_flight_leaves_its_uav_stopped_inside_the_cells_it_held_on_both_engines() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let paper = repo().join("scenarios/paper.toml");
+    // At tick 500 (5 s) UAV 1 cruises at 1.3 m/s along −y in [2,6,4] towards [2,5,4], which it
+    // holds; the failsafe that takes over flies it on to the end of the run it holds.
+    let fault = ["--motion", "continuous", "--lose-agent", "1@500"];
+    let mut bytes = Vec::new();
+    for engine in ["inproc", "bus"] {
+        let out = dir.path().join(engine);
+        let mut args = fault.to_vec();
+        args.extend(["--engine", engine]);
+        let id = run_id("motion-lost");
+        let mut full = vec!["run", paper.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", &id, "--quiet"];
+        full.extend(args);
+        launch(&full, TIMEOUT)?;
+        let s = summary(&out)?;
+        ensure!(s.status == Status::Aborted, "{engine}: {:?} {}", s.status, s.reason);
+        ensure!(s.collisions.is_empty() && s.containment.violations == 0, "{engine}: {:?}", s.containment);
+        ensure!(s.uavs[1].failsafe.as_deref() == Some("landed"), "{engine}: {:?}", s.faults);
+        let engaged =
+            s.faults.iter().find(|f| f.uav == 1 && f.event == EventKind::Failsafe).expect("the failsafe flew UAV 1");
+        ensure!(engaged.detail.ends_with("holds at [2,5,4]"), "{engine}: {}", engaged.detail);
+        let trajectory = std::fs::read_to_string(out.join(TRAJECTORY_FILE))?;
+        let speed_at_loss = trajectory
+            .lines()
+            .filter(|l| l.starts_with("5,1,") || l.starts_with("5.0,1,"))
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .map(|f| (5..8).map(|k| f[k].parse::<f64>().unwrap().powi(2)).sum::<f64>().sqrt())
+            .next();
+        ensure!(speed_at_loss.is_some_and(|v| v > 0.5), "{engine}: UAV 1 was flying at the loss: {speed_at_loss:?}");
+        bytes.push(trajectory);
+    }
+    ensure!(bytes[0] == bytes[1], "the two engines flew the fault differently");
     Ok(())
 }

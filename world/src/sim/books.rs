@@ -12,7 +12,7 @@ use swarm_common::state::Wrench;
 use swarm_common::summary::{EventKind, EventRecord, UavSummary};
 
 use super::containment::Tracker;
-use super::failsafe::Failsafe;
+use super::failsafe::{self, Failsafe};
 use super::histogram::LogHistogram;
 use super::WorldSim;
 
@@ -178,13 +178,28 @@ impl WorldSim {
         if book.failsafe.is_some() || book.faulted.is_some() {
             return;
         }
-        let cell = book
-            .command
-            .as_ref()
-            .and_then(|c| self.room.cell_containing(&Vector3::from(c.setpoint)))
-            .unwrap_or(book.occupied);
         let rank = book.intent.map_or(i as u32, |(intent, _)| intent.rank);
-        let fs = Failsafe::engage(time, cell, book.occupied, rank, reason.clone()).with_heading(self.heading);
+        let fs = match (self.motion, book.intent) {
+            // Between cells, moving: it flies on to the end of the straight run it holds,
+            // still holding every cell of the agent's last claim until settled there.
+            (MotionKind::Continuous, Some((intent, _))) => {
+                let state = &self.fleet.states()[i];
+                let here = self.room.cell_containing(&state.x).unwrap_or(book.occupied);
+                let held: Vec<Cell> = intent.held_cells().collect();
+                let cell = failsafe::stop_cell(here, &state.v, &held);
+                Failsafe::engage(time, cell, book.occupied, rank, reason.clone()).keeping(intent)
+            }
+            _ => {
+                let cell = book
+                    .command
+                    .as_ref()
+                    .and_then(|c| self.room.cell_containing(&Vector3::from(c.setpoint)))
+                    .unwrap_or(book.occupied);
+                Failsafe::engage(time, cell, book.occupied, rank, reason.clone())
+            }
+        }
+        .with_heading(self.heading);
+        let cell = fs.cell;
         book.intent = Some((fs.intent(), self.tick));
         book.failsafe = Some(fs);
         self.events.push(event(

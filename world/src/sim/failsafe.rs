@@ -50,6 +50,9 @@ pub struct Failsafe {
     pub reason: String,
     /// Heading b1d it keeps (the scenario's `[controller] heading`, normalised).
     pub heading: Vector3<f64>,
+    /// In continuous motion, the agent's last claim: every cell of it stays held until the
+    /// UAV has settled in `cell`, since its sphere may still lie across any of them.
+    pub keep: Option<Intent>,
 }
 
 /// What the failsafe did this tick, worth an event.
@@ -63,7 +66,13 @@ impl Failsafe {
     /// Takes over at `time`, holding at `cell` (the last set-point's cell) while settled in
     /// `occupied`.
     pub fn engage(time: f64, cell: Cell, occupied: Cell, rank: u32, reason: String) -> Self {
-        Self { phase: Phase::Hold { since: time }, cell, occupied, rank, reason, heading: Vector3::x() }
+        Self { phase: Phase::Hold { since: time }, cell, occupied, rank, reason, heading: Vector3::x(), keep: None }
+    }
+
+    /// The same, holding every cell of `intent` (the agent's last claim) until settled in
+    /// `cell`: a UAV flying through a chain of held cells (continuous motion).
+    pub fn keeping(self, intent: Intent) -> Self {
+        Self { keep: Some(intent), ..self }
     }
 
     /// The same, keeping heading `b1d` instead of +x.
@@ -71,8 +80,12 @@ impl Failsafe {
         Self { heading: b1d.normalize(), ..self }
     }
 
-    /// The claim it broadcasts: the cell it is in, and the cell it flies to when that differs.
+    /// The claim it broadcasts: the cell it is in, and the cell it flies to when that differs;
+    /// while it keeps the agent's last claim, that claim (without its proposal or push).
     pub fn intent(&self) -> Intent {
+        if let Some(kept) = self.keep {
+            return Intent { rank: self.rank, proposal: None, push: None, ..kept };
+        }
         let target = (self.cell != self.occupied).then_some(self.cell);
         let mode = if target.is_some() { Mode::Moving } else { Mode::Holding };
         Intent {
@@ -104,6 +117,10 @@ impl Failsafe {
             self.occupied = cell;
         }
         let at_setpoint = settled == Some(self.cell);
+        if at_setpoint {
+            // Settled: the sphere lies inside `cell` alone.
+            self.keep = None;
+        }
         let mut transition = None;
         match self.phase {
             Phase::Hold { since } if params.action == FailsafeAction::Land && time >= since + params.hold_time => {
@@ -133,6 +150,27 @@ impl Failsafe {
         self.cell = below;
         Some(Transition::Descending(below))
     }
+}
+
+/// Below this speed [m/s] a UAV taken over in continuous motion holds the cell it is in.
+const MOVING: f64 = 0.05;
+
+/// Where a UAV taken over in continuous motion stops: from `here` (the cell its centre is in),
+/// along the axis it flies on, the last cell of the straight run of `held` cells ahead. The
+/// agent's reference could always stop inside what it held, at the end of such a run (or at
+/// a corner, where it is at rest), so the failsafe flies on to that cell's centre instead of
+/// turning back against the UAV's speed.
+pub fn stop_cell(here: Cell, v: &Vector3<f64>, held: &[Cell]) -> Cell {
+    if v.norm() < MOVING {
+        return here;
+    }
+    let axis = v.iamax();
+    let sign = if v[axis] > 0.0 { 1 } else { -1 };
+    let mut cell = here;
+    while held.contains(&cell.step(axis, sign)) {
+        cell = cell.step(axis, sign);
+    }
+    cell
 }
 
 /// True when `state` is settled in `cell` (within `arrive_tol` of its centre, slower than the
@@ -213,6 +251,43 @@ mod tests {
         let (_, t) =
             fs.step(100.0, &state, Some(start), &params, &room, &Occupancy::empty(room), |_| false, &controller);
         assert_eq!((t, fs.phase), (None, Phase::Hold { since: 0.0 }));
+    }
+
+    #[test]
+    fn a_uav_taken_over_between_cells_stops_at_the_end_of_the_run_it_holds() {
+        let run = [Cell::new(2, 2, 1), Cell::new(2, 3, 1), Cell::new(2, 4, 1), Cell::new(3, 4, 1)];
+        let here = run[1];
+        // Flying +y: on to the last held cell of the straight run, not round the corner.
+        assert_eq!(stop_cell(here, &Vector3::new(0.01, 1.3, 0.0), &run), run[2]);
+        // Flying −y: back along the run to its first cell; slow: where it is.
+        assert_eq!(stop_cell(here, &Vector3::new(0.0, -0.4, 0.0), &run), run[0]);
+        assert_eq!(stop_cell(here, &Vector3::new(0.0, 0.04, 0.0), &run), here);
+        // Nothing held ahead (+z): where it is.
+        assert_eq!(stop_cell(here, &Vector3::new(0.0, 0.0, 0.8), &run), here);
+    }
+
+    #[test]
+    fn a_kept_claim_is_broadcast_until_settled_in_the_stop_cell() {
+        let (room, obstacles, controller, params) = setup();
+        let (from, to) = (Cell::new(1, 1, 2), Cell::new(1, 2, 2));
+        let last = Intent {
+            rank: 9,
+            occupied: from,
+            target: Some(to),
+            proposal: Some(Cell::new(1, 3, 2)),
+            mode: Mode::Moving,
+            push: None,
+            trail: Trail::EMPTY,
+        };
+        let mut fs = Failsafe::engage(0.0, to, from, 4, "test".into()).keeping(last);
+        let kept = Intent { rank: 4, proposal: None, ..last };
+        assert_eq!(fs.intent(), kept, "its own rank, no proposal");
+        let between = RigidBodyState { v: Vector3::new(0.0, 1.0, 0.0), ..hover_at(&room, from) };
+        fs.step(0.5, &between, None, &params, &room, &obstacles, |_| false, &controller);
+        fs.step(1.0, &hover_at(&room, from), Some(from), &params, &room, &obstacles, |_| false, &controller);
+        assert_eq!(fs.intent(), kept, "settled elsewhere than the stop cell: still kept");
+        fs.step(2.0, &hover_at(&room, to), Some(to), &params, &room, &obstacles, |_| false, &controller);
+        assert_eq!((fs.intent().occupied, fs.intent().target, fs.keep), (to, None, None));
     }
 
     #[test]

@@ -51,6 +51,10 @@ use books::{cell_text, event, UavBook};
 use progress::Progress;
 
 use failsafe::Transition;
+
+/// In continuous motion, how old an agent's last command may grow [control ticks] before the
+/// failsafe flies its UAV: one tick of lateness is what real time allows.
+const CONTINUOUS_LOSS_TICKS: f64 = 2.0;
 pub use guarantee::report as policy_report;
 
 pub struct WorldSim {
@@ -302,15 +306,22 @@ impl WorldSim {
         // A live agent whose last command is older than the loss timeout (hung, cut off):
         // the failsafe takes over. (A tick's worth of slack: in real time the command of the
         // current tick may still be on its way.)
-        let timeout = self.failsafe.loss_timeout;
+        // In continuous motion a held wrench would fly the UAV out of its cells within a
+        // fraction of a second: the failsafe takes over once a command is more than a tick
+        // late.
+        let timeout = match self.motion {
+            MotionKind::Stop => self.failsafe.loss_timeout,
+            MotionKind::Continuous => self.failsafe.loss_timeout.min(CONTINUOUS_LOSS_TICKS * self.sim.tick_period()),
+        };
         for i in 0..self.books.len() {
             let b = &self.books[i];
             let silent_for = time - b.last_command_time;
             if b.failsafe.is_none() && b.faulted.is_none() && silent_for >= timeout - 1e-9 {
-                self.engage_failsafe(
-                    i,
-                    format!("no command for {silent_for:.2} s ([failsafe] loss_timeout = {timeout} s)"),
-                );
+                let why = match self.motion {
+                    MotionKind::Stop => format!("[failsafe] loss_timeout = {timeout} s"),
+                    MotionKind::Continuous => format!("continuous motion: {CONTINUOUS_LOSS_TICKS} control ticks"),
+                };
+                self.engage_failsafe(i, format!("no command for {silent_for:.2} s ({why})"));
             }
         }
         let commands = self.wrenches(time);
