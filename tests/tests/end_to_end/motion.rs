@@ -107,3 +107,20 @@ fn an_agent_lost_mid_flight_leaves_its_uav_stopped_inside_the_cells_it_held_on_b
     ensure!(bytes[0] == bytes[1], "the two engines flew the fault differently");
     Ok(())
 }
+
+#[test]
+fn in_real_time_the_paper_scenario_in_continuous_motion_keeps_every_sphere_inside_its_cells() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let out = dir.path().join("realtime");
+    // Over the bus, a world and five agent processes on the wall clock: some commands arrive a
+    // tick late and are flown late, and no UAV leaves its cells for it.
+    let output =
+        run(&repo().join("scenarios/paper.toml"), &out, &["--motion", "continuous", "--realtime", "--speed", "4"])?;
+    ensure!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let s = summary(&out)?;
+    ensure!(s.status == Status::Success && s.collisions.is_empty(), "{:?}: {}", s.status, s.reason);
+    ensure!(s.containment.violations == 0, "{} late commands: {:?}", s.late_commands, s.containment);
+    ensure!(s.sim_time_s <= 0.3 * STOP_MAKESPAN_S, "makespan {} s", s.sim_time_s);
+    eprintln!("continuous, real time ×4: {} ticks, {} late commands", s.ticks, s.late_commands);
+    Ok(())
+}
