@@ -269,7 +269,7 @@ mod tests {
     #[test]
     fn a_kept_claim_is_broadcast_until_settled_in_the_stop_cell() {
         let (room, obstacles, controller, params) = setup();
-        let (from, to) = (Cell::new(1, 1, 2), Cell::new(1, 2, 2));
+        let (behind, from, to) = (Cell::new(1, 0, 2), Cell::new(1, 1, 2), Cell::new(1, 2, 2));
         let last = Intent {
             rank: 9,
             occupied: from,
@@ -277,11 +277,12 @@ mod tests {
             proposal: Some(Cell::new(1, 3, 2)),
             mode: Mode::Moving,
             push: None,
-            trail: Trail::EMPTY,
+            trail: Trail::from_cells(&[behind]).unwrap(),
         };
         let mut fs = Failsafe::engage(0.0, to, from, 4, "test".into()).keeping(last);
         let kept = Intent { rank: 4, proposal: None, ..last };
         assert_eq!(fs.intent(), kept, "its own rank, no proposal");
+        assert!(fs.intent().held_cells().any(|c| c == behind), "the cell its sphere may still be in");
         let between = RigidBodyState { v: Vector3::new(0.0, 1.0, 0.0), ..hover_at(&room, from) };
         fs.step(0.5, &between, None, &params, &room, &obstacles, |_| false, &controller);
         fs.step(1.0, &hover_at(&room, from), Some(from), &params, &room, &obstacles, |_| false, &controller);
