@@ -182,6 +182,7 @@ pub fn settled_in(room: &Room, sim: &SimParams, state: &RigidBodyState) -> Optio
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarm_common::intent::{Priority, Push};
     use swarm_common::params::{ControllerGains, VehicleParams};
 
     fn hover_at(room: &Room, cell: Cell) -> RigidBodyState {
@@ -276,12 +277,17 @@ mod tests {
             target: Some(to),
             proposal: Some(Cell::new(1, 3, 2)),
             mode: Mode::Moving,
-            push: None,
+            push: Some(Push {
+                priority: Priority { since: 3, origin: 9 },
+                request: Some(Cell::new(1, 3, 2)),
+                serves: None,
+                refuses: false,
+            }),
             trail: Trail::from_cells(&[behind]).unwrap(),
         };
         let mut fs = Failsafe::engage(0.0, to, from, 4, "test".into()).keeping(last);
-        let kept = Intent { rank: 4, proposal: None, ..last };
-        assert_eq!(fs.intent(), kept, "its own rank, no proposal");
+        let kept = Intent { rank: 4, proposal: None, push: None, ..last };
+        assert_eq!(fs.intent(), kept, "its own rank, no proposal and no push: it asks nothing of anyone");
         assert!(fs.intent().held_cells().any(|c| c == behind), "the cell its sphere may still be in");
         let between = RigidBodyState { v: Vector3::new(0.0, 1.0, 0.0), ..hover_at(&room, from) };
         fs.step(0.5, &between, None, &params, &room, &obstacles, |_| false, &controller);
@@ -289,6 +295,17 @@ mod tests {
         assert_eq!(fs.intent(), kept, "settled elsewhere than the stop cell: still kept");
         fs.step(2.0, &hover_at(&room, to), Some(to), &params, &room, &obstacles, |_| false, &controller);
         assert_eq!((fs.intent().occupied, fs.intent().target, fs.keep), (to, None, None));
+    }
+
+    #[test]
+    fn it_keeps_the_scenario_heading_normalised_and_turns_to_it() {
+        let (room, obstacles, controller, params) = setup();
+        let cell = Cell::new(2, 2, 2);
+        let mut fs = Failsafe::engage(0.0, cell, cell, 0, "test".into()).with_heading(Vector3::new(0.0, 2.0, 0.0));
+        assert_eq!(fs.heading, Vector3::y());
+        let (w, _) =
+            fs.step(0.0, &hover_at(&room, cell), Some(cell), &params, &room, &obstacles, |_| false, &controller);
+        assert!(w.moment.z.abs() > 1e-3, "a UAV facing +x yaws toward +y: {w:?}");
     }
 
     #[test]
