@@ -263,6 +263,7 @@ mod tests {
         // Flying −y: back along the run to its first cell; slow: where it is.
         assert_eq!(stop_cell(here, &Vector3::new(0.0, -0.4, 0.0), &run), run[0]);
         assert_eq!(stop_cell(here, &Vector3::new(0.0, 0.04, 0.0), &run), here);
+        assert_eq!(stop_cell(here, &Vector3::new(0.0, MOVING, 0.0), &run), run[2], "at 0.05 m/s it is moving");
         // Nothing held ahead (+z): where it is.
         assert_eq!(stop_cell(here, &Vector3::new(0.0, 0.0, 0.8), &run), here);
     }
