@@ -216,8 +216,9 @@ impl WorldSim {
     }
 
     /// A UAV occupies a cell once it is within `arrive_tol` of its centre and slower than
-    /// 0.1 m/s (docs/coordination.md §1); in continuous motion once its centre is in it. It has arrived while it occupies its goal, once it
-    /// was also upright and not turning there; settling in another cell ends the arrival.
+    /// 0.1 m/s (docs/coordination.md §1); in continuous motion once its centre is in it. It has
+    /// arrived while it occupies its goal, once it was also upright and not turning there;
+    /// settling in another cell ends the arrival.
     /// Progress and livelocks are judged from the cells entered (`progress`).
     pub(super) fn update_occupancy(&mut self) {
         let time = self.time();
