@@ -60,6 +60,21 @@ pub struct InprocOptions<'a> {
     pub threads: usize,
 }
 
+/// Below this many UAVs the in-process engine runs on one thread unless told otherwise: for a
+/// small swarm the pool's hand-offs, several a tick, cost more than the work they share out
+/// (docs/measured.md, "Threads").
+pub const PARALLEL_FROM_UAVS: usize = 200;
+
+/// The engine's threads when `--threads` is not given: one below [`PARALLEL_FROM_UAVS`] UAVs,
+/// else one a core.
+pub fn default_threads(uavs: usize, cores: usize) -> usize {
+    if uavs < PARALLEL_FROM_UAVS {
+        1
+    } else {
+        cores.max(1)
+    }
+}
+
 /// The fewest agents one thread takes at a time: a decision costs microseconds, so smaller
 /// shares would cost more to hand out than they save.
 const AGENTS_PER_SHARE: usize = 16;
@@ -214,4 +229,18 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
     let wall_time_s = first_tick.elapsed().as_secs_f64();
     let info = RunInfo { run_id: opts.run_id.to_string(), clock: ClockMode::Lockstep, startup_s, wall_time_s };
     engine::finish(files, &mut sim, scenario, opts.out, &stats, rejects, info).await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_thread_below_the_threshold_and_every_core_from_it() {
+        assert_eq!(default_threads(5, 2), 1);
+        assert_eq!(default_threads(PARALLEL_FROM_UAVS - 1, 8), 1);
+        assert_eq!(default_threads(PARALLEL_FROM_UAVS, 2), 2);
+        assert_eq!(default_threads(1000, 3), 3);
+        assert_eq!(default_threads(1000, 0), 1, "a machine that reports no cores still gets one thread");
+    }
 }

@@ -117,7 +117,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub no_trajectory: bool,
     /// Threads of the in-process engine, for the agents' decisions and the world's per-UAV
-    /// work [default: every core]. The run's files are the same bytes for any number. Only with
+    /// work [default: 1 below 200 UAVs, else every core]. The run's files are the same bytes for any number. Only with
     /// `--engine inproc` (`launch batch` gives each run 1 and runs several at a time).
     #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
     pub threads: Option<u16>,
@@ -269,13 +269,16 @@ fn run_inproc(
     interrupted: &AtomicBool,
 ) -> Result<Summary> {
     let chatty = !args.quiet && !args.json;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = args.threads.map_or_else(|| crate::inproc::default_threads(scenario.uav_count(), cores), usize::from);
     if chatty {
         eprintln!(
-            "running {} ({} UAVs, policy {}, {} motion, lockstep) in this process as run {run_id}",
+            "running {} ({} UAVs, policy {}, {} motion, lockstep) in this process on {threads} thread{} as run {run_id}",
             args.scenario.display(),
             scenario.uav_count(),
             crate::batch::policy_name(scenario.policy.kind),
-            scenario.motion.kind.as_str()
+            scenario.motion.kind.as_str(),
+            if threads == 1 { "" } else { "s" },
         );
     }
     let progress = Progress::new(chatty, scenario.sim.max_time);
@@ -292,7 +295,7 @@ fn run_inproc(
         interrupted,
         progress: &|t, arrived, uavs| progress.update(t, arrived, uavs),
         live_view: &|url| eprintln!("live view on {url}: in Foxglove, open a connection → Foxglove WebSocket → {url}"),
-        threads: args.threads.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), usize::from),
+        threads,
     };
     let summary = runtime.block_on(crate::inproc::run(scenario, opts));
     progress.finish();

@@ -4,13 +4,13 @@
 //! zenoh), byte for byte: for every scenario file, for random seeds through `launch batch`
 //! under both policies, and for an agent lost at a given tick.
 
-use std::path::Path;
-use std::time::Duration;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use anyhow::{ensure, Context, Result};
 use serde_json::Value;
 use swarm_common::run_folder::{EVENTS_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
-use swarm_tests::{launch, repo, run_id};
+use swarm_tests::{launch, repo, run_id, scenario, Guard};
 
 const TIMEOUT: Duration = Duration::from_secs(300);
 
@@ -179,6 +179,67 @@ fn an_agent_lost_at_a_given_tick_runs_the_same_on_both_engines() -> Result<()> {
     Ok(())
 }
 
+/// A scenario file in `dir` of 200 UAVs in a room with obstacles drawn from the seed, 8 s long:
+/// large enough for the in-process engine to share out its agents and physics.
+fn crowd(dir: &Path) -> Result<PathBuf> {
+    let path = dir.join("crowd.toml");
+    std::fs::write(
+        &path,
+        "name = \"crowd\"\nseed = 3\n[room]\nsize = [24, 24, 5]\n[random]\nuavs = 200\nobstacles = 0.1\n\
+         [sim]\nmax_time = 8\n",
+    )?;
+    Ok(path)
+}
+
+/// Runs `launch run <scenario> --engine inproc <extra>` and returns the most threads of the
+/// engine's pool (named `inproc-N`) seen at once in the running process, looked for until it
+/// exits.
+fn pool_threads_seen(scenario: &Path, out: &Path, extra: &[&str]) -> Result<usize> {
+    let mut args = vec!["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(&["--engine", "inproc", "--quiet", "--no-record"]);
+    args.extend_from_slice(extra);
+    let mut run = Guard::launch(&format!("launch {}", args.join(" ")), &args)?;
+    let tasks = PathBuf::from(format!("/proc/{}/task", run.child.id()));
+    let deadline = Instant::now() + TIMEOUT;
+    let mut most = 0;
+    let status = loop {
+        let pool = std::fs::read_dir(&tasks)
+            .map(|entries| {
+                entries
+                    .flatten()
+                    .filter(|t| std::fs::read_to_string(t.path().join("comm")).is_ok_and(|c| c.starts_with("inproc-")))
+                    .count()
+            })
+            .unwrap_or(0);
+        most = most.max(pool);
+        if let Some(status) = run.child.try_wait()? {
+            break status;
+        }
+        ensure!(Instant::now() < deadline, "{} did not finish within {TIMEOUT:?}", run.name);
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    ensure!(matches!(status.code(), Some(0 | 1)), "{} failed ({status}): {}", run.name, run.stderr_text());
+    Ok(most)
+}
+
+/// `--threads N` gives the engine a pool of N threads, and without it a small swarm runs on the
+/// calling thread alone (a pool costs a few scheduler hand-offs a tick, more than 5 UAVs' work)
+/// while a swarm of 200 gets one thread a core.
+#[test]
+fn the_inproc_engine_runs_on_the_threads_asked_for_and_on_one_for_a_small_swarm() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let (crowd, paper) = (crowd(dir.path())?, scenario("paper.toml"));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let pool_for_cores = if cores > 1 { cores } else { 0 };
+    let seen = |scenario: &Path, name: &str, extra: &[&str]| pool_threads_seen(scenario, &dir.path().join(name), extra);
+    assert_eq!(seen(&crowd, "crowd-3", &["--threads", "3"])?, 3, "200 UAVs, --threads 3");
+    assert_eq!(seen(&paper, "paper-2", &["--threads", "2"])?, 2, "5 UAVs, --threads 2");
+    assert_eq!(seen(&paper, "paper-1", &["--threads", "1"])?, 0, "5 UAVs, --threads 1: no pool");
+    assert_eq!(seen(&paper, "paper-default", &[])?, 0, "5 UAVs, by default: no pool");
+    assert_eq!(seen(&crowd, "crowd-default", &[])?, pool_for_cores, "200 UAVs, by default: one a core ({cores})");
+    Ok(())
+}
+
 /// The in-process engine's threads change nothing: the files of a run are the same bytes with
 /// 1, 2 and 3 threads, for a swarm large enough that the agents and the physics are shared out
 /// (hundreds of UAVs, a room with obstacles drawn from the seed), and for the first seconds of
@@ -186,12 +247,7 @@ fn an_agent_lost_at_a_given_tick_runs_the_same_on_both_engines() -> Result<()> {
 #[test]
 fn the_inproc_engine_gives_the_same_bytes_for_any_number_of_threads() -> Result<()> {
     let dir = tempfile::tempdir()?;
-    let crowd = dir.path().join("crowd.toml");
-    std::fs::write(
-        &crowd,
-        "name = \"crowd\"\nseed = 3\n[room]\nsize = [24, 24, 5]\n[random]\nuavs = 200\nobstacles = 0.1\n\
-         [sim]\nmax_time = 8\n",
-    )?;
+    let crowd = crowd(dir.path())?;
     let thousand = dir.path().join("swarm_1000.toml");
     let text = std::fs::read_to_string(repo().join("scenarios/swarm_1000.toml"))?;
     ensure!(text.contains("\nmax_time = 1500\n"), "scenarios/swarm_1000.toml sets [sim] max_time = 1500");
