@@ -1,6 +1,7 @@
 //! The two failures of the paper's rules in the paper room (15 UAVs seed 8: a deadlock; 20 UAVs
 //! seed 14: a livelock) as `launch run --engine inproc` flies them: the paper policy now
-//! reports each for what it is, well before `sim.max_time`, and PIBT solves both.
+//! reports each for what it is, well before `sim.max_time` (a livelock by the rule that applies to
+//! how long it has had), and PIBT solves both.
 
 use std::path::Path;
 use std::time::Duration;
@@ -12,18 +13,24 @@ use swarm_tests::{launch, run_id, scenario, summary};
 const TIMEOUT: Duration = Duration::from_secs(300);
 
 /// scenarios/paper.toml with `uavs` random UAVs drawn from `seed`, under `[policy] kind`.
-fn paper_room(dir: &Path, uavs: u32, seed: u64, policy: &str) -> Result<std::path::PathBuf> {
+/// `extra` is appended to the file.
+fn paper_room(dir: &Path, uavs: u32, seed: u64, policy: &str, extra: &str) -> Result<std::path::PathBuf> {
     let text = std::fs::read_to_string(scenario("paper.toml"))?;
     ensure!(text.contains("seed = 7") && text.contains("uavs = 5"), "scenarios/paper.toml changed");
     let text = text.replace("seed = 7", &format!("seed = {seed}")).replace("uavs = 5", &format!("uavs = {uavs}"));
     let path = dir.join(format!("paper-{uavs}u-seed{seed}-{policy}.toml"));
-    std::fs::write(&path, format!("{text}\n[policy]\nkind = \"{policy}\"\n"))?;
+    std::fs::write(&path, format!("{text}\n[policy]\nkind = \"{policy}\"\n{extra}"))?;
     Ok(path)
 }
 
 fn fly(uavs: u32, seed: u64, policy: &str) -> Result<Summary> {
+    fly_with(uavs, seed, policy, "")
+}
+
+/// [`fly`] with `extra` appended to the scenario file.
+fn fly_with(uavs: u32, seed: u64, policy: &str, extra: &str) -> Result<Summary> {
     let dir = tempfile::tempdir()?;
-    let file = paper_room(dir.path(), uavs, seed, policy)?;
+    let file = paper_room(dir.path(), uavs, seed, policy, extra)?;
     let out = dir.path().join("run");
     let run = run_id("coordination");
     let args = [
@@ -69,7 +76,19 @@ fn twenty_uavs_seed_14_the_paper_policy_reports_a_livelock_naming_the_cycling_ua
     let paper = fly(20, 14, "paper")?;
     ensure!(paper.status == Status::Livelock, "paper: {} ({})", paper.status, paper.reason);
     ensure!(paper.reason.contains("livelock: UAVs 11, 19"), "{}", paper.reason);
+    // Ended by the third sighting of one joint configuration, 19 s after the last progress.
+    ensure!(paper.reason.contains("seen 3 times") && paper.reason.contains("for 19.0 s"), "{}", paper.reason);
     ensure!(paper.sim_time_s < 300.0, "the livelock took {} s to see", paper.sim_time_s);
+    // With less time allowed without progress than the third sighting takes, the second ends it
+    // at `deadlock_time`, still a livelock; with less than the second takes, a deadlock.
+    let short = fly_with(20, 14, "paper", "[sim]\ndeadlock_time = 15\n")?;
+    ensure!(short.status == Status::Livelock, "deadlock_time 15: {} ({})", short.status, short.reason);
+    ensure!(short.reason.contains("livelock: UAVs 11, 19"), "{}", short.reason);
+    ensure!(short.reason.contains("seen 2 times") && short.reason.contains("for 15.0 s"), "{}", short.reason);
+    ensure!(short.sim_time_s < paper.sim_time_s, "{} s against {} s", short.sim_time_s, paper.sim_time_s);
+    let shorter = fly_with(20, 14, "paper", "[sim]\ndeadlock_time = 10\n")?;
+    ensure!(shorter.status == Status::Deadlock, "deadlock_time 10: {} ({})", shorter.status, shorter.reason);
+    ensure!(shorter.reason.contains("for 10.0 s (sim.deadlock_time)"), "{}", shorter.reason);
     let pibt = fly(20, 14, "pibt")?;
     ensure!(pibt.status == Status::Success, "pibt: {} ({})", pibt.status, pibt.reason);
     ensure!(pibt.collisions.is_empty() && pibt.min_separation_m.unwrap() >= 0.9);

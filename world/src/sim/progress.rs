@@ -159,4 +159,44 @@ mod tests {
         p.observe(4.0, &[c(1, 0, 0), c(2, 0, 0)], &[0], 2);
         assert_eq!(p.last_progress_time(), 2.0);
     }
+
+    #[test]
+    fn a_uav_back_on_its_goal_beside_one_that_arrived_meanwhile_is_progress_by_the_count_alone() {
+        let room = Room { size: [4, 1, 1], cell: 1.0 };
+        let map = Occupancy::empty(room);
+        let mut p = Progress::new(&map, &[(c(0, 0, 0), c(1, 0, 0)), (c(3, 0, 0), c(2, 0, 0))], false);
+        p.observe(1.0, &[c(1, 0, 0), c(3, 0, 0)], &[0], 1);
+        // UAV 0 pushed off its goal; UAV 1 arrives: one on its goal, as before, but UAV 1 is
+        // closer than ever.
+        p.observe(2.0, &[c(0, 0, 0), c(3, 0, 0)], &[0], 0);
+        p.observe(3.0, &[c(0, 0, 0), c(2, 0, 0)], &[1], 1);
+        assert_eq!(p.last_progress_time(), 3.0);
+        for t in [4.0, 6.0] {
+            p.observe(t, &[c(0, 0, 0), c(3, 0, 0)], &[1], 0);
+            p.observe(t + 1.0, &[c(0, 0, 0), c(2, 0, 0)], &[1], 1);
+        }
+        assert_eq!((p.last_progress_time(), p.cycling(2)), (3.0, Some(&[1][..])), "UAV 1 off and back");
+        // UAV 0 back: nobody closer than ever, but two on their goals at once for the first time.
+        p.observe(8.0, &[c(1, 0, 0), c(2, 0, 0)], &[0], 2);
+        assert_eq!(p.last_progress_time(), 8.0);
+        assert_eq!(p.cycling(2), None, "progress clears the configurations seen");
+    }
+
+    #[test]
+    fn a_newly_sensed_obstacle_is_progress_and_clears_the_configurations_seen() {
+        let room = Room { size: [6, 3, 1], cell: 1.0 };
+        let map = Occupancy::empty(room);
+        let mut p = Progress::new(&map, &[(c(0, 0, 0), c(5, 0, 0))], false);
+        p.observe(1.0, &[c(1, 0, 0)], &[0], 0);
+        for t in [2.0, 4.0] {
+            p.observe(t, &[c(1, 1, 0)], &[0], 0);
+            p.observe(t + 1.0, &[c(1, 0, 0)], &[0], 0);
+        }
+        assert_eq!((p.last_progress_time(), p.cycling(2)), (1.0, Some(&[0][..])));
+        p.learned(6.0);
+        assert_eq!((p.last_progress_time(), p.cycling(2)), (6.0, None));
+        // Counting starts again: the configuration is new once more.
+        p.observe(7.0, &[c(1, 1, 0)], &[0], 0);
+        assert_eq!(p.cycling(2), None);
+    }
 }
