@@ -36,13 +36,20 @@ fn specs(pairs: &[(Cell, Cell)], ticks_per_cell: u32) -> Vec<UavSpec> {
 }
 
 #[test]
-fn two_uavs_on_each_others_goals_swap_without_a_temporary_goal() {
+fn two_uavs_on_each_others_goals_swap_places_one_stepping_aside() {
     let (a, b) = (c(5, 5, 5), c(6, 5, 5));
     let sim = solve("swap", open_room(), &[], &specs(&[(a, b), (b, a)], 4), 2000);
-    for f in &sim.flyers {
-        assert_eq!(f.coord.stats().temporary_goals, 0);
-        assert!(f.coord.stats().path.windows(2).all(|w| w[0].manhattan(w[1]) == 1));
+    for (f, goal) in sim.flyers.iter().zip([b, a]) {
+        let path = &f.coord.stats().path;
+        assert!(path.windows(2).all(|w| w[0].manhattan(w[1]) == 1), "{path:?}");
+        assert_eq!(path.last(), Some(&goal));
     }
+    // They cannot pass through each other: one steps aside, off the line between the two
+    // cells, and the other comes straight on.
+    let moves: Vec<u32> = sim.flyers.iter().map(|f| f.coord.stats().moves).collect();
+    let line = |x: &Cell| x.0[1] == 5 && x.0[2] == 5;
+    assert!(sim.flyers.iter().any(|f| !f.coord.stats().path.iter().all(line)), "nobody stepped aside");
+    assert!(moves.iter().all(|&m| m >= 1) && moves.iter().sum::<u32>() >= 4, "moves {moves:?}");
 }
 
 #[test]
@@ -117,10 +124,18 @@ fn run_random(room: Room, obstacles: &[Cell], specs: &[UavSpec]) -> (bool, bool,
     run_random_in(Sim::with_specs(room, obstacles, specs, pibt()), specs)
 }
 
-fn run_random_in(mut sim: Sim, specs: &[UavSpec]) -> (bool, bool, Sim) {
-    let bound = 400 * specs.len() as u64 + 2000;
+fn run_random_in(sim: Sim, specs: &[UavSpec]) -> (bool, bool, Sim) {
+    run_random_for(sim, 400 * specs.len() as u64 + 2000)
+}
+
+fn run_random_for(mut sim: Sim, bound: u64) -> (bool, bool, Sim) {
     let together = sim.run_until(bound, Sim::all_arrived).is_some();
-    let each = sim.flyers.iter().all(|f| f.coord.stats().arrival_time.is_some());
+    // A UAV that starts on its goal has reached it only if it is still there, never having
+    // left, or came back to it.
+    let each = sim.flyers.iter().all(|f| {
+        let never_left = f.coord.stats().moves == 0 && f.intent.occupied == f.coord.goal();
+        never_left || f.events.iter().any(|(_, e)| *e == CoordEvent::ArrivedAtGoal)
+    });
     (together, each, sim)
 }
 
@@ -204,4 +219,36 @@ fn all_uavs_on_their_goals_at_once_in_most_random_biconnected_rooms() {
     eprintln!("{runs} runs: all on their goals at once in {together}, each reached its goal in {each}; not at once: {failures:?}");
     assert_eq!(each, runs);
     assert!(together as f64 >= 0.99 * runs as f64, "only {together} of {runs}");
+}
+
+/// Late intents: one neighbour view in three carries the intent of two ticks before, as a late
+/// command leaves it. Such a view cannot tell what the neighbour has proposed since, so the
+/// commit check waits for a fresh one: in 300 random rooms no tick breaks the invariants (no
+/// two UAVs hold one cell, none swap; checked by the simulator every tick), and every UAV
+/// still reaches its goal.
+#[test]
+fn late_intents_hold_a_commit_back_and_never_let_two_uavs_claim_one_cell() {
+    let mut rng = SplitMix(0x1a7e);
+    let (mut runs, mut each, mut stale_views) = (0, 0, 0);
+    while runs < 300 {
+        let size = [2 + rng.below(5) as u32, 2 + rng.below(5) as u32, 1 + rng.below(3) as u32];
+        let share = 0.1 + 0.2 * (rng.below(1000) as f64 / 1000.0);
+        let density = 0.25 * (rng.below(1000) as f64 / 1000.0);
+        let seed = rng.next();
+        let Some((room, obstacles, specs)) = biconnected_scenario(size, share, density, true, seed) else {
+            continue;
+        };
+        runs += 1;
+        let sim = Sim::with_specs(room, &obstacles, &specs, pibt()).with_stale_views(3);
+        // A commit waits for a tick on which every neighbour's view is fresh: more time.
+        let (_, e, sim) = run_random_for(sim, 4 * (400 * specs.len() as u64 + 2000));
+        if !e {
+            sim.report("late intents");
+        }
+        each += e as u32;
+        stale_views += sim.stale_views;
+    }
+    eprintln!("{runs} runs, {stale_views} late neighbour views; each reached its goal in {each}");
+    assert!(stale_views > 1000, "only {stale_views} late views");
+    assert_eq!(each, runs);
 }

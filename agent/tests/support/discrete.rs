@@ -54,6 +54,13 @@ struct Sim {
     tick: u64,
     flyers: Vec<Flyer>,
     min_separation: f64,
+    /// One neighbour view in `stale` (0: none) carries the intent of two ticks before, stamped
+    /// with its tick, as a late message would; the others that of the tick before.
+    stale: u64,
+    /// Every UAV's intent published two ticks before.
+    older: Vec<Intent>,
+    /// Neighbour views that carried an older intent, so far.
+    stale_views: u64,
 }
 
 impl Sim {
@@ -70,7 +77,7 @@ impl Sim {
     fn with_specs(room: Room, obstacles: &[Cell], uavs: &[UavSpec], policy: PolicyParams) -> Self {
         let mut truth = Occupancy::empty(room);
         obstacles.iter().for_each(|&o| truth.block(o));
-        let flyers = uavs
+        let flyers: Vec<Flyer> = uavs
             .iter()
             .enumerate()
             .map(|(id, u)| {
@@ -88,7 +95,19 @@ impl Sim {
                 }
             })
             .collect();
-        Self { room, truth, prediction: true, counterfactual: false, tick: 0, flyers, min_separation: f64::INFINITY }
+        let older = flyers.iter().map(|f| f.intent).collect();
+        Self {
+            room,
+            truth,
+            prediction: true,
+            counterfactual: false,
+            tick: 0,
+            flyers,
+            min_separation: f64::INFINITY,
+            stale: 0,
+            older,
+            stale_views: 0,
+        }
     }
 
     /// The same UAVs in continuous motion with the default limits (docs/coordination.md §11).
@@ -110,8 +129,17 @@ impl Sim {
         self
     }
 
+    /// The same UAVs, with one neighbour view in `one_in` carrying an intent a tick older
+    /// than the rest (drawn per pair of UAVs and tick).
+    #[allow(dead_code)]
+    fn with_stale_views(mut self, one_in: u64) -> Self {
+        self.stale = one_in;
+        self
+    }
+
     /// One lockstep tick: everybody observes the same snapshot (intents of the previous
-    /// tick), decides, publishes; then the bodies move toward their set-points.
+    /// tick, some of the tick before when asked for), decides, publishes; then the bodies move
+    /// toward their set-points.
     fn step(&mut self) -> Vec<TickRecord> {
         self.tick += 1;
         let time = self.tick as f64 * DT;
@@ -126,13 +154,18 @@ impl Sim {
                 .iter()
                 .enumerate()
                 .filter(|&(j, (p, _))| j != i && (p - f.position).norm() <= RANGE)
-                .map(|(j, (p, intent))| NeighbourView {
-                    id: j as u32,
-                    cell: self.room.cell_containing(p),
-                    intent: Some(*intent),
-                    intent_tick: self.tick - 1,
+                .map(|(j, (p, intent))| {
+                    let draw = SplitMix(self.tick << 32 ^ (i as u64) << 16 ^ j as u64).next();
+                    let late = self.stale > 0 && self.tick >= 2 && draw % self.stale == 0;
+                    NeighbourView {
+                        id: j as u32,
+                        cell: self.room.cell_containing(p),
+                        intent: Some(if late { self.older[j] } else { *intent }),
+                        intent_tick: self.tick - 1 - late as u64,
+                    }
                 })
                 .collect();
+            self.stale_views += neighbours.iter().filter(|n| n.intent_tick + 2 == self.tick).count() as u64;
             let seen: Vec<_> = neighbours.iter().filter_map(|n| n.cell.map(|c| (n.id, c))).collect();
             f.tracker.observe(time, &seen);
             let predicted: Vec<Cell> =
@@ -171,7 +204,8 @@ impl Sim {
             setpoints.push(out.setpoint);
             records.push(TickRecord { predicted, intent: out.intent, without_prediction });
         }
-        for (f, r) in self.flyers.iter_mut().zip(&records) {
+        for ((f, r), older) in self.flyers.iter_mut().zip(&records).zip(&mut self.older) {
+            *older = f.intent;
             f.intent = r.intent;
         }
         self.check_invariants();
