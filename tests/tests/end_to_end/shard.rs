@@ -15,7 +15,8 @@ const BATCH_TIMEOUT: Duration = Duration::from_secs(300);
 const REFUSAL_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// 2 variants × 2 UAV counts × 3 seeds = 12 runs, in-process, one run at a time per process.
-const FLAGS: [&str; 16] = [
+/// Every run keeps its trajectory, so that the shards' can be compared with the whole batch's.
+const FLAGS: [&str; 18] = [
     "batch",
     "--room",
     "5,5,2",
@@ -31,6 +32,8 @@ const FLAGS: [&str; 16] = [
     "inproc",
     "--jobs",
     "1",
+    "--keep",
+    "all",
     "--quiet",
 ];
 const RUNS: usize = 12;
@@ -203,12 +206,12 @@ fn three_shards_merged_write_the_tables_of_the_whole_batch() -> Result<()> {
     let mut compared = 0;
     for (path, bytes) in &whole_runs {
         let name = path.file_name().unwrap().to_string_lossy();
-        if name == "scenario.toml" || name == "events.csv" {
+        if ["scenario.toml", "events.csv", "trajectory.csv"].contains(&&*name) {
             assert!(bytes == &merged_runs[path], "{} differs", path.display());
             compared += 1;
         }
     }
-    assert_eq!(compared, 2 * RUNS, "every run's scenario.toml and events.csv");
+    assert_eq!(compared, 3 * RUNS, "every run's scenario.toml, events.csv and trajectory.csv");
     let merge_manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(merged.join("merge.json"))?)?;
     assert_eq!(merge_manifest["shards"].as_array().map(Vec::len), Some(3));
 
