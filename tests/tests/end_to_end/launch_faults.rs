@@ -123,9 +123,12 @@ impl StuckSubscriber {
 
     /// With the session options `opts` (credentials among them), on `key`.
     fn connect_with(opts: &swarm_common::bus::BusOptions, key: String) -> Result<Self> {
-        let session = zenoh::open(swarm_common::bus::agent_config(opts, Duration::from_secs(10))?)
-            .wait()
-            .map_err(|e| anyhow::anyhow!("the stuck subscriber's session: {e}"))?;
+        Self::connect_config(swarm_common::bus::agent_config(opts, Duration::from_secs(10))?, key)
+    }
+
+    /// With the zenoh configuration `config`, on `key`.
+    fn connect_config(config: zenoh::Config, key: String) -> Result<Self> {
+        let session = zenoh::open(config).wait().map_err(|e| anyhow::anyhow!("the stuck subscriber's session: {e}"))?;
         let (release, blocked) = mpsc::channel::<()>();
         let blocked = Mutex::new(blocked);
         let delivered = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
@@ -196,8 +199,9 @@ fn a_subscriber_without_credentials_cannot_reach_a_secure_run_and_one_with_them_
     let mut launch = launch_run(&scenario("paper.toml"), dir.path(), &run, &["--no-record", "--secure"])?;
     let endpoint = reported_endpoint(&mut launch, Duration::from_secs(30))?;
     // A stuck client with agent 0's certificate and login gets in, and is given UAV 0's
-    // observations (which its access allows), but cannot stall the run; the same client
-    // without credentials is refused.
+    // observations (which its access allows), but cannot stall the run; the same client,
+    // trusting the run's authority and logging in as agent 0 but with no certificate of its
+    // own, is refused (mutual TLS), and so is one with no TLS settings at all.
     let creds = dir.path().join("secure");
     let opts = swarm_common::bus::BusOptions {
         endpoint: Some(endpoint.clone()),
@@ -206,8 +210,14 @@ fn a_subscriber_without_credentials_cannot_reach_a_secure_run_and_one_with_them_
     };
     let keys = swarm_common::protocol::keys::RunId::new(&run).map_err(anyhow::Error::msg)?;
     let stuck = StuckSubscriber::connect_with(&opts, keys.obs(0)).context("agent 0's credentials")?;
+    let mut no_certificate = swarm_common::bus::agent_config(&opts, Duration::from_secs(10))?;
+    no_certificate
+        .insert_json5("transport/link/tls/enable_mtls", "false")
+        .map_err(|e| anyhow::anyhow!("zenoh config: {e}"))?;
+    let refused = StuckSubscriber::connect_config(no_certificate, format!("swarm/{run}/**"));
+    assert!(refused.is_err(), "a client with agent 0's login but no certificate opened a session on the secure world");
     let refused = StuckSubscriber::connect(&endpoint, &run);
-    assert!(refused.is_err(), "a client without credentials opened a session on the secure world");
+    assert!(refused.is_err(), "a client without TLS settings opened a session on the secure world");
     let out = launch.wait(Duration::from_secs(120))?;
     let s = summary(dir.path())?;
     assert!(
