@@ -175,6 +175,16 @@ pub enum PolicyKind {
     Pibt,
 }
 
+impl PolicyKind {
+    /// The kind's name, as the scenario file writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PolicyKind::Paper => "paper",
+            PolicyKind::Pibt => "pibt",
+        }
+    }
+}
+
 /// Where the paper's stalemate rule puts the temporary goal x_d = [x + 1, y, z]: the report
 /// leaves x open (docs/coordination.md §6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -346,6 +356,13 @@ impl Default for FailsafeParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_policy_kind_is_named_as_the_scenario_file_writes_it() {
+        for kind in [PolicyKind::Paper, PolicyKind::Pibt] {
+            assert_eq!(toml::Value::try_from(kind), Ok(toml::Value::String(kind.as_str().to_owned())));
+        }
+    }
 
     #[test]
     fn the_default_collision_sphere_encloses_the_rotors_and_fits_beside_a_settled_neighbour() {

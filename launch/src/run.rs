@@ -276,7 +276,7 @@ fn run_inproc(
             "running {} ({} UAVs, policy {}, {} motion, lockstep) in this process on {threads} thread{} as run {run_id}",
             args.scenario.display(),
             scenario.uav_count(),
-            crate::batch::policy_name(scenario.policy.kind),
+            scenario.policy.kind.as_str(),
             scenario.motion.kind.as_str(),
             if threads == 1 { "" } else { "s" },
         );
@@ -436,7 +436,7 @@ fn run_bus(
             "running {} ({} UAVs, policy {}, {} motion, {}) as run {run_id}; world listening on {}; logs in {}",
             args.scenario.display(),
             n,
-            crate::batch::policy_name(scenario.policy.kind),
+            scenario.policy.kind.as_str(),
             scenario.motion.kind.as_str(),
             if args.realtime { "real time" } else { "lockstep" },
             listening.join(", "),

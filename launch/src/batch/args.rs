@@ -120,14 +120,6 @@ fn word<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
     toml::Value::String(text.trim().to_owned()).try_into::<T>().map_err(|e| e.message().to_string())
 }
 
-/// The name of a policy kind as the scenario file writes it.
-pub fn policy_name(kind: PolicyKind) -> String {
-    match toml::Value::try_from(kind) {
-        Ok(toml::Value::String(s)) => s,
-        other => unreachable!("PolicyKind serialises as a string, got {other:?}"),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -165,8 +157,6 @@ mod tests {
         assert_eq!(parse_policy("pibt"), Ok(PolicyKind::Pibt));
         let e = parse_policy("greedy").unwrap_err();
         assert!(e.contains("greedy") && e.contains("`paper`") && e.contains("`pibt`"), "{e}");
-        assert_eq!(policy_name(PolicyKind::Paper), "paper");
-        assert_eq!(policy_name(PolicyKind::Pibt), "pibt");
         assert_eq!(parse_temporary_goal("position"), Ok(TemporaryGoal::Position));
         assert_eq!(parse_temporary_goal(" goal"), Ok(TemporaryGoal::Goal));
         let e = parse_temporary_goal("sideways").unwrap_err();

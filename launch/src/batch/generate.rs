@@ -39,7 +39,6 @@ use swarm_common::params::{MotionKind, MotionParams, PolicyParams, TemporaryGoal
 use swarm_common::scenario::random::random_obstacles;
 use swarm_common::scenario::{ObstacleBox, Scenario};
 
-use super::args::policy_name;
 use super::plan::{Defaults, Job, Variant};
 
 /// Where a batch's scenarios come from.
@@ -135,7 +134,7 @@ fn from_base(path: &Path, table: &toml::Table, base_motion: MotionKind, job: &Jo
     let Some(policy_table) = entry.as_table_mut() else {
         bail!("--base {}: `policy` is not a table", path.display());
     };
-    policy_table.insert("kind".into(), policy_name(job.variant.kind).into());
+    policy_table.insert("kind".into(), job.variant.kind.as_str().into());
     match job.variant.temporary_goal {
         Some(reading) => policy_table.insert("temporary_goal".into(), reading.as_str().into()),
         None => policy_table.remove("temporary_goal"),
@@ -203,7 +202,10 @@ struct PolicyTable {
 
 impl PolicyTable {
     fn of(variant: Variant) -> Self {
-        Self { kind: policy_name(variant.kind), temporary_goal: variant.temporary_goal.map(TemporaryGoal::as_str) }
+        Self {
+            kind: variant.kind.as_str().to_owned(),
+            temporary_goal: variant.temporary_goal.map(TemporaryGoal::as_str),
+        }
     }
 }
 

@@ -19,16 +19,12 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use swarm_common::run_folder::write_atomic;
 
 use super::args::{parse_seeds, SeedRange};
-use super::output::Keep;
+use super::output::{Keep, MERGE_FILE, SHARD_FILE};
 use super::plan::Variant;
 use super::record::RunRecord;
 use super::shard::ShardSpec;
 use crate::run::Engine;
 
-/// A shard's manifest, at the top of its `--out`.
-pub const SHARD_FILE: &str = "shard.json";
-/// A merged batch's provenance, at the top of the merge's `--out`.
-pub const MERGE_FILE: &str = "merge.json";
 /// The version of both files' layout; a reader refuses another.
 pub const FORMAT: u32 = 1;
 

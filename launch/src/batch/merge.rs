@@ -141,7 +141,7 @@ pub fn run(args: MergeArgs) -> Result<i32> {
             })
             .collect(),
     };
-    manifest::write(&args.out, manifest::MERGE_FILE, &merged)?;
+    manifest::write(&args.out, output::MERGE_FILE, &merged)?;
 
     let succeeded = records.iter().filter(|r| r.succeeded()).count();
     let line = format!("{succeeded} of {} runs succeeded, from {} shards", records.len(), given.len());

@@ -48,7 +48,6 @@
 //! - `progress`: the bar or the plain lines on stderr.
 
 mod args;
-pub(crate) use args::policy_name;
 mod generate;
 mod manifest;
 mod merge;
@@ -300,7 +299,7 @@ pub fn run(args: BatchArgs) -> Result<i32> {
             interrupted: was_interrupted,
             runs: records.clone(),
         };
-        manifest::write(&out, manifest::SHARD_FILE, &manifest)?;
+        manifest::write(&out, output::SHARD_FILE, &manifest)?;
     }
 
     let succeeded = records.iter().filter(|r| r.succeeded()).count();

@@ -9,6 +9,10 @@ use swarm_common::run_folder::{RECORDING_FILE, TRAJECTORY_FILE};
 
 /// The folder of all runs, inside `--out`.
 pub const RUNS_DIR: &str = "runs";
+/// A shard's manifest, at the top of its `--out`.
+pub const SHARD_FILE: &str = "shard.json";
+/// A merged batch's provenance, at the top of the merge's `--out`.
+pub const MERGE_FILE: &str = "merge.json";
 /// The files a batch writes at the top of `--out`: its tables and plot, and the manifest of a
 /// shard (`shard.json`) or of a merge (`merge.json`).
 pub const BATCH_FILES: [&str; 8] = [
@@ -18,8 +22,8 @@ pub const BATCH_FILES: [&str; 8] = [
     "batch.json",
     "success_vs_uavs.png",
     "success_vs_uavs.svg",
-    super::manifest::SHARD_FILE,
-    super::manifest::MERGE_FILE,
+    SHARD_FILE,
+    MERGE_FILE,
 ];
 
 /// Checks `--out` before anything is written: it may be missing, empty, or (with `force`) hold

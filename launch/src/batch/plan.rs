@@ -17,7 +17,7 @@ use anyhow::{bail, Result};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use swarm_common::params::{MotionKind, PolicyKind, TemporaryGoal};
 
-use super::args::{parse_policy, parse_temporary_goal, policy_name, SeedRange};
+use super::args::{parse_policy, parse_temporary_goal, SeedRange};
 use super::output::RUNS_DIR;
 
 /// The rules one part of a batch flies by: the scenario's `[policy] kind`, for the paper's
@@ -44,9 +44,9 @@ impl Variant {
 
     /// The coordination part of its name: `paper`, `paper-position`, `pibt`.
     pub fn policy(&self) -> String {
-        let name = policy_name(self.kind);
+        let name = self.kind.as_str();
         match self.temporary_goal {
-            None | Some(TemporaryGoal::Goal) => name,
+            None | Some(TemporaryGoal::Goal) => name.to_owned(),
             Some(reading) => format!("{name}-{}", reading.as_str()),
         }
     }
@@ -126,7 +126,7 @@ pub fn variants(
 ) -> Result<Vec<Variant>> {
     let Defaults { kind: default_kind, reading: default_reading, motion: default_motion } = defaults;
     if let Some(twice) = policies.iter().enumerate().find_map(|(i, p)| policies[..i].contains(p).then_some(p)) {
-        bail!("--policy lists {} twice: give each policy once", policy_name(*twice));
+        bail!("--policy lists {} twice: give each policy once", twice.as_str());
     }
     if let Some(twice) = readings.iter().enumerate().find_map(|(i, r)| readings[..i].contains(r).then_some(r)) {
         bail!("--temporary-goal lists {} twice: give each reading once", twice.as_str());
@@ -137,7 +137,7 @@ pub fn variants(
     let given = !policies.is_empty();
     let policies = if given { policies.to_vec() } else { vec![default_kind] };
     if !readings.is_empty() && !policies.contains(&PolicyKind::Paper) {
-        let runs: Vec<String> = policies.iter().map(|&p| policy_name(p)).collect();
+        let runs: Vec<String> = policies.iter().map(|p| p.as_str().to_owned()).collect();
         bail!(
             "--temporary-goal applies only to the paper policy, and this batch runs {} ({}): add paper to --policy \
              or drop --temporary-goal",
