@@ -11,7 +11,7 @@ use swarm_common::protocol::PROTOCOL_VERSION;
 
 use crate::runtime::{AgentExit, AgentOptions};
 
-#[derive(Debug, Clone, Args)]
+#[derive(Debug, Clone, PartialEq, Args)]
 pub struct AgentArgs {
     /// Run id of the world to join.
     #[arg(long, default_value = "swarm", value_parser = RunId::new)]
@@ -33,7 +33,7 @@ pub struct AgentArgs {
     #[arg(long, value_name = "DIR", requires = "id")]
     pub secure: Option<PathBuf>,
     /// Seconds to keep trying to reach the world and join.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = JOIN_TIMEOUT_S)]
     pub join_timeout: f64,
     /// Zenoh lease in seconds: how long without traffic before the world and this agent
     /// drop each other (zenoh's default is 10 s). Shorter notices a cut-off peer sooner;
@@ -49,7 +49,29 @@ pub struct AgentArgs {
     pub exit_at_tick: Option<u64>,
 }
 
+/// How long an agent keeps trying to join unless told otherwise [s].
+pub const JOIN_TIMEOUT_S: f64 = 30.0;
+
 impl AgentArgs {
+    /// The arguments after `agent` that give exactly these (what a launcher passes to the
+    /// agents it starts).
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = Vec::new();
+        let mut opt = |flag: &str, value: String| a.extend([flag.to_owned(), value]);
+        opt("--run", self.run.to_string());
+        self.id.iter().for_each(|id| opt("--id", id.to_string()));
+        self.endpoint.iter().for_each(|e| opt("--endpoint", e.clone()));
+        self.zenoh_config.iter().for_each(|f| opt("--zenoh-config", f.display().to_string()));
+        self.secure.iter().for_each(|d| opt("--secure", d.display().to_string()));
+        opt("--join-timeout", self.join_timeout.to_string());
+        self.lease.iter().for_each(|l| opt("--lease", l.as_secs_f64().to_string()));
+        if self.protocol_version != PROTOCOL_VERSION {
+            opt("--protocol-version", self.protocol_version.to_string());
+        }
+        self.exit_at_tick.iter().for_each(|t| opt("--exit-at-tick", t.to_string()));
+        a
+    }
+
     pub fn options(&self) -> AgentOptions {
         AgentOptions {
             run_id: self.run.clone(),
@@ -97,5 +119,41 @@ pub fn main_with(args: AgentArgs) -> i32 {
             eprintln!("error: {e:#}");
             2
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        agent: AgentArgs,
+    }
+
+    fn parsed(args: &[String]) -> AgentArgs {
+        Cli::try_parse_from(std::iter::once("agent".to_owned()).chain(args.iter().cloned())).unwrap().agent
+    }
+
+    #[test]
+    fn the_arguments_a_launcher_passes_parse_back_to_the_same() {
+        let defaults = parsed(&[]);
+        assert_eq!(parsed(&defaults.to_args()), defaults);
+        let every = AgentArgs {
+            run: RunId::new("r-1").unwrap(),
+            id: Some(7),
+            endpoint: Some("quic/127.0.0.1:7447".into()),
+            zenoh_config: Some("z.json5".into()),
+            secure: Some("sec dir".into()),
+            join_timeout: 4.5,
+            lease: Some(Duration::from_millis(1500)),
+            protocol_version: PROTOCOL_VERSION + 1,
+            exit_at_tick: Some(40),
+        };
+        let args = every.to_args();
+        assert_eq!(parsed(&args), every, "{args:?}");
+        assert!(!defaults.to_args().contains(&"--protocol-version".to_owned()), "the real version goes unsaid");
     }
 }

@@ -14,9 +14,12 @@
 //! A lost agent (`--lose-agent UAV@TICK`) is what a killed agent process is to the bus world
 //! in lockstep: at that tick it answers nothing and its liveliness ends, so the world's
 //! failsafe takes its UAV over before the tick is integrated.
+//!
+//! The ticks are the world's own driver ([`driver::drive`]); this file is the agents' side of
+//! it ([`Agents`], its [`Transport`]) and the set-up.
 
+use std::collections::VecDeque;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
@@ -24,14 +27,17 @@ use rayon::prelude::*;
 use swarm_agent::onboard::Onboard;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
+use swarm_common::protocol::report::WorldReport;
 use swarm_common::protocol::{self, AgentConfig, AgentToWorld, JoinReply, Observation, WorldToAgent};
 use swarm_common::run_folder;
 use swarm_common::scenario::Scenario;
-use swarm_common::summary::Summary;
+use swarm_common::summary::{Status, Summary};
 use swarm_world::clock::{Clock, ClockMode};
-use swarm_world::engine::{self, Arrival, Rejects, RunFiles, RunInfo, TickStats};
+use swarm_world::driver::{self, Drive, Event, Transport};
+use swarm_world::engine::{self, Arrival, Rejects};
 use swarm_world::record::RecordOptions;
 use swarm_world::sim::{self, WorldSim};
+use tokio::sync::watch;
 
 use crate::faults::LoseAgent;
 
@@ -46,15 +52,13 @@ pub struct InprocOptions<'a> {
     pub lose: &'a [LoseAgent],
     /// When the launcher started, for `startup_s`.
     pub launched_at: Instant,
-    /// `--tick-timeout` [s]: what the bus world would wait for a command before it marks the
+    /// `--tick-timeout`: what the bus world would wait for a command before it marks the
     /// agent silent (named in the event, as over the bus).
-    pub tick_timeout: f64,
+    pub tick_timeout: Duration,
     /// Raised by Ctrl-C: the run ends as aborted, with its files written.
-    pub interrupted: &'a AtomicBool,
-    /// Called a few times a second with (sim time, UAVs arrived, UAVs).
-    pub progress: &'a dyn Fn(f64, u32, u32),
-    /// Called once with the live view's URL when it listens.
-    pub live_view: &'a dyn Fn(&str),
+    pub stop: watch::Receiver<bool>,
+    /// Where the live view's address and the progress lines go.
+    pub report: &'a (dyn Fn(WorldReport) + Sync),
     /// Threads for the agents' decisions and the world's per-UAV work (1: this thread only).
     /// The run's files are the same bytes for any number.
     pub threads: usize,
@@ -79,15 +83,6 @@ pub fn default_threads(uavs: usize, cores: usize) -> usize {
 /// shares would cost more to hand out than they save.
 const AGENTS_PER_SHARE: usize = 16;
 
-/// `work` in the engine's thread pool when it has one (its parallel parts then use the pool's
-/// threads), else on this thread.
-fn on<T: Send>(pool: &Option<rayon::ThreadPool>, work: impl FnOnce() -> T + Send) -> T {
-    match pool {
-        Some(pool) => pool.install(work),
-        None => work(),
-    }
-}
-
 /// The configuration the world's join reply gives agent `id`, through the wire's encoding.
 fn joined(scenario: &Scenario, id: UavId) -> Result<AgentConfig> {
     let reply = JoinReply::Welcome(AgentConfig::for_uav(scenario, id, scenario.uavs[id as usize].start));
@@ -108,8 +103,8 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         .with_context(|| format!("reading scenario {}", opts.scenario_path.display()))?;
     run_folder::write_scenario(opts.out, &text)?;
 
-    // One thread: everything on this one, as before threads existed. More: a pool of that many,
-    // for the agents' decisions and the world's per-UAV work.
+    // One thread: everything on this one. More: a pool of that many, for the agents'
+    // decisions and the world's per-UAV work.
     let pool = match opts.threads {
         0 => bail!("--threads 0: give at least 1"),
         1 => None,
@@ -122,42 +117,66 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         ),
     };
     let agent = |id: UavId| joined(scenario, id).map(|c| Some(Onboard::new(c)));
-    let mut agents: Vec<Option<Onboard>> = match &pool {
+    let agents: Vec<Option<Onboard>> = match &pool {
         Some(pool) => pool.install(|| (0..n as UavId).into_par_iter().map(agent).collect::<Result<_>>())?,
         None => (0..n as UavId).map(agent).collect::<Result<_>>()?,
     };
-    let mut sim = match &pool {
+    let sim = match &pool {
         Some(pool) => pool.install(|| WorldSim::new_parallel(scenario)),
         None => WorldSim::new(scenario),
     };
-    let mut clock = Clock::new(ClockMode::Lockstep, n);
-    let mut files = RunFiles::start(scenario, opts.out, &opts.record, opts.trajectory).await?;
-    if let Some(addr) = files.live_addr() {
-        (opts.live_view)(&format!("ws://{addr}"));
-    }
-    let mut rejects = Rejects::default();
-    let mut stats = TickStats::default();
-    let limits = sim::command_limits(&scenario.vehicle);
-    let startup_s = opts.launched_at.elapsed().as_secs_f64();
-    let first_tick = Instant::now();
-    let mut last_progress = Instant::now();
+    let mut agents = Agents {
+        agents,
+        lose: opts.lose,
+        pool: pool.as_ref(),
+        limits: sim::command_limits(&scenario.vehicle),
+        arrived: VecDeque::new(),
+    };
+    let drive = Drive {
+        scenario,
+        out: opts.out,
+        record: &opts.record,
+        trajectory: opts.trajectory,
+        clock: ClockMode::Lockstep,
+        tick_timeout: opts.tick_timeout,
+        run_id: opts.run_id.to_string(),
+        launched: opts.launched_at,
+        stop: opts.stop,
+        report: opts.report,
+        pool: pool.as_ref(),
+    };
+    driver::drive(&mut agents, sim, drive).await
+}
 
-    while sim.ending().is_none() {
-        if opts.interrupted.load(Ordering::SeqCst) {
-            sim.abort("the run was interrupted (SIGINT/SIGTERM)".into());
-            break;
-        }
-        let tick = sim.tick();
-        let observations = on(&pool, || sim.observations());
-        let started = Instant::now();
-        let alive = |id: UavId, agents: &[Option<Onboard>]| agents[id as usize].is_some();
-        let mut expected = engine::expected(&sim, |id| alive(id, &agents));
+/// Every UAV's onboard logic, answering the observations handed to it.
+struct Agents<'a> {
+    /// `None` once the agent is lost.
+    agents: Vec<Option<Onboard>>,
+    lose: &'a [LoseAgent],
+    pool: Option<&'a rayon::ThreadPool>,
+    limits: (f64, f64),
+    /// The tick's answers, in id order, then the losses.
+    arrived: VecDeque<Event>,
+}
+
+impl Transport for Agents<'_> {
+    fn is_alive(&self, id: UavId) -> bool {
+        self.agents[id as usize].is_some()
+    }
+
+    async fn publish(&mut self, tick: u64, observations: Vec<Observation>, to: &[bool]) -> Result<()> {
+        let n = self.agents.len();
         // Agents lost at this tick answer nothing; then their liveliness ends.
-        let lost: Vec<UavId> =
-            opts.lose.iter().filter(|l| l.tick == tick && agents[l.uav as usize].is_some()).map(|l| l.uav).collect();
+        let lost: Vec<UavId> = self
+            .lose
+            .iter()
+            .filter(|l| l.tick == tick && self.agents[l.uav as usize].is_some())
+            .map(|l| l.uav)
+            .collect();
         for &id in &lost {
-            agents[id as usize] = None;
+            self.agents[id as usize] = None;
         }
+        let limits = self.limits;
         // Every flying agent's answer, as the world would find it on the UAV's command key:
         // each agent reads only its own observation and changes only itself, and checking the
         // bytes that come back changes nothing, so they may run on any thread in any order.
@@ -172,12 +191,12 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
             protocol::encode_into(&AgentToWorld::Command(command), message);
             Some(Ok(engine::arrival(message, Some(id as UavId), n, limits)))
         };
-        let arrivals: Vec<Option<Result<Arrival, String>>> = match &pool {
+        let arrivals: Vec<Option<Result<Arrival, String>>> = match self.pool {
             Some(pool) => pool.install(|| {
-                agents
+                self.agents
                     .par_iter_mut()
                     .zip(observations)
-                    .zip(&expected)
+                    .zip(to)
                     .enumerate()
                     .with_min_len(AGENTS_PER_SHARE)
                     .map_init(Vec::new, |message, (id, ((agent, obs), &flies))| answer(message, id, agent, obs, flies))
@@ -185,10 +204,10 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
             }),
             None => {
                 let mut message = Vec::new();
-                agents
+                self.agents
                     .iter_mut()
                     .zip(observations)
-                    .zip(&expected)
+                    .zip(to)
                     .enumerate()
                     .map(|(id, ((agent, obs), &flies))| answer(&mut message, id, agent, obs, flies))
                     .collect()
@@ -197,40 +216,29 @@ pub async fn run(scenario: &Scenario, opts: InprocOptions<'_>) -> Result<Summary
         // The world takes them in id order, as the bus world takes them in arrival order.
         for arrival in arrivals.into_iter().flatten() {
             match arrival.map_err(anyhow::Error::msg)? {
-                Arrival::Command(c) => {
-                    engine::take_command(c, tick, &mut sim, &mut clock, &mut rejects);
-                }
-                Arrival::Rejected(reason) => rejects.count(reason),
+                Arrival::Command(c) => self.arrived.push_back(Event::Command(c)),
+                Arrival::Rejected(reason) => self.arrived.push_back(Event::Rejected(reason)),
                 Arrival::Leave { .. } => {}
             }
         }
-        for &id in &lost {
-            sim.agent_lost(id);
-        }
-        if !lost.is_empty() {
-            expected = engine::expected(&sim, |id| alive(id, &agents));
-        }
-        // An agent still pending has answered with a command the world refused and will not
-        // answer this tick again: over the bus, its deadline passes.
-        let pending = clock.pending(tick, &expected);
-        if !pending.is_empty() {
-            stats.late_commands += engine::deadline_missed(&pending, tick, opts.tick_timeout, &mut sim, &mut clock);
-        }
-        stats.rtts_us.push(started.elapsed().as_secs_f64() * 1e6);
-        stats.late_commands += clock.late_at(tick, &expected);
-        let rows = on(&pool, || sim.advance());
-        files.tick(rows, &sim)?;
-        if last_progress.elapsed() > Duration::from_millis(200) {
-            last_progress = Instant::now();
-            let arrived = sim.uav_summaries().iter().filter(|u| u.reached).count() as u32;
-            (opts.progress)(sim.time(), arrived, n as u32);
-        }
+        self.arrived.extend(lost.into_iter().map(Event::Lost));
+        Ok(())
     }
-    let wall_time_s = first_tick.elapsed().as_secs_f64();
-    let info = RunInfo { run_id: opts.run_id.to_string(), clock: ClockMode::Lockstep, startup_s, wall_time_s };
-    engine::finish(files, &mut sim, scenario, opts.out, &stats, rejects, info).await
-}
 
+    fn ready(&mut self) -> Option<Event> {
+        self.arrived.pop_front()
+    }
+
+    /// Every answer is in once published: an agent still pending has answered with a command
+    /// the world refused and will not answer this tick again (over the bus, its deadline passes).
+    async fn next(&mut self, _pending: &[usize]) -> Result<Option<Event>> {
+        Ok(self.arrived.pop_front())
+    }
+
+    async fn end(&mut self, _sim: &WorldSim, _status: Status, _clock: &Clock) -> Rejects {
+        Rejects::default()
+    }
+}
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,7 +10,7 @@ use swarm_common::protocol::keys::RunId;
 use crate::record::{LiveAddr, RecordOptions};
 use crate::runtime::{ClockMode, WorldOptions};
 
-#[derive(Debug, Clone, Args)]
+#[derive(Debug, Clone, PartialEq, Args)]
 pub struct WorldArgs {
     /// Scenario file (TOML; its keys, units and defaults are in docs/files.md §1).
     pub scenario: PathBuf,
@@ -55,7 +55,7 @@ pub struct WorldArgs {
     #[arg(long, value_name = "SECONDS", value_parser = swarm_common::bus::parse_lease)]
     pub lease: Option<Duration>,
     /// Seconds to wait for every UAV to have an agent.
-    #[arg(long, default_value_t = 30.0, value_parser = positive_f64)]
+    #[arg(long, default_value_t = JOIN_TIMEOUT_S, value_parser = positive_f64)]
     pub join_timeout: f64,
     /// Unix time at which a launcher started the run (for startup_s).
     #[arg(long, hide = true)]
@@ -73,6 +73,9 @@ pub struct WorldArgs {
     pub no_record: bool,
 }
 
+/// How long the world waits for every UAV to have an agent unless told otherwise [s].
+pub const JOIN_TIMEOUT_S: f64 = 30.0;
+
 fn positive_f64(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
     if v.is_finite() && v > 0.0 {
@@ -83,6 +86,30 @@ fn positive_f64(s: &str) -> Result<f64, String> {
 }
 
 impl WorldArgs {
+    /// The arguments after `world` that give exactly these (what a launcher passes to the
+    /// world it starts).
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = vec![self.scenario.display().to_string()];
+        let mut opt = |flag: &str, value: String| a.extend([flag.to_owned(), value]);
+        opt("--out", self.out.display().to_string());
+        opt("--run", self.run.to_string());
+        self.endpoint.iter().for_each(|e| opt("--endpoint", e.clone()));
+        self.connect.iter().for_each(|c| opt("--connect", c.clone()));
+        self.zenoh_config.iter().for_each(|f| opt("--zenoh-config", f.display().to_string()));
+        self.secure.iter().for_each(|d| opt("--secure", d.display().to_string()));
+        if self.realtime {
+            opt("--speed", self.speed.to_string());
+        }
+        opt("--tick-timeout", self.tick_timeout.to_string());
+        self.lease.iter().for_each(|l| opt("--lease", l.as_secs_f64().to_string()));
+        opt("--join-timeout", self.join_timeout.to_string());
+        self.launched_at.iter().for_each(|t| opt("--launched-at", t.to_string()));
+        self.live.iter().for_each(|l| opt("--live", l.to_string()));
+        let flags = [("--realtime", self.realtime), ("--progress", self.progress), ("--no-record", self.no_record)];
+        a.extend(flags.iter().filter(|(_, on)| *on).map(|(flag, _)| (*flag).to_owned()));
+        a
+    }
+
     pub fn options(&self) -> WorldOptions {
         WorldOptions {
             scenario: self.scenario.clone(),
@@ -122,5 +149,48 @@ pub fn main_with(args: WorldArgs) -> i32 {
             eprintln!("error: {e:#}");
             2
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        world: WorldArgs,
+    }
+
+    fn parsed(args: &[String]) -> WorldArgs {
+        Cli::try_parse_from(std::iter::once("world".to_owned()).chain(args.iter().cloned())).unwrap().world
+    }
+
+    #[test]
+    fn the_arguments_a_launcher_passes_parse_back_to_the_same() {
+        let defaults = parsed(&["s.toml".to_owned()]);
+        assert_eq!(parsed(&defaults.to_args()), defaults);
+        let every = WorldArgs {
+            scenario: "a b/s.toml".into(),
+            out: "o".into(),
+            run: RunId::new("r-1").unwrap(),
+            endpoint: Some("quic/127.0.0.1:0".into()),
+            connect: vec!["tcp/10.0.0.1:7447".into(), "tcp/10.0.0.2:7447".into()],
+            zenoh_config: Some("z.json5".into()),
+            secure: Some("sec".into()),
+            realtime: true,
+            speed: 2.5,
+            tick_timeout: 0.75,
+            lease: Some(Duration::from_millis(1500)),
+            join_timeout: 12.0,
+            launched_at: Some(1_766_000_000.125),
+            progress: true,
+            live: Some(LiveAddr::parse("127.0.0.1:8765").unwrap()),
+            no_record: true,
+        };
+        let args = every.to_args();
+        assert_eq!(parsed(&args), every, "{args:?}");
+        assert_eq!(args[0], "a b/s.toml", "the scenario first, as one word");
     }
 }

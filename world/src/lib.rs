@@ -23,6 +23,7 @@
 
 pub mod cli;
 pub mod clock;
+pub mod driver;
 pub mod engine;
 pub mod physics;
 pub mod record;

@@ -1,72 +1,13 @@
-//! The paper's decision logic (docs/coordination.md §5–§7, paper §IV-C) as a pure state machine,
-//! one per UAV: which cell to fly to next, when to wait, and the temporary-goal stalemate rule
-//! (`[policy] kind = "paper"`).
+//! The paper's decision logic (`[policy] kind = "paper"`) as a pure state machine, one per UAV:
+//! which cell to fly to next, when to wait, and the temporary-goal stalemate rule.
 //!
 //! Each control tick the agent passes a [`CoordInput`] (its state, its remembered obstacles,
-//! the neighbours it senses with the intents the world relayed, the predicted cells) and
-//! gets back the cell centre to fly to, the [`Intent`] to broadcast and what happened.
-//!
-//! # States
-//! - **Holding** at cell c (not the goal). It decides at once after entering a cell, and
-//!   after a wait only once `time ≥ time of the wait + policy.turn_time`: waiting counts
-//!   turns, not ticks. Deciding: plan A* from c to the current goal (the temporary one if
-//!   active) through cells not blocked, where a cell is blocked when it is a known
-//!   obstacle, the cell of any neighbour, one of its [`Intent::held_cells`], one of the
-//!   `predicted` cells, or the proposal of a neighbour that outranks us. A path gives
-//!   `next = path[1]`, which it **proposes**; no path (the goal held by a neighbour, say)
-//!   is a **wait**.
-//! - **Proposing** `next`, decided at tick t0. From the next tick on, once every neighbour
-//!   that publishes intents has one stamped `intent_tick ≥ t0`, it checks: `next` must not
-//!   be the cell of, held by, or targeted by any neighbour, nor proposed by one that
-//!   outranks us, and planning again with what it now knows must still give `next` as the
-//!   first step. Then it **commits** (Moving); otherwise the proposal is lost: a wait.
-//!   Intents that stay older than t0 for a whole turn also lose the proposal.
-//! - **Moving** from c to `next`: it holds both cells. Once it has reached `next`
-//!   ([`CoordInput::reached`]: in stop motion settled there, ‖x − centre‖ < `arrive_tol`,
-//!   ‖v‖ < 0.1 m/s; in continuous motion possibly still on its way) it occupies `next`,
-//!   counts a move, restores the real goal if a temporary one was active, and either has
-//!   arrived or decides again in the same tick.
-//! - **Arrived** in its real goal: it holds that cell for good (the paper's UAVs stay).
-//!
-//! A UAV begins Holding at its start cell, or Arrived at time 0 when start = goal.
-//!
-//! # Waits and the stalemate rule
-//! A wait counts one turn. After more than `policy.max_wait` consecutive waits, with no
-//! temporary goal active, the goal moves temporarily to goal + e1 until the UAV has made
-//! one move. When goal + e1 lies outside the room or in a known obstacle the rule cannot
-//! apply: that is the paper's failure, reported as [`StuckReason::TemporaryGoalOutOfRoom`]
-//! or [`StuckReason::TemporaryGoalInObstacle`]; the UAV keeps trying each turn, since
-//! another UAV may still move away. A temporary goal set while its cell was unexplored and
-//! later sensed as an obstacle is dropped at the next wait and reported the same way. Other reasons, by precedence: no path to the current
-//! goal through known obstacles alone gives [`StuckReason::NoPath`] (checked first);
-//! `policy.stuck_after` consecutive waits with no more specific reason give
-//! [`StuckReason::NoProgress`]. A `Stuck` event is emitted when the reason changes; a
-//! commit ends the stall (consecutive waits back to 0, stuck cleared). A temporary goal that
-//! is the UAV's own cell (its goal is the −x neighbour of where it stands) needs no move: it
-//! is restored at the next decision, which then plans for the real goal again.
-//!
-//! # Why two UAVs never claim the same cell
-//! The world runs in lockstep: the observation at tick t carries every neighbour's intent
-//! of tick t − 1. Suppose A commits to X at tick t_A and B at t_B ≥ t_A. A commit at t comes
-//! from a proposal published at every tick from its proposal tick up to t − 1, and checks
-//! the other's intent of tick t − 1. If t_B > t_A, B's check sees A's intent of tick
-//! t_B − 1 ≥ t_A, which holds X (unless A has since flown on beyond X and freed it).
-//! If t_B = t_A, each sees the other proposing X at t_A − 1, and only the one that outranks
-//! the other may commit. A target is also never a cell any neighbour holds, so no two UAVs
-//! swap cells through each other. The argument needs the two to see each other: the sensing
-//! range must cover two cells (two UAVs that may contest a cell are at most two cells
-//! apart). A neighbour that publishes no intent is treated as an obstacle at its cell.
-//!
-//! # Turns between neighbours
-//! Neighbours decide in the same ticks and do not see each other's fresh proposals when
-//! they plan, so two UAVs meeting head-on in a corridor would sidestep together, back and
-//! forth, forever. The re-planning check at commit time breaks that symmetry in the order
-//! of priority: the lower-ranked UAV, now seeing the higher one's proposal, gives up its
-//! step when that proposal changes its plan, and the higher one moves first: the paper's
-//! "each UAV takes a turn to move".
-//!
-//! Decisions iterate neighbours in the order given and sorted cell lists; nothing depends
-//! on a hash order.
+//! the neighbours it senses with the intents the world relayed, the predicted cells) and gets
+//! back the cell to fly to, the [`Intent`] to broadcast and what happened. A UAV is Holding,
+//! Proposing, Moving or Arrived; it waits in turns, moves its goal to goal + e1 after more than
+//! `policy.max_wait` waits, and reports a [`StuckReason`] when it cannot go on. The states, the
+//! rules and why no two UAVs ever claim one cell are in docs/coordination.md §5–§7. Decisions
+//! iterate neighbours in the order given and sorted cell lists, never a hash order.
 
 use swarm_common::grid::{Cell, Room};
 use swarm_common::intent::{Intent, Mode, StuckReason, Trail, UavId};

@@ -1,61 +1,13 @@
 //! Priority inheritance with backtracking (PIBT, Okumura et al. 2019/2022), decided by each UAV
-//! on what it senses, executed the way Causal-PIBT (Okumura et al. 2021) does: a UAV only
-//! enters a cell nobody holds (`[policy] kind = "pibt"`, docs/coordination.md §10).
+//! on what it senses and executed the way Causal-PIBT (Okumura et al. 2021) does: a UAV only
+//! enters a cell nobody holds (`[policy] kind = "pibt"`).
 //!
-//! # Priorities
-//! A UAV's own [`Priority`] is the tick it last left its goal (0 before it has been there) with
-//! its id as a tie-break: the longer it has been away, the higher it ranks. While it sits on its
-//! goal the tick is renewed every tick, so an arrived UAV ranks below every UAV still on its way.
-//!
-//! # One decision, every control tick, while settled in cell c
-//! 1. **Pushed?** Among the neighbours that *request* c (ask for it to be vacated) with a
-//!    priority above the UAV's own, the highest is the one it *serves*: it acts with that
-//!    priority (inheritance) and may not stay, nor step into the server's cell (no swap).
-//! 2. **Candidates**: the face neighbours of c, plus c itself when not pushed, ordered by
-//!    distance to the goal over the map it knows (breadth-first on the local map; unknown cells
-//!    count as free), then away from the cell straight on from the server (a pushed UAV steps
-//!    aside rather than ahead of its pusher), then free cells before held ones, then a hash of
-//!    (UAV, tick, cell) standing in for PIBT's random tie-break.
-//! 3. The first candidate that is usable decides:
-//!    - c itself: stay;
-//!    - a cell nobody holds, that no neighbour ranking above proposes or requests: **propose**
-//!      it, and commit when the same proposal was published the tick before with the same
-//!      priority and the commit check passes (below);
-//!    - a cell held by a settled PIBT neighbour ranking below the priority the UAV acts with,
-//!      and that has not refused it: **request** it (that neighbour is pushed in turn);
-//!    - anything else (an obstacle, a cell held by a UAV in flight, by one ranking above or by
-//!      the same push chain, by a UAV without PIBT claims such as one the world's failsafe
-//!      flies, or by a neighbour that refused): skip it.
-//! 4. No usable candidate: a pushed UAV **refuses** (it says so, naming whom it serves) and
-//!    the server marks that cell refused and tries its next candidate: backtracking, one hop
-//!    per tick. Refusals are forgotten when the priority acted with changes, when the UAV moves,
-//!    and once a turn (`policy.turn_time`), since the neighbourhood may have changed.
-//!
-//! # Why two UAVs never claim one cell
-//! The commit check is the paper policy's (docs/coordination.md §5): a UAV commits to cell X
-//! at tick t only if it proposed X at t − 1 with the priority it still has, every neighbour's
-//! intent is from t − 1, and no neighbour is in X, holds X or proposed X while ranking above it.
-//! Ranking is [`Intent::precedence`], a strict total order (the id comes last), computed by
-//! both sides from the intents of t − 1, so of two UAVs proposing X in the same tick exactly one
-//! may commit, and a UAV that commits later sees X held. X is never a cell a neighbour holds, so
-//! no two UAVs swap cells. As for the paper's rules, the two must see each other: the sensing
-//! range covers two cells.
-//!
-//! # What it guarantees, and when
-//! PIBT's theorem: on a graph where every two adjacent vertices lie on a common cycle (the free
-//! cells are biconnected) and with fewer agents than vertices, the agent of highest priority
-//! reaches its goal, so every agent reaches its goal in finite time, since priorities grow
-//! while away. The decisions above are PIBT's search carried out one hop per tick: the chain of
-//! requests is its recursion, a refusal its backtracking, and the server's cell its no-swap
-//! rule; a chain ranks above every neighbour it meets, so its moves are never taken away. Two
-//! things PIBT does not have make the argument conditional here: a UAV in flight holds two
-//! cells until it settles (finite, with a stable controller), and a UAV the failsafe flies never
-//! moves aside (the guarantee then does not apply). What it does not give: every UAV reaching
-//! its goal *at the same time*. An arrived UAV can be pushed off its goal and comes back;
-//! success, all UAVs on their goals at once, is what the batches measure.
-//!
-//! The world checks the two conditions when the scenario loads and says in `summary.json`
-//! whether the guarantee applies to the run.
+//! Every control tick a settled UAV ranks its candidate cells (its own, if not pushed, and its
+//! face neighbours, by distance to the goal on its map), then stays, proposes a free cell
+//! (committing under the paper policy's commit check), requests a cell a lower-ranked settled
+//! neighbour holds (pushing it: priority inheritance), or refuses when pushed with nowhere to go
+//! (backtracking, one hop a tick). The rules, the priorities, why two UAVs never claim one cell
+//! and what PIBT guarantees on which rooms are in docs/coordination.md §10.
 
 use swarm_common::graph::DistanceField;
 use swarm_common::grid::{Cell, Room};

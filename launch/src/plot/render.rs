@@ -34,6 +34,18 @@ pub trait Figure {
         DB::ErrorType: 'static;
 }
 
+/// Writes 8-bit RGB pixels, row by row from the top, as a PNG file.
+fn write_png(path: &Path, rgb: &[u8], (w, h): (u32, u32)) -> Result<()> {
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut encoder = png::Encoder::new(file, w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()?;
+    Ok(())
+}
+
 /// Files drawn under temporary names, waiting to be renamed into place. Dropping it without
 /// [`Staged::commit`] removes them.
 #[derive(Default)]
@@ -54,12 +66,14 @@ impl Staged {
         let png_final = dir.join(format!("{name}.png"));
         let png_tmp = dir.join(format!(".{name}.{tag}.tmp.png"));
         self.files.push((png_tmp.clone(), png_final.clone()));
+        let mut rgb = vec![0u8; w as usize * h as usize * 3];
         {
-            let root = BitMapBackend::new(&png_tmp, (w, h)).into_drawing_area();
+            let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
             root.fill(&WHITE).map_err(plot_err)?;
             figure.draw(&root).with_context(|| format!("drawing {}", png_final.display()))?;
-            root.present().map_err(plot_err).with_context(|| format!("writing {}", png_tmp.display()))?;
+            root.present().map_err(plot_err)?;
         }
+        write_png(&png_tmp, &rgb, (w, h)).with_context(|| format!("writing {}", png_tmp.display()))?;
 
         let svg_final = dir.join(format!("{name}.svg"));
         let svg_tmp = dir.join(format!(".{name}.{tag}.tmp.svg"));
@@ -142,7 +156,47 @@ pub fn tick_label(v: f64, span: f64) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::tick_label;
+    use super::*;
+
+    /// A 6 × 4 figure: red on its left half and along its top, white elsewhere.
+    struct Corner;
+
+    impl Figure for Corner {
+        fn size(&self) -> (u32, u32) {
+            (6, 4)
+        }
+        fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+        where
+            DB::ErrorType: 'static,
+        {
+            root.draw(&Rectangle::new([(0, 0), (3, 4)], RED.filled())).map_err(plot_err)?;
+            root.draw(&Rectangle::new([(0, 0), (6, 1)], RED.filled())).map_err(plot_err)?;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_png_holds_the_pixels_drawn_row_by_row_from_the_top() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut staged = Staged::default();
+        staged.draw(&Corner, &dir.path().join("corner")).unwrap();
+        let files = staged.commit().unwrap();
+        assert_eq!(files, [dir.path().join("corner.png"), dir.path().join("corner.svg")]);
+        let decoder = png::Decoder::new(std::fs::File::open(&files[0]).unwrap());
+        let mut reader = decoder.read_info().unwrap();
+        let mut pixels = vec![0; reader.output_buffer_size()];
+        let frame = reader.next_frame(&mut pixels).unwrap();
+        assert_eq!((frame.width, frame.height, frame.color_type), (6, 4, png::ColorType::Rgb));
+        let at = |x: usize, y: usize| &pixels[(y * 6 + x) * 3..][..3];
+        // Left of x = 3 and in the top row: red; the bottom right: white (an edge row or column
+        // is left out, whichever way the backend rounds it).
+        for (x, y) in [(0, 0), (2, 0), (5, 0), (0, 3), (2, 3), (1, 2)] {
+            assert_eq!(at(x, y), [255, 0, 0], "pixel ({x}, {y})");
+        }
+        for (x, y) in [(4, 2), (5, 2), (4, 3), (5, 3)] {
+            assert_eq!(at(x, y), [255, 255, 255], "pixel ({x}, {y})");
+        }
+    }
 
     #[test]
     fn tick_labels_fit_the_axis_and_have_no_negative_zero() {

@@ -229,7 +229,6 @@ impl SpeedFigure {
 
 #[cfg(test)]
 mod tests {
-    use std::sync::atomic::AtomicBool;
     use std::time::Instant;
 
     use swarm_common::protocol::keys::RunId;
@@ -249,7 +248,6 @@ mod tests {
         let out = root.join(motion.as_str());
         swarm_common::run_folder::prepare_dir(&out).unwrap();
         let scenario = Scenario::load(&path).unwrap();
-        let interrupted = AtomicBool::new(false);
         let opts = crate::inproc::InprocOptions {
             scenario_path: &path,
             out: &out,
@@ -258,10 +256,9 @@ mod tests {
             trajectory: true,
             lose: &[],
             launched_at: Instant::now(),
-            tick_timeout: 2.0,
-            interrupted: &interrupted,
-            progress: &|_, _, _| {},
-            live_view: &|_| {},
+            tick_timeout: std::time::Duration::from_secs(2),
+            stop: tokio::sync::watch::channel(false).1,
+            report: &|_| {},
             threads: 1,
         };
         let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();

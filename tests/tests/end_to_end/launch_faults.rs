@@ -21,9 +21,10 @@ fn launch_run(scenario: &Path, out: &Path, run: &str, extra: &[&str]) -> Result<
     Guard::launch(&format!("launch run {run}"), &args)
 }
 
-/// The pid of the agent process flying UAV `id` of run `run` (launch starts agent i as `--id i`).
+/// The pid of the agent process flying UAV `id` of run `run` (launch starts agent i as
+/// `agent --run RUN --id i …`).
 fn agent_pid(run: &str, id: u32) -> Result<i32> {
-    let needle = format!("--id {id} --run {run}");
+    let needle = format!("agent --run {run} --id {id} ");
     processes_mentioning(&needle).first().map(|&p| p as i32).with_context(|| format!("no agent process `{needle}`"))
 }
 

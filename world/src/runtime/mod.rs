@@ -1,10 +1,9 @@
-//! The world process: loads a scenario, opens the bus, admits agents, runs the clock and
-//! writes the run's files. The simulation is [`crate::sim::WorldSim`] and the clock's rules
-//! are [`crate::clock::Clock`]; this file only moves their inputs and outputs over zenoh and
-//! keeps the wall-clock deadlines.
+//! The world process: loads a scenario, opens the bus, admits agents and hands the run to
+//! the tick driver ([`crate::driver`]), carrying its messages over zenoh.
 //!
 //! [`run_until`] reads as its phases: open the bus ([`Bus::open`]), admit one agent per UAV
-//! ([`admit`]), tick until an ending ([`tick_loop`]), tell the agents and write the files.
+//! ([`admit`]), drive the ticks to an ending ([`driver::drive`], over the bus as its
+//! [`Transport`]), close the session.
 
 pub mod registry;
 
@@ -19,7 +18,7 @@ use swarm_common::grid::Cell;
 use swarm_common::intent::UavId;
 use swarm_common::protocol::keys::RunId;
 use swarm_common::protocol::report::WorldReport;
-use swarm_common::protocol::{self, AgentConfig, Command, Hello, JoinReply, RunEnd, WorldToAgent};
+use swarm_common::protocol::{self, AgentConfig, Command, Hello, JoinReply, Observation, RunEnd, WorldToAgent};
 use swarm_common::run_folder;
 use swarm_common::scenario::Scenario;
 use swarm_common::summary::{Status, Summary};
@@ -31,7 +30,8 @@ use zenoh::sample::SampleKind;
 
 use crate::clock::Clock;
 pub use crate::clock::ClockMode;
-use crate::engine::{self, Arrival, Rejects, RunFiles, RunInfo, TickStats};
+use crate::driver::{self, Drive, Event, Transport};
+use crate::engine::{self, Arrival, Rejects};
 use crate::record::RecordOptions;
 use crate::runtime::registry::Registry;
 use crate::sim::{self, WorldSim};
@@ -101,31 +101,30 @@ pub async fn run_until(opts: WorldOptions, shutdown: impl Future<Output = ()> + 
     info!(endpoints = ?endpoints, "listening");
     report(&opts, WorldReport::Listening { endpoints });
     admit(&mut bus, &opts).await?;
-    let mut rejects = Rejects::default();
-    let n = scenario.uav_count();
-    report(&opts, WorldReport::ClockStarted { uavs: n as u32 });
+    report(&opts, WorldReport::ClockStarted { uavs: scenario.uav_count() as u32 });
 
     let (stop_tx, stop) = watch::channel(false);
     tokio::spawn(async move {
         shutdown.await;
         let _ = stop_tx.send(true);
     });
-    let mut sim = WorldSim::new(&scenario);
-    let mut files = RunFiles::start(&scenario, &opts.out, &opts.record, true).await?;
-    if let Some(addr) = files.live_addr() {
-        report(&opts, WorldReport::LiveView { url: format!("ws://{addr}") });
-    }
-    let startup_s = unix_now() - opts.launched_at.unwrap_or(process_start);
-    let first_tick = Instant::now();
-    let mut clock = Clock::new(opts.clock, n);
-    let stats = tick_loop(&mut bus, &mut sim, &mut clock, &mut files, &mut rejects, stop, &opts, &scenario).await?;
-    let wall_time_s = first_tick.elapsed().as_secs_f64();
-
-    let status = sim.ending().map(|e| e.status).expect("the loop ends with an ending");
-    bus.tell_run_ended(&sim, status, &clock).await;
-    rejects.merge(&bus.arrival_rejects.lock().expect("rejects lock"));
-    let info = RunInfo { run_id: opts.run_id.to_string(), clock: opts.clock, startup_s, wall_time_s };
-    let summary = engine::finish(files, &mut sim, &scenario, &opts.out, &stats, rejects, info).await?;
+    // The launcher's start, on this process's clock (the process's own start without one).
+    let since_launch = Duration::from_secs_f64((unix_now() - opts.launched_at.unwrap_or(process_start)).max(0.0));
+    let launched = Instant::now().checked_sub(since_launch).unwrap_or_else(Instant::now);
+    let drive = Drive {
+        scenario: &scenario,
+        out: &opts.out,
+        record: &opts.record,
+        trajectory: true,
+        clock: opts.clock,
+        tick_timeout: opts.tick_timeout,
+        run_id: opts.run_id.to_string(),
+        launched,
+        stop,
+        report: &|line| report(&opts, line),
+        pool: None,
+    };
+    let summary = driver::drive(&mut bus, WorldSim::new(&scenario), drive).await?;
     info!(status = %summary.status, reason = %summary.reason, "run ended");
     // The run is over and its files are written: a session that cannot close cleanly (an
     // agent cut off from the network, or stopped, still holds a transport) is worth a warning,
@@ -155,6 +154,9 @@ struct Bus {
     registry: Arc<Mutex<Registry>>,
     events: mpsc::UnboundedReceiver<BusEvent>,
     publishers: Vec<Publisher<'static>>,
+    /// The tick's observations, published again while its tick waits ([`RESEND`]).
+    sent: Vec<Observation>,
+    resend: tokio::time::Interval,
     /// Where each UAV is taken over from by a (re)joining agent: its start cell until the
     /// clock runs, then where its failsafe holds it. Read by the join task.
     resume_cells: Arc<Mutex<Vec<Cell>>>,
@@ -184,80 +186,9 @@ impl Bus {
         let resume_cells = Arc::new(Mutex::new(scenario.uavs.iter().map(|u| u.start).collect::<Vec<Cell>>()));
         let arrival_rejects = Arc::new(Mutex::new(Rejects::default()));
 
-        // Joins, on the plain key or a UAV's own: answered from the registry, with the
-        // agent's configuration.
-        let queryable = session.declare_queryable(run.join_any()).await.map_err(anyhow::Error::from_boxed)?;
-        let (join_run, join_registry, join_scenario) = (run.clone(), registry.clone(), scenario.clone());
-        let (join_rejects, join_resume) = (arrival_rejects.clone(), resume_cells.clone());
-        tokio::spawn(async move {
-            while let Ok(query) = queryable.recv_async().await {
-                let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
-                let reply = match protocol::decode::<Hello>(&bytes) {
-                    Ok(hello) => {
-                        match crate::runtime::registry::check_join_key(&join_run, query.key_expr().as_str(), &hello)
-                            .and_then(|()| join_registry.lock().expect("registry lock").join(&hello, Instant::now()))
-                        {
-                            Ok(id) => {
-                                info!(uav = id, "agent joined");
-                                let start = join_resume.lock().expect("resume lock")[id as usize];
-                                JoinReply::Welcome(AgentConfig::for_uav(&join_scenario, id, start))
-                            }
-                            Err(reason) => {
-                                warn!(%reason, "join refused");
-                                JoinReply::Refused { reason }
-                            }
-                        }
-                    }
-                    Err(e) => {
-                        join_rejects.lock().expect("rejects lock").count(e.reason());
-                        JoinReply::Refused { reason: format!("join request refused: {e}") }
-                    }
-                };
-                if let Err(e) = query.reply(query.key_expr().clone(), protocol::encode(&reply)).await {
-                    warn!("could not answer a join: {e}");
-                }
-            }
-        });
-
-        let liveliness = session
-            .liveliness()
-            .declare_subscriber(run.uav_alive_all())
-            .history(true)
-            .await
-            .map_err(anyhow::Error::from_boxed)?;
-        let (live_run, live_events) = (run.clone(), events_tx.clone());
-        tokio::spawn(async move {
-            while let Ok(sample) = liveliness.recv_async().await {
-                if let Some(id) = live_run.uav_of_key(sample.key_expr().as_str()) {
-                    let alive = sample.kind() == SampleKind::Put;
-                    let _ = live_events.send(BusEvent::Liveliness { id, alive });
-                }
-            }
-        });
-
-        // Commands from every agent, checked in zenoh's delivery callback before they reach
-        // the clock loop (one hop, no extra task).
-        let (cmd_run, cmd_events, cmd_rejects) = (run.clone(), events_tx, arrival_rejects.clone());
-        let limits = sim::command_limits(&scenario.vehicle);
-        let commands = session
-            .declare_subscriber(run.cmd_all())
-            .callback(move |sample| {
-                let key_id = cmd_run.uav_of_key(sample.key_expr().as_str());
-                let event = match engine::arrival(&sample.payload().to_bytes(), key_id, n, limits) {
-                    Arrival::Command(c) => BusEvent::Command(c),
-                    Arrival::Rejected(reason) => {
-                        cmd_rejects.lock().expect("rejects lock").count(reason);
-                        return;
-                    }
-                    Arrival::Leave { id, reason } => {
-                        info!(uav = id, %reason, "agent left");
-                        return;
-                    }
-                };
-                let _ = cmd_events.send(event);
-            })
-            .await
-            .map_err(anyhow::Error::from_boxed)?;
+        serve_joins(&session, &run, &registry, scenario, &arrival_rejects, &resume_cells).await?;
+        watch_liveliness(&session, &run, events_tx.clone()).await?;
+        let commands = take_commands(&session, &run, scenario, events_tx, &arrival_rejects).await?;
 
         // Dropped rather than blocked on a congested link ([`bus::tick_publisher`]): a lost
         // observation is published again while its tick waits ([`RESEND`]).
@@ -271,6 +202,8 @@ impl Bus {
             registry,
             events,
             publishers,
+            sent: Vec::new(),
+            resend: tokio::time::interval(RESEND),
             resume_cells,
             arrival_rejects,
             _alive: alive,
@@ -283,11 +216,7 @@ impl Bus {
         self.session.info().locators().await.iter().map(|l| l.to_string()).collect()
     }
 
-    fn is_alive(&self, id: UavId) -> bool {
-        self.registry.lock().expect("registry lock").is_alive(id)
-    }
-
-    async fn publish(&self, id: usize, message: &WorldToAgent) -> Result<()> {
+    async fn send_to(&self, id: usize, message: &WorldToAgent) -> Result<()> {
         self.publishers[id].put(protocol::encode(message)).await.map_err(anyhow::Error::from_boxed)
     }
 
@@ -296,7 +225,7 @@ impl Bus {
     async fn tell_run_ended(&mut self, sim: &WorldSim, status: Status, clock: &Clock) {
         let end = WorldToAgent::End(RunEnd { tick: sim.tick(), status });
         for id in 0..self.publishers.len() {
-            if let Err(e) = self.publish(id, &end).await {
+            if let Err(e) = self.send_to(id, &end).await {
                 warn!(uav = id, "could not tell the agent the run ended: {e}");
             }
         }
@@ -313,7 +242,7 @@ impl Bus {
             if tokio::time::Instant::now() >= again {
                 again += END_REPEAT;
                 for &id in &answering {
-                    let _ = self.publish(id, &end).await;
+                    let _ = self.send_to(id, &end).await;
                 }
             }
             match tokio::time::timeout_at(deadline.min(again), self.events.recv()).await {
@@ -327,6 +256,180 @@ impl Bus {
             }
         }
     }
+}
+
+impl Bus {
+    /// A bus event as the driver sees it: liveliness only when it changed.
+    fn event(&mut self, event: BusEvent) -> Option<Event> {
+        match event {
+            BusEvent::Command(c) => Some(Event::Command(c)),
+            BusEvent::Liveliness { id, alive } => {
+                let mut registry = self.registry.lock().expect("registry lock");
+                let was_alive = registry.is_alive(id);
+                registry.liveliness(id, alive);
+                match (was_alive, alive) {
+                    (true, false) => Some(Event::Lost(id)),
+                    (false, true) => Some(Event::Alive(id)),
+                    _ => None,
+                }
+            }
+        }
+    }
+}
+
+impl Transport for Bus {
+    fn is_alive(&self, id: UavId) -> bool {
+        self.registry.lock().expect("registry lock").is_alive(id)
+    }
+
+    async fn publish(&mut self, _tick: u64, observations: Vec<Observation>, to: &[bool]) -> Result<()> {
+        self.sent = observations;
+        for (id, _) in to.iter().enumerate().filter(|(_, &flies)| flies) {
+            self.send_to(id, &WorldToAgent::Observation(self.sent[id].clone())).await?;
+        }
+        self.resend = tokio::time::interval_at(tokio::time::Instant::now() + RESEND, RESEND);
+        Ok(())
+    }
+
+    fn ready(&mut self) -> Option<Event> {
+        while let Ok(event) = self.events.try_recv() {
+            if let Some(event) = self.event(event) {
+                return Some(event);
+            }
+        }
+        None
+    }
+
+    async fn next(&mut self, pending: &[usize]) -> Result<Option<Event>> {
+        loop {
+            tokio::select! {
+                event = self.events.recv() => match event {
+                    Some(event) => if let Some(event) = self.event(event) {
+                        return Ok(Some(event));
+                    },
+                    None => bail!("the bus tasks stopped"),
+                },
+                _ = self.resend.tick(), if !pending.is_empty() => {
+                    for &i in pending {
+                        self.send_to(i, &WorldToAgent::Observation(self.sent[i].clone())).await?;
+                    }
+                }
+            }
+        }
+    }
+
+    fn integrated(&mut self, sim: &WorldSim) {
+        let mut resume = self.resume_cells.lock().expect("resume lock");
+        for (id, cell) in resume.iter_mut().enumerate() {
+            *cell = sim.resume_cell(id as UavId);
+        }
+    }
+
+    async fn end(&mut self, sim: &WorldSim, status: Status, clock: &Clock) -> Rejects {
+        self.tell_run_ended(sim, status, clock).await;
+        std::mem::take(&mut *self.arrival_rejects.lock().expect("rejects lock"))
+    }
+}
+
+/// Answers joins, on the plain key or a UAV's own, from the registry, with the agent's
+/// configuration.
+async fn serve_joins(
+    session: &zenoh::Session,
+    run: &RunId,
+    registry: &Arc<Mutex<Registry>>,
+    scenario: &Scenario,
+    rejects: &Arc<Mutex<Rejects>>,
+    resume_cells: &Arc<Mutex<Vec<Cell>>>,
+) -> Result<()> {
+    let queryable = session.declare_queryable(run.join_any()).await.map_err(anyhow::Error::from_boxed)?;
+    let (join_run, join_registry, join_scenario) = (run.clone(), registry.clone(), scenario.clone());
+    let (join_rejects, join_resume) = (rejects.clone(), resume_cells.clone());
+    tokio::spawn(async move {
+        while let Ok(query) = queryable.recv_async().await {
+            let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
+            let reply = match protocol::decode::<Hello>(&bytes) {
+                Ok(hello) => {
+                    match crate::runtime::registry::check_join_key(&join_run, query.key_expr().as_str(), &hello)
+                        .and_then(|()| join_registry.lock().expect("registry lock").join(&hello, Instant::now()))
+                    {
+                        Ok(id) => {
+                            info!(uav = id, "agent joined");
+                            let start = join_resume.lock().expect("resume lock")[id as usize];
+                            JoinReply::Welcome(AgentConfig::for_uav(&join_scenario, id, start))
+                        }
+                        Err(reason) => {
+                            warn!(%reason, "join refused");
+                            JoinReply::Refused { reason }
+                        }
+                    }
+                }
+                Err(e) => {
+                    join_rejects.lock().expect("rejects lock").count(e.reason());
+                    JoinReply::Refused { reason: format!("join request refused: {e}") }
+                }
+            };
+            if let Err(e) = query.reply(query.key_expr().clone(), protocol::encode(&reply)).await {
+                warn!("could not answer a join: {e}");
+            }
+        }
+    });
+    Ok(())
+}
+
+/// Feeds every agent's liveliness token, appearing or gone, into `events`.
+async fn watch_liveliness(
+    session: &zenoh::Session,
+    run: &RunId,
+    events: mpsc::UnboundedSender<BusEvent>,
+) -> Result<()> {
+    let liveliness = session
+        .liveliness()
+        .declare_subscriber(run.uav_alive_all())
+        .history(true)
+        .await
+        .map_err(anyhow::Error::from_boxed)?;
+    let live_run = run.clone();
+    tokio::spawn(async move {
+        while let Ok(sample) = liveliness.recv_async().await {
+            if let Some(id) = live_run.uav_of_key(sample.key_expr().as_str()) {
+                let alive = sample.kind() == SampleKind::Put;
+                let _ = events.send(BusEvent::Liveliness { id, alive });
+            }
+        }
+    });
+    Ok(())
+}
+
+/// Commands from every agent, checked in zenoh's delivery callback before they reach the
+/// clock loop (one hop, no extra task); those refused are counted in `rejects`.
+async fn take_commands(
+    session: &zenoh::Session,
+    run: &RunId,
+    scenario: &Scenario,
+    events: mpsc::UnboundedSender<BusEvent>,
+    rejects: &Arc<Mutex<Rejects>>,
+) -> Result<Subscriber<()>> {
+    let (cmd_run, cmd_rejects, n) = (run.clone(), rejects.clone(), scenario.uav_count());
+    let limits = sim::command_limits(&scenario.vehicle);
+    session
+        .declare_subscriber(run.cmd_all())
+        .callback(move |sample| {
+            let key_id = cmd_run.uav_of_key(sample.key_expr().as_str());
+            let event = match engine::arrival(&sample.payload().to_bytes(), key_id, n, limits) {
+                Arrival::Command(c) => BusEvent::Command(c),
+                Arrival::Rejected(reason) => {
+                    cmd_rejects.lock().expect("rejects lock").count(reason);
+                    return;
+                }
+                Arrival::Leave { id, reason } => {
+                    info!(uav = id, %reason, "agent left");
+                    return;
+                }
+            };
+            let _ = events.send(event);
+        })
+        .await
+        .map_err(anyhow::Error::from_boxed)
 }
 
 /// Waits until every UAV has a live agent (its subscriber is declared before its token),
@@ -356,193 +459,6 @@ async fn admit(bus: &mut Bus, opts: &WorldOptions) -> Result<()> {
     info!("all {n} agents alive; starting the clock");
     bus.registry.lock().expect("registry lock").close();
     Ok(())
-}
-
-/// Ticks until the simulation reaches an ending (or `stop` is raised: aborted).
-#[allow(clippy::too_many_arguments)]
-async fn tick_loop(
-    bus: &mut Bus,
-    sim: &mut WorldSim,
-    clock: &mut Clock,
-    files: &mut RunFiles,
-    rejects: &mut Rejects,
-    mut stop: watch::Receiver<bool>,
-    opts: &WorldOptions,
-    scenario: &Scenario,
-) -> Result<TickStats> {
-    const INTERRUPTED: &str = "the world was interrupted (SIGINT/SIGTERM)";
-    let n = sim.uav_count();
-    let mut stats = TickStats::default();
-    let mut last_progress = Instant::now();
-    let mut ticker = match opts.clock {
-        ClockMode::Realtime { speed } => {
-            // The first tick is one period away: tick 0 integrates the commands that answer
-            // its observations, not the default hover.
-            let period = Duration::from_secs_f64(scenario.sim.tick_period() / speed);
-            let mut t = tokio::time::interval_at(tokio::time::Instant::now() + period, period);
-            t.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-            Some(t)
-        }
-        ClockMode::Lockstep => None,
-    };
-    // Which UAVs have an agent whose commands fly them: worked out once a tick, and again only
-    // after an event that can change it ([`on_event`] says so).
-    let expected_now = |bus: &Bus, sim: &WorldSim| engine::expected(sim, |id| bus.is_alive(id));
-
-    while sim.ending().is_none() {
-        if *stop.borrow() {
-            sim.abort(INTERRUPTED.into());
-            break;
-        }
-        let tick = sim.tick();
-        let observations = sim.observations();
-        let published = Instant::now();
-        let mut expected = expected_now(bus, sim);
-        for (id, &flies) in expected.iter().enumerate() {
-            if flies {
-                bus.publish(id, &WorldToAgent::Observation(observations[id].clone())).await?;
-            }
-        }
-        let mut answered_at = None;
-        // Real time: take what arrives until the wall clock reaches the tick's end.
-        if let Some(ticker) = ticker.as_mut() {
-            loop {
-                tokio::select! {
-                    event = bus.events.recv() => {
-                        if on_event(event, tick, bus, sim, clock, rejects)? {
-                            expected = expected_now(bus, sim);
-                        }
-                        if answered_at.is_none() && clock.all_answered(tick, &expected) {
-                            answered_at = Some(published.elapsed());
-                        }
-                    }
-                    _ = ticker.tick() => break,
-                    _ = stop.changed() => break,
-                }
-            }
-        }
-        // Both clocks: wait for the agents the clock still waits for, up to the deadline.
-        let waiting_since = Instant::now();
-        let deadline = tokio::time::Instant::now() + opts.tick_timeout;
-        let mut resend = tokio::time::interval_at(tokio::time::Instant::now() + RESEND, RESEND);
-        let mut waited = false;
-        loop {
-            if *stop.borrow() {
-                sim.abort(INTERRUPTED.into());
-                break;
-            }
-            let pending = clock.pending(tick, &expected);
-            if pending.is_empty() {
-                break;
-            }
-            waited = true;
-            tokio::select! {
-                event = bus.events.recv() => {
-                    if on_event(event, tick, bus, sim, clock, rejects)? {
-                        expected = expected_now(bus, sim);
-                    }
-                }
-                _ = resend.tick() => {
-                    for &i in &pending {
-                        bus.publish(i, &WorldToAgent::Observation(observations[i].clone())).await?;
-                    }
-                }
-                _ = tokio::time::sleep_until(deadline) => {
-                    // Alive but silent (hung, stopped, or far too slow): not waited for until
-                    // it answers in time again; its last command is held and its failsafe
-                    // takes over after [failsafe] loss_timeout of sim time.
-                    let deadline_s = opts.tick_timeout.as_secs_f64();
-                    stats.late_commands += engine::deadline_missed(&pending, tick, deadline_s, sim, clock);
-                    break;
-                }
-                _ = stop.changed() => {}
-            }
-        }
-        if sim.ending().is_some() {
-            break;
-        }
-        match ticker.as_mut() {
-            None => stats.rtts_us.push(published.elapsed().as_secs_f64() * 1e6),
-            Some(ticker) => {
-                if waited {
-                    // The run fell behind the wall clock: the next tick is a period from now,
-                    // so the achieved speed drops instead of ticks bunching up.
-                    stats.clock_wait += waiting_since.elapsed();
-                    ticker.reset();
-                }
-                if answered_at.is_none() && clock.all_answered(tick, &expected) {
-                    answered_at = Some(published.elapsed());
-                }
-                if let Some(rtt) = answered_at {
-                    stats.rtts_us.push(rtt.as_secs_f64() * 1e6);
-                }
-            }
-        }
-        stats.late_commands += clock.late_at(tick, &expected);
-        let rows = sim.advance();
-        files.tick(rows, sim)?;
-        {
-            let mut resume = bus.resume_cells.lock().expect("resume lock");
-            for (id, cell) in resume.iter_mut().enumerate() {
-                *cell = sim.resume_cell(id as UavId);
-            }
-        }
-        if opts.progress && last_progress.elapsed() > Duration::from_millis(200) {
-            last_progress = Instant::now();
-            let arrived = sim.uav_summaries().iter().filter(|u| u.reached).count() as u32;
-            let progress = WorldReport::Progress {
-                sim_time_s: sim.time(),
-                max_time_s: scenario.sim.max_time,
-                arrived,
-                uavs: n as u32,
-            };
-            report(opts, progress);
-        }
-    }
-    Ok(stats)
-}
-
-/// One event from the bus during a tick: a command offered to the clock (and, if it
-/// applies, to the simulation), a rejection counted, or a liveliness change. Returns true
-/// when the event may have changed which UAVs an agent flies (a loss, a rejoin, a rejoined
-/// agent's first command taking back from the failsafe).
-fn on_event(
-    event: Option<BusEvent>,
-    tick: u64,
-    bus: &Bus,
-    sim: &mut WorldSim,
-    clock: &mut Clock,
-    rejects: &mut Rejects,
-) -> Result<bool> {
-    match event {
-        Some(BusEvent::Command(c)) => Ok(engine::take_command(c, tick, sim, clock, rejects)),
-        Some(BusEvent::Liveliness { id, alive }) => {
-            liveliness_changed(&bus.registry, sim, id, alive);
-            Ok(true)
-        }
-        None => bail!("the bus tasks stopped"),
-    }
-}
-
-/// Records a liveliness change during the run: a lost agent's UAV is taken over by the
-/// failsafe; a token that appears for a UAV the failsafe flies is a rejoined agent.
-fn liveliness_changed(registry: &Mutex<Registry>, sim: &mut WorldSim, id: UavId, alive: bool) {
-    let was_alive = registry.lock().expect("registry lock").is_alive(id);
-    registry.lock().expect("registry lock").liveliness(id, alive);
-    if (id as usize) >= sim.uav_count() {
-        return;
-    }
-    match (was_alive, alive) {
-        (true, false) => {
-            warn!(uav = id, "agent lost; the failsafe takes over");
-            sim.agent_lost(id);
-        }
-        (false, true) if sim.in_failsafe(id) => {
-            info!(uav = id, "agent rejoined");
-            sim.agent_rejoined(id);
-        }
-        _ => {}
-    }
 }
 
 /// Exit code of the world process for a finished run: 0 on success, 1 otherwise.
