@@ -11,10 +11,13 @@
 //!   tick waits for, what a missed deadline does.
 //! - [`engine`]: what both engines (the bus world and `launch run --engine inproc`) do the same
 //!   way: take a command, write the run's files, build the summary.
+//! - [`driver`]: the one tick loop both engines run, over a [`driver::Transport`]: publish the
+//!   observations, gather commands until the clock has them or the deadline passes, integrate,
+//!   write, report; the wall clock's deadlines are kept here.
 //!
 //! Process shell:
 //! - [`runtime`]: the zenoh session, the join handshake and liveliness ([`runtime::registry`]),
-//!   and the tick loop that runs the clock on the wall clock.
+//!   as the bus world's transport.
 //! - [`record`]: `run.mcap` for Foxglove, and the live view over Foxglove's WebSocket protocol.
 //! - [`cli`]: the process's arguments; `src/main.rs` is only `main`.
 //!
