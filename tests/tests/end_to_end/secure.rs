@@ -20,6 +20,7 @@ use swarm_common::bus::{self, BusOptions, Secure};
 use swarm_common::grid::Cell;
 use swarm_common::intent::{Intent, Mode, Trail, UavId};
 use swarm_common::protocol::keys::RunId;
+use swarm_common::protocol::report::WorldReport;
 use swarm_common::protocol::{self, AgentToWorld, Command, Hello, JoinReply, PROTOCOL_VERSION};
 use swarm_common::run_folder::TRAJECTORY_FILE;
 use swarm_common::secure;
@@ -321,6 +322,39 @@ fn rogues_with_agent_2s_certificate_can_neither_command_nor_watch_other_uavs_and
     assert_eq!(thief_seen.load(Ordering::Relaxed), 0, "agent 2's certificate received UAV 3's observations");
     drop((rogue, forger, thief, thief_forger));
     assert!(processes_mentioning(&run).is_empty());
+    Ok(())
+}
+
+/// A liveliness token stands in for an agent only on that agent's own login. With agent 3's
+/// login a token for UAV 3 makes the world count UAV 3 as flown and start its clock though only
+/// agents 0–2 run; the same token from agent 2's login is dropped on its way in, and the world
+/// waits for agent 3 until its join timeout.
+#[test]
+fn a_forged_liveliness_token_does_not_stand_in_for_an_agent_and_its_own_does() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let crossing = scenario("crossing.toml");
+    for (login, counted) in [(2, false), (3, true)] {
+        let run = run_id(&format!("token-{login}"));
+        let keys = RunId::new(&run).unwrap();
+        let (creds, out) = (dir.path().join(format!("creds-{login}")), dir.path().join(format!("out-{login}")));
+        credentials(&crossing, &run, &creds)?;
+        let extra = ["--secure", creds.to_str().unwrap(), "--join-timeout", "5"];
+        let (mut world, endpoint) = world_process(&run, &crossing, &out, &extra)?;
+        let forger = session_as(&endpoint, &creds, login)?;
+        let _token = forger.liveliness().declare_token(keys.uav_alive(3)).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let _agents = secure_agents(&run, &endpoint, &creds, 3)?;
+        if counted {
+            let started = |line: &str| matches!(WorldReport::parse(line), Some(WorldReport::ClockStarted { uavs: 4 }));
+            world
+                .wait_for_stdout_line(started, TIMEOUT)
+                .context("agent 3's own token counts for UAV 3: the clock starts with agents 0-2")?;
+        } else {
+            let o = world.wait(TIMEOUT)?;
+            let stderr = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{stderr}");
+            assert!(stderr.contains("only 3 of 4 agents joined"), "agent 2's token for UAV 3 was counted: {stderr}");
+        }
+    }
     Ok(())
 }
 
