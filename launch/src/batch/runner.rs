@@ -19,7 +19,7 @@ use super::output::{slim, Keep};
 use super::plan::Job;
 use super::progress::Progress;
 use super::record::{Outcome, RunRecord};
-use crate::run::Engine;
+use crate::run::{Engine, RunArgs};
 
 pub struct Runner<'a> {
     pub exe: PathBuf,
@@ -132,17 +132,21 @@ impl Runner<'_> {
             .with_context(|| format!("creating {}", log_path.display()))?;
         // In the batch's own process group: a Ctrl-C at the terminal reaches every `launch run`,
         // which then stops its world gracefully (the run ends as aborted, its files written).
-        let mut child = Command::new(&self.exe)
-            .arg("run")
-            .arg(scenario)
-            .arg("--out")
-            .arg(dir)
-            .arg("--quiet")
-            .args(["--engine", self.engine.flag()])
+        let inproc = self.engine == Engine::Inproc;
+        let run = RunArgs {
+            out: dir.to_owned(),
+            engine: self.engine,
+            quiet: true,
             // Screening in-process writes no recording: replaying the run makes the same one.
             // Several runs go at once, one core each.
-            .args(if self.engine == Engine::Inproc { &["--no-record", "--threads", "1"][..] } else { &[] })
-            .args(if screening { &["--no-trajectory"][..] } else { &[] })
+            no_record: inproc,
+            threads: inproc.then_some(1),
+            no_trajectory: screening,
+            ..RunArgs::new(scenario.to_owned())
+        };
+        let mut child = Command::new(&self.exe)
+            .arg("run")
+            .args(run.to_args())
             .stdin(Stdio::null())
             .stdout(Stdio::from(log.try_clone()?))
             .stderr(Stdio::from(log))

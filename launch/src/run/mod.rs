@@ -54,7 +54,7 @@ impl Engine {
     }
 }
 
-#[derive(Debug, Args)]
+#[derive(Debug, Clone, PartialEq, Args)]
 pub struct RunArgs {
     /// Scenario file (TOML; its keys, units and defaults are in docs/files.md §1), e.g. scenarios/paper.toml.
     pub scenario: PathBuf,
@@ -134,6 +134,48 @@ pub struct RunArgs {
 }
 
 impl RunArgs {
+    /// `launch run <scenario>` with every other option at its default.
+    pub fn new(scenario: PathBuf) -> Self {
+        #[derive(clap::Parser)]
+        struct Only {
+            #[command(flatten)]
+            run: RunArgs,
+        }
+        let argv = [std::ffi::OsString::from("run"), scenario.into_os_string()];
+        <Only as clap::Parser>::try_parse_from(argv).expect("a scenario alone is a whole `launch run`").run
+    }
+
+    /// The arguments after `launch run` that give exactly these (what `launch batch` passes to
+    /// each run it starts).
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = vec![self.scenario.display().to_string()];
+        let mut opt = |flag: &str, value: String| a.extend([flag.to_owned(), value]);
+        opt("--out", self.out.display().to_string());
+        opt("--engine", self.engine.flag().to_owned());
+        self.motion.iter().for_each(|m| opt("--motion", m.as_str().to_owned()));
+        self.lose_agent.iter().for_each(|l| opt("--lose-agent", l.to_string()));
+        if self.realtime {
+            opt("--speed", self.speed.to_string());
+        }
+        self.endpoint.iter().for_each(|e| opt("--endpoint", e.clone()));
+        self.zenoh_config.iter().for_each(|f| opt("--zenoh-config", f.display().to_string()));
+        self.run_id.iter().for_each(|r| opt("--run-id", r.to_string()));
+        opt("--tick-timeout", self.tick_timeout.to_string());
+        self.lease.iter().for_each(|l| opt("--lease", l.as_secs_f64().to_string()));
+        self.live.iter().for_each(|l| opt("--live", l.to_string()));
+        self.threads.iter().for_each(|t| opt("--threads", t.to_string()));
+        let flags = [
+            ("--realtime", self.realtime),
+            ("--secure", self.secure),
+            ("--quiet", self.quiet),
+            ("--json", self.json),
+            ("--no-record", self.no_record),
+            ("--no-trajectory", self.no_trajectory),
+        ];
+        a.extend(flags.iter().filter(|(_, on)| *on).map(|(flag, _)| (*flag).to_owned()));
+        a
+    }
+
     /// Refuses the options the in-process engine has no use for, naming them.
     fn check_engine(&self) -> Result<()> {
         if self.engine == Engine::Bus {
@@ -282,8 +324,11 @@ fn run_inproc(
 
 #[cfg(test)]
 mod tests {
-    use super::{MotionKind, RunArgs};
+    use super::{Engine, MotionKind, RunArgs};
     use clap::Parser;
+    use std::time::Duration;
+    use swarm_common::protocol::keys::RunId;
+    use swarm_world::record::LiveAddr;
 
     #[derive(Parser)]
     struct Cli {
@@ -295,6 +340,43 @@ mod tests {
     fn check(args: &[&str]) -> Result<(), String> {
         let cli = Cli::try_parse_from(std::iter::once("run").chain(args.iter().copied())).map_err(|e| e.to_string())?;
         cli.run.check_engine().map_err(|e| e.to_string())
+    }
+
+    fn parsed(args: &[String]) -> RunArgs {
+        Cli::try_parse_from(std::iter::once("run".to_owned()).chain(args.iter().cloned())).unwrap().run
+    }
+
+    #[test]
+    fn the_arguments_a_batch_passes_parse_back_to_the_same() {
+        let defaults = RunArgs::new("s.toml".into());
+        assert_eq!(defaults, parsed(&["s.toml".to_owned()]));
+        assert_eq!(parsed(&defaults.to_args()), defaults);
+        let every = RunArgs {
+            scenario: "a b/s.toml".into(),
+            out: "o".into(),
+            engine: Engine::Inproc,
+            motion: Some(MotionKind::Continuous),
+            lose_agent: vec!["1@500".parse().unwrap(), "3@20".parse().unwrap()],
+            realtime: true,
+            speed: 2.5,
+            endpoint: Some("quic/127.0.0.1:0".into()),
+            zenoh_config: Some("z.json5".into()),
+            secure: true,
+            run_id: Some(RunId::new("r-1").unwrap()),
+            tick_timeout: 0.75,
+            lease: Some(Duration::from_millis(1500)),
+            quiet: true,
+            json: false,
+            live: Some(LiveAddr::parse("127.0.0.1:8765").unwrap()),
+            no_record: true,
+            no_trajectory: true,
+            threads: Some(3),
+        };
+        let args = every.to_args();
+        assert_eq!(parsed(&args), every, "{args:?}");
+        assert_eq!(args[0], "a b/s.toml", "the scenario first, as one word");
+        let json = RunArgs { quiet: false, json: true, ..every };
+        assert_eq!(parsed(&json.to_args()), json);
     }
 
     #[test]
