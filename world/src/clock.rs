@@ -17,6 +17,8 @@
 //! for again once it answers in time. Lost agents (liveliness) and UAVs the failsafe flies
 //! are not *expected*: the caller says which are.
 
+use std::cmp::Ordering;
+
 use swarm_common::summary::Reject;
 
 /// Which clock runs the world.
@@ -103,9 +105,11 @@ impl Clock {
             ClockMode::Lockstep => Offer::Apply,
             ClockMode::Realtime { .. } if command_tick > tick => Offer::Future,
             ClockMode::Realtime { .. } if awaits_agent => Offer::Apply,
-            ClockMode::Realtime { .. } if last == Some(command_tick) => Offer::Duplicate,
-            ClockMode::Realtime { .. } if last.is_some_and(|l| command_tick < l) => Offer::Stale,
-            ClockMode::Realtime { .. } => Offer::Apply,
+            ClockMode::Realtime { .. } => match last.map(|l| command_tick.cmp(&l)) {
+                Some(Ordering::Equal) => Offer::Duplicate,
+                Some(Ordering::Less) => Offer::Stale,
+                Some(Ordering::Greater) | None => Offer::Apply,
+            },
         }
     }
 

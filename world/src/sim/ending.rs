@@ -214,3 +214,7 @@ fn livelock_reason(who: &[UavId], sightings: u32, since: f64) -> String {
         names.join(", ")
     )
 }
+
+#[cfg(test)]
+#[path = "ending_tests.rs"]
+mod tests;
