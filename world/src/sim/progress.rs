@@ -199,4 +199,26 @@ mod tests {
         p.observe(7.0, &[c(1, 1, 0)], &[0], 0);
         assert_eq!(p.cycling(2), None);
     }
+
+    #[test]
+    fn the_first_configuration_to_reach_the_most_sightings_names_who_cycles() {
+        let room = Room { size: [6, 3, 1], cell: 1.0 };
+        let map = Occupancy::empty(room);
+        let mut p = Progress::new(&map, &[(c(0, 0, 0), c(5, 0, 0)), (c(0, 2, 0), c(5, 2, 0))], false);
+        p.observe(1.0, &[c(1, 0, 0), c(0, 2, 0)], &[0], 0);
+        p.observe(1.5, &[c(1, 0, 0), c(1, 2, 0)], &[1], 0);
+        // UAV 0 back and forth: [1,1,0] seen twice.
+        p.observe(2.0, &[c(1, 1, 0), c(1, 2, 0)], &[0], 0);
+        p.observe(3.0, &[c(1, 0, 0), c(1, 2, 0)], &[0], 0);
+        p.observe(4.0, &[c(1, 1, 0), c(1, 2, 0)], &[0], 0);
+        assert_eq!(p.cycling(2), Some(&[0][..]));
+        // Then UAV 1 alone, [0,2,0] seen once, then twice: no more sightings than UAV 0's.
+        p.observe(5.0, &[c(1, 1, 0), c(0, 2, 0)], &[1], 0);
+        assert_eq!(p.cycling(2), Some(&[0][..]), "a configuration seen once names nobody");
+        p.observe(6.0, &[c(1, 1, 0), c(0, 1, 0)], &[1], 0);
+        p.observe(7.0, &[c(1, 1, 0), c(0, 2, 0)], &[1], 0);
+        assert_eq!(p.last_progress_time(), 1.5);
+        assert_eq!(p.cycling(2), Some(&[0][..]), "as many sightings as the first does not replace it");
+        assert_eq!(p.cycling(LIVELOCK_SIGHTINGS), None);
+    }
 }
