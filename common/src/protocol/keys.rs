@@ -112,6 +112,30 @@ impl std::fmt::Display for RunId {
 mod tests {
     use super::*;
 
+    /// Every key, spelled out: they are the bus's interface (the module's table), and secure
+    /// mode's access-control rules name them.
+    #[test]
+    fn the_keys_are_those_of_the_table() {
+        let run = RunId::new("r-1").unwrap();
+        assert_eq!(run.as_str(), "r-1");
+        assert_eq!(run.to_string(), "r-1");
+        let keys = [
+            (run.join(), "swarm/r-1/join"),
+            (run.join_uav(3), "swarm/r-1/join/3"),
+            (run.join_any(), "swarm/r-1/join/**"),
+            (run.world_alive(), "swarm/r-1/world/alive"),
+            (run.uav_alive(3), "swarm/r-1/uav/3/alive"),
+            (run.uav_alive_all(), "swarm/r-1/uav/*/alive"),
+            (run.obs(3), "swarm/r-1/uav/3/obs"),
+            (run.obs_all(), "swarm/r-1/uav/*/obs"),
+            (run.cmd(3), "swarm/r-1/uav/3/cmd"),
+            (run.cmd_all(), "swarm/r-1/uav/*/cmd"),
+        ];
+        for (key, spelled) in keys {
+            assert_eq!(key, spelled);
+        }
+    }
+
     #[test]
     fn keys_are_namespaced_and_parse_back() {
         let run = RunId::new("paper-1").unwrap();

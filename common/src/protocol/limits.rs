@@ -17,13 +17,11 @@ pub const MAX_LEAVE_REASON_BYTES: usize = 256;
 
 /// `reason` cut to at most [`MAX_LEAVE_REASON_BYTES`], at a character boundary.
 pub fn leave_reason(mut reason: String) -> String {
-    if reason.len() > MAX_LEAVE_REASON_BYTES {
-        let mut end = MAX_LEAVE_REASON_BYTES;
-        while !reason.is_char_boundary(end) {
-            end -= 1;
-        }
-        reason.truncate(end);
+    let mut end = reason.len().min(MAX_LEAVE_REASON_BYTES);
+    while !reason.is_char_boundary(end) {
+        end -= 1;
     }
+    reason.truncate(end);
     reason
 }
 
@@ -136,6 +134,9 @@ mod tests {
     #[test]
     fn a_leave_reason_is_cut_at_a_character_boundary() {
         assert_eq!(leave_reason("short".into()), "short");
+        let exactly = "x".repeat(MAX_LEAVE_REASON_BYTES);
+        assert_eq!(leave_reason(exactly.clone() + "y"), exactly);
+        assert_eq!(leave_reason(exactly.clone()), exactly);
         let long = "é".repeat(MAX_LEAVE_REASON_BYTES);
         let cut = leave_reason(long);
         assert!(cut.len() <= MAX_LEAVE_REASON_BYTES && cut.len() >= MAX_LEAVE_REASON_BYTES - 1, "{}", cut.len());
