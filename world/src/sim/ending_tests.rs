@@ -294,3 +294,24 @@ fn the_run_times_out_at_max_time() {
         Some((Status::Timeout, "sim.max_time = 2 s reached; UAVs [0] have not arrived".into()))
     );
 }
+
+#[test]
+fn a_uav_on_its_goal_when_the_failsafe_took_over_there_has_arrived() {
+    let mut sim = three();
+    sim.failsafe.action = swarm_common::params::FailsafeAction::Hold;
+    let mut sim = arrived_but(sim, &[]);
+    let held = failsafe(Phase::Hold { since: 0.0 });
+    sim.books[2].failsafe = Some(Failsafe { occupied: held.cell, ..held });
+    assert_eq!(ended(&mut sim), Some((Status::Success, "all 3 UAVs reached their goals".into())));
+}
+
+#[test]
+fn a_livelock_says_how_long_no_uav_has_come_closer() {
+    let mut sim = three();
+    sim.progress.learned(0.4);
+    back_and_forth_after(&mut sim, super::LIVELOCK_SIGHTINGS);
+    sim.tick = 100;
+    let (status, reason) = ended(&mut sim).unwrap();
+    assert_eq!(status, Status::Livelock);
+    assert!(reason.contains("seen 3 times") && reason.ends_with("for 0.6 s"), "{reason}");
+}
