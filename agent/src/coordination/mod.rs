@@ -199,3 +199,80 @@ pub struct CoordStats {
     /// Why the UAV is stuck right now (cleared by its next commit).
     pub stuck: Option<StuckReason>,
 }
+
+#[cfg(test)]
+mod tests {
+    use swarm_common::intent::{Mode, Trail};
+
+    use super::*;
+
+    fn c(i: i32) -> Cell {
+        Cell::new(i, 0, 0)
+    }
+
+    fn intent(rank: u32, occupied: Cell, target: Option<Cell>, proposal: Option<Cell>) -> Intent {
+        Intent { rank, occupied, target, proposal, mode: Mode::Holding, push: None, trail: Trail::EMPTY }
+    }
+
+    fn view(id: UavId, cell: Option<Cell>, intent: Option<Intent>, intent_tick: u64) -> NeighbourView {
+        NeighbourView { id, cell, intent, intent_tick }
+    }
+
+    #[test]
+    fn a_cell_is_contested_by_a_neighbour_in_it_holding_it_or_proposing_it_with_precedence() {
+        let mine = intent(5, c(0), None, Some(c(3)));
+        let contested = |n: NeighbourView| contested(&[n], 1, &mine, c(3));
+        assert!(!contested(view(2, Some(c(6)), Some(intent(0, c(6), None, None)), 0)), "far away");
+        assert!(contested(view(2, Some(c(3)), None, 0)), "in it, with no intent yet");
+        assert!(contested(view(2, Some(c(4)), Some(intent(9, c(3), None, None)), 0)), "it occupies the cell");
+        assert!(contested(view(2, Some(c(4)), Some(intent(9, c(4), Some(c(3)), None)), 0)), "flying to it");
+        let trail = Trail::from_cells(&[c(3)]).unwrap();
+        assert!(contested(view(2, Some(c(4)), Some(Intent { trail, ..intent(9, c(4), None, None) }), 0)), "behind it");
+        assert!(contested(view(2, Some(c(4)), Some(intent(4, c(4), None, Some(c(3)))), 0)), "proposed, outranking");
+        assert!(!contested(view(2, Some(c(4)), Some(intent(6, c(4), None, Some(c(3)))), 0)), "proposed, outranked");
+        assert!(
+            !contested(view(1, Some(c(3)), Some(intent(0, c(3), None, None)), 0)),
+            "its own echo is not a neighbour"
+        );
+    }
+
+    #[test]
+    fn a_commit_needs_every_neighbours_intent_from_the_tick_before_and_the_proposals_tick() {
+        let i = Some(intent(0, c(4), None, None));
+        let fresh = |tick: u64, proposed: u64, ns: &[NeighbourView]| intents_fresh(ns, 1, proposed, tick);
+        assert!(fresh(10, 9, &[view(2, Some(c(4)), i, 9)]));
+        assert!(!fresh(10, 9, &[view(2, Some(c(4)), i, 8)]), "two ticks old");
+        assert!(!fresh(10, 10, &[view(2, Some(c(4)), i, 9)]), "older than the proposal");
+        assert!(fresh(10, 9, &[view(2, Some(c(4)), None, 0)]), "a neighbour with no intent yet");
+        assert!(fresh(10, 9, &[view(1, Some(c(4)), i, 0)]), "its own echo");
+        assert!(fresh(0, 0, &[view(2, Some(c(4)), i, 0)]), "at tick 0");
+    }
+
+    #[test]
+    fn a_coordinator_answers_for_its_policy() {
+        let room = Room { size: [4, 1, 1], cell: 1.0 };
+        for kind in [PolicyKind::Paper, PolicyKind::Pibt] {
+            let coord = Coordinator::new(7, 0, room, c(0), c(3), PolicyParams { kind, ..PolicyParams::default() });
+            assert_eq!(coord.id(), 7);
+            assert_eq!((coord.goal(), coord.current_goal(), coord.setpoint()), (c(3), c(3), c(0)));
+            assert_eq!(coord.intent().occupied, c(0));
+            assert_eq!(coord.stats().path, vec![c(0)]);
+            let debug = format!("{coord:?}");
+            assert!(debug.contains("Coordinator") && debug.contains("id: 7") && debug.contains("intent"), "{debug}");
+            assert_eq!(format!("{:?}", coord.clone()), debug);
+            let mut coord = coord;
+            let map = LocalMap::new(room);
+            let input = CoordInput {
+                tick: 0,
+                time: 0.0,
+                reached: Some(c(0)),
+                trail: &[],
+                map: &map,
+                neighbours: &[],
+                predicted: &[],
+            };
+            coord.step(&input);
+            assert_eq!(coord.plan().last(), Some(&c(3)), "{kind:?}: {:?}", coord.plan());
+        }
+    }
+}
