@@ -66,10 +66,6 @@ impl Paper {
         }
     }
 
-    pub fn id(&self) -> UavId {
-        self.id
-    }
-
     /// The real goal.
     pub fn goal(&self) -> Cell {
         self.goal
