@@ -165,7 +165,8 @@ pub fn stop_cell(here: Cell, v: &Vector3<f64>, held: &[Cell]) -> Cell {
         return here;
     }
     let axis = v.iamax();
-    let sign = if v[axis] > 0.0 { 1 } else { -1 };
+    // Not zero: the fastest axis of a speed of at least MOVING.
+    let sign = v[axis].signum() as i32;
     let mut cell = here;
     while held.contains(&cell.step(axis, sign)) {
         cell = cell.step(axis, sign);
@@ -266,6 +267,18 @@ mod tests {
         assert_eq!(stop_cell(here, &Vector3::new(0.0, MOVING, 0.0), &run), run[2], "at 0.05 m/s it is moving");
         // Nothing held ahead (+z): where it is.
         assert_eq!(stop_cell(here, &Vector3::new(0.0, 0.0, 0.8), &run), here);
+    }
+
+    #[test]
+    fn settled_is_near_a_cell_centre_and_slow() {
+        let (room, _, _, _) = setup();
+        let sim = SimParams::default();
+        let cell = Cell::new(1, 2, 3);
+        assert_eq!(settled_in(&room, &sim, &hover_at(&room, cell)), Some(cell));
+        let moving = RigidBodyState { v: Vector3::new(0.5, 0.0, 0.0), ..hover_at(&room, cell) };
+        assert_eq!(settled_in(&room, &sim, &moving), None);
+        let off = RigidBodyState::at_rest(room.centre(cell) + Vector3::new(0.3, 0.0, 0.0));
+        assert_eq!(settled_in(&room, &sim, &off), None);
     }
 
     #[test]
