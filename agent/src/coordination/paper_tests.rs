@@ -117,6 +117,16 @@ fn propose_then_commit_then_enter() {
     assert_eq!(out.intent.proposal, Some(c(2, 0, 0)), "decides again in the tick it enters");
     assert_eq!(b.coord.stats().path, vec![c(0, 0, 0), c(1, 0, 0)]);
     assert_eq!(b.coord.stats().moves, 1);
+    assert_eq!(b.coord.plan(), [c(1, 0, 0), c(2, 0, 0)], "the path still ahead, from the cell entered");
+    // On to the goal: arrived, nothing ahead.
+    b.velocity = Vector3::zeros();
+    assert_eq!(b.step(&[], &[]).events, vec![CoordEvent::Committed(c(2, 0, 0))]);
+    b.fly_to_setpoint();
+    let out = b.step(&[], &[]);
+    assert_eq!(out.events, vec![CoordEvent::Entered(c(2, 0, 0)), CoordEvent::ArrivedAtGoal]);
+    assert_eq!(out.intent.mode, Mode::Arrived);
+    assert!(b.coord.plan().is_empty(), "{:?}", b.coord.plan());
+    assert_eq!(b.coord.stats().arrival_time, Some(b.tick as f64));
 }
 
 #[test]
@@ -264,6 +274,7 @@ fn a_temporary_goal_on_the_own_cell_is_restored_at_the_next_decision() {
     let first = b.step(&squatter, &[]).events;
     assert_eq!(first, vec![CoordEvent::Waited { turns: 1 }, CoordEvent::TemporaryGoal { goal: start }]);
     assert_eq!(b.coord.current_goal(), start);
+    assert_eq!(b.coord.stats().temporary_goals, 1);
     // The next decision plans for the real goal again (and, still blocked, waits).
     let second = b.step(&squatter, &[]).events;
     assert_eq!(second[..2], [CoordEvent::GoalRestored, CoordEvent::Waited { turns: 2 }]);
