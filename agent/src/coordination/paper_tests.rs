@@ -130,6 +130,19 @@ fn propose_then_commit_then_enter() {
 }
 
 #[test]
+fn a_proposal_is_confirmed_at_a_later_tick_only() {
+    // Stepped twice in one tick (an observation sent again), it does not commit before its
+    // neighbours could have seen the proposal.
+    let mut b = Bench::new(3, 2, c(0, 0, 0), c(2, 0, 0), PolicyParams::default());
+    assert_eq!(b.step(&[], &[]).intent.proposal, Some(c(1, 0, 0)));
+    b.tick -= 1;
+    let again = b.step(&[], &[]);
+    assert!(again.events.is_empty(), "{:?}", again.events);
+    assert_eq!(again.intent.proposal, Some(c(1, 0, 0)));
+    assert_eq!(b.step(&[], &[]).events, vec![CoordEvent::Committed(c(1, 0, 0))]);
+}
+
+#[test]
 fn a_commit_waits_for_intents_published_at_or_after_the_proposal() {
     let policy = PolicyParams { turn_time: 3.0, ..PolicyParams::default() };
     let mut b = Bench::new(0, 0, c(0, 0, 0), c(2, 0, 0), policy);
