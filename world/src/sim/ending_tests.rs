@@ -14,12 +14,17 @@ use crate::physics::collision::{Collision, Wall};
 
 /// Three UAVs in a 6 × 3 × 3 room, each with its goal one cell along x.
 fn three() -> WorldSim {
-    WorldSim::new(&scenario(
-        "[room]\nsize = [6, 3, 3]\n\
+    three_with("")
+}
+
+/// [`three`] with `keys` (whole sections of the scenario file) before the room.
+fn three_with(keys: &str) -> WorldSim {
+    WorldSim::new(&scenario(&format!(
+        "{keys}[room]\nsize = [6, 3, 3]\n\
          [[uav]]\nstart = [0, 0, 1]\ngoal = [1, 0, 1]\n\
          [[uav]]\nstart = [0, 1, 1]\ngoal = [1, 1, 1]\n\
          [[uav]]\nstart = [0, 2, 1]\ngoal = [1, 2, 1]\n",
-    ))
+    )))
 }
 
 fn at_rest(x: [f64; 3]) -> RigidBodyState {
@@ -242,12 +247,7 @@ fn a_configuration_seen_three_times_is_a_livelock_at_once() {
 
 /// `sim.deadlock_time = 1` after progress at t = 0.5, at tick `tick` (10 ms each).
 fn idle_since_half_a_second(tick: u64, sightings: u32) -> Option<(Status, String)> {
-    let mut sim = WorldSim::new(&scenario(
-        "[sim]\ndeadlock_time = 1.0\n[room]\nsize = [6, 3, 3]\n\
-         [[uav]]\nstart = [0, 0, 1]\ngoal = [1, 0, 1]\n\
-         [[uav]]\nstart = [0, 1, 1]\ngoal = [1, 1, 1]\n\
-         [[uav]]\nstart = [0, 2, 1]\ngoal = [1, 2, 1]\n",
-    ));
+    let mut sim = three_with("[sim]\ndeadlock_time = 1.0\n");
     sim.progress.learned(0.5);
     back_and_forth_after(&mut sim, sightings);
     sim.tick = tick;
