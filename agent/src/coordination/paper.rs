@@ -80,9 +80,9 @@ impl Paper {
         &self.stats
     }
 
-    /// The A* path last planned, trimmed to start at the cell occupied or flown to: the cells
-    /// still ahead of the UAV as it knows them now (empty before the first plan, once arrived,
-    /// or when no path was found).
+    /// The A* path last planned, from the cell the UAV occupies (the one it flies from while
+    /// moving): the cells still ahead of it as it knows them now (empty before the first plan,
+    /// once arrived, or when no path was found).
     pub fn plan(&self) -> &[Cell] {
         &self.plan
     }
@@ -129,11 +129,7 @@ impl Paper {
     fn enter(&mut self, cell: Cell, time: f64, events: &mut Vec<CoordEvent>) {
         self.stats.moves += 1;
         self.stats.path.push(cell);
-        if let Some(at) = self.plan.iter().position(|&c| c == cell) {
-            self.plan.drain(..at);
-        } else {
-            self.plan.clear();
-        }
+        // Off the goal, the same tick's decision plans afresh from this cell.
         if cell == self.goal {
             self.plan.clear();
         }
