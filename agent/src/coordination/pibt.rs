@@ -405,3 +405,7 @@ impl Policy for Pibt {
         Box::new(self.clone())
     }
 }
+
+#[cfg(test)]
+#[path = "pibt_tests.rs"]
+mod tests;

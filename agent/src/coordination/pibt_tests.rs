@@ -1,0 +1,306 @@
+//! One PIBT coordinator driven tick by tick with hand-made neighbours; the multi-UAV runs live
+//! in `agent/tests/pibt.rs`.
+
+use super::*;
+use swarm_common::params::PolicyKind;
+
+use crate::coordination::{CoordInput, Coordinator, NeighbourView};
+use crate::local_map::LocalMap;
+
+/// Tick period [s]: a quarter of the default one-second turn.
+const DT: f64 = 0.25;
+
+fn c(i: i32, j: i32, k: i32) -> Cell {
+    Cell::new(i, j, k)
+}
+
+fn pibt() -> PolicyParams {
+    PolicyParams { kind: PolicyKind::Pibt, ..PolicyParams::default() }
+}
+
+/// A settled neighbour in `cell` acting with priority `since` (its own), its intent published
+/// at `tick`.
+fn settled(id: UavId, cell: Cell, since: u64, tick: u64) -> NeighbourView {
+    let priority = Priority { since, origin: id };
+    let intent = Intent {
+        rank: id,
+        occupied: cell,
+        target: None,
+        proposal: None,
+        mode: Mode::Holding,
+        push: Some(Push { priority, request: None, serves: None, refuses: false }),
+        trail: Trail::EMPTY,
+    };
+    NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: tick }
+}
+
+/// The same neighbour serving `serves` (with that UAV's priority `inherited`), refusing or not.
+fn serving(mut view: NeighbourView, serves: UavId, inherited: Priority, refuses: bool) -> NeighbourView {
+    let intent = view.intent.as_mut().unwrap();
+    intent.push = Some(Push { priority: inherited, request: None, serves: Some(serves), refuses });
+    view
+}
+
+/// Drives one coordinator, which settles wherever its set-point is.
+struct Bench {
+    coord: Coordinator,
+    map: LocalMap,
+    tick: u64,
+}
+
+impl Bench {
+    fn new(id: UavId, room: Room, start: Cell, goal: Cell) -> Self {
+        Self { coord: Coordinator::new(id, 0, room, start, goal, pibt()), map: LocalMap::new(room), tick: 0 }
+    }
+
+    /// One tick, at time tick × DT; the neighbours' intents are stamped with the tick before.
+    fn step(&mut self, neighbours: &[NeighbourView]) -> CoordOutput {
+        self.tick += 1;
+        let neighbours: Vec<NeighbourView> =
+            neighbours.iter().map(|n| NeighbourView { intent_tick: self.tick - 1, ..*n }).collect();
+        let input = CoordInput {
+            tick: self.tick,
+            time: self.tick as f64 * DT,
+            reached: Some(self.coord.setpoint()),
+            trail: &[],
+            map: &self.map,
+            neighbours: &neighbours,
+            predicted: &[],
+        };
+        self.coord.step(&input)
+    }
+
+    fn push(out: &CoordOutput) -> Push {
+        out.intent.push.expect("a PIBT intent carries its push")
+    }
+}
+
+#[test]
+fn its_priority_is_the_tick_it_was_last_on_its_goal() {
+    let room = Room { size: [4, 1, 1], cell: 1.0 };
+    let mut on_goal = Bench::new(2, room, c(1, 0, 0), c(1, 0, 0));
+    for _ in 0..3 {
+        let out = on_goal.step(&[]);
+        assert_eq!(Bench::push(&out).priority, Priority { since: on_goal.tick, origin: 2 });
+        assert_eq!(out.intent.mode, Mode::Arrived);
+    }
+    // A UAV that has not been on its goal keeps the priority it started with, however long it
+    // has been on its way: the longest away ranks first.
+    let mut away = Bench::new(3, room, c(0, 0, 0), c(3, 0, 0));
+    let blocker = settled(1, c(1, 0, 0), 0, 0);
+    for _ in 0..3 {
+        let out = away.step(&[blocker]);
+        assert_eq!(Bench::push(&out).priority, Priority { since: 0, origin: 3 });
+        assert_eq!(out.intent.mode, Mode::Holding);
+    }
+}
+
+#[test]
+fn walled_off_from_its_goal_it_says_it_is_stuck_once() {
+    let room = Room { size: [3, 3, 1], cell: 1.0 };
+    let mut b = Bench::new(0, room, c(0, 0, 0), c(2, 2, 0));
+    b.map.observe(&[c(1, 2, 0), c(2, 1, 0)]);
+    let out = b.step(&[]);
+    assert_eq!(out.intent.mode, Mode::Stuck(StuckReason::NoPath));
+    assert_eq!(out.events, vec![CoordEvent::Stuck(StuckReason::NoPath)]);
+    assert_eq!(b.coord.stats().stuck, Some(StuckReason::NoPath));
+    let out = b.step(&[]);
+    assert_eq!(out.intent.mode, Mode::Stuck(StuckReason::NoPath));
+    assert!(out.events.is_empty(), "said once: {:?}", out.events);
+}
+
+#[test]
+fn newly_sensed_obstacles_reroute_its_plan() {
+    let room = Room { size: [4, 3, 1], cell: 1.0 };
+    let mut b = Bench::new(0, room, c(0, 1, 0), c(3, 1, 0));
+    b.step(&[]);
+    assert_eq!(b.coord.plan(), [c(0, 1, 0), c(1, 1, 0), c(2, 1, 0), c(3, 1, 0)]);
+    b.step(&[]);
+    b.map.observe(&[c(2, 1, 0)]);
+    b.step(&[]);
+    let plan = b.coord.plan();
+    assert!(!plan.contains(&c(2, 1, 0)), "planned through the obstacle: {plan:?}");
+    // From where it is now ([1,1,0]: it went on meanwhile), round the obstacle.
+    assert_eq!(b.coord.setpoint(), c(1, 1, 0));
+    assert_eq!((b.coord.stats().moves, &b.coord.stats().path[..]), (1, &[c(0, 1, 0), c(1, 1, 0)][..]));
+    assert_eq!((plan.first(), plan.last(), plan.len()), (Some(&c(1, 1, 0)), Some(&c(3, 1, 0)), 5), "{plan:?}");
+}
+
+/// UAV 0 in a one-cell-wide corridor asks UAV 1, settled in the cell it needs, to vacate it.
+fn corridor() -> (Bench, NeighbourView) {
+    let room = Room { size: [4, 1, 1], cell: 1.0 };
+    (Bench::new(0, room, c(0, 0, 0), c(3, 0, 0)), settled(1, c(1, 0, 0), 5, 0))
+}
+
+#[test]
+fn a_refusal_keeps_it_from_asking_again_for_one_turn() {
+    let (mut b, holder) = corridor();
+    let own = Priority { since: 0, origin: 0 };
+    assert_eq!(Bench::push(&b.step(&[holder])).request, Some(c(1, 0, 0)), "a lower priority is pushed");
+    let refusing = serving(holder, 0, own, true);
+    assert_eq!(Bench::push(&b.step(&[refusing])).request, None, "refused");
+    assert_eq!(Bench::push(&b.step(&[holder])).request, None, "still refused within the turn");
+    // A turn after the first decision the refusals are forgotten.
+    assert_eq!(b.tick as f64 * DT, 0.75);
+    assert_eq!(Bench::push(&b.step(&[holder])).request, Some(c(1, 0, 0)), "asks again");
+}
+
+#[test]
+fn only_a_refusal_by_the_holder_for_this_uav_counts() {
+    let own = Priority { since: 0, origin: 0 };
+    let not_refused: [(&str, fn(NeighbourView) -> NeighbourView); 2] = [
+        ("serving it, on its way out", |h| serving(h, 0, Priority { since: 0, origin: 0 }, false)),
+        ("refusing another UAV", |h| serving(h, 7, Priority { since: 0, origin: 7 }, true)),
+    ];
+    for (what, answer) in not_refused {
+        let (mut b, holder) = corridor();
+        assert_eq!(Bench::push(&b.step(&[holder])).request, Some(c(1, 0, 0)));
+        b.step(&[answer(holder)]);
+        assert_eq!(Bench::push(&b.step(&[holder])).request, Some(c(1, 0, 0)), "{what}");
+    }
+    // A refusal from a UAV that is not in the cell asked for is not that cell's refusal.
+    let (mut b, holder) = corridor();
+    assert_eq!(Bench::push(&b.step(&[holder])).request, Some(c(1, 0, 0)));
+    let other = serving(settled(4, c(2, 0, 0), 6, 0), 0, own, true);
+    b.step(&[holder, other]);
+    assert_eq!(Bench::push(&b.step(&[holder])).request, Some(c(1, 0, 0)));
+}
+
+#[test]
+fn a_new_priority_forgets_the_refusals() {
+    let room = Room { size: [4, 2, 1], cell: 1.0 };
+    // UAV 3 at [1,0,0] heading for [3,0,0]; UAV 5 holds [2,0,0] and refuses it.
+    let mut b = Bench::new(3, room, c(1, 0, 0), c(3, 0, 0));
+    let own = Priority { since: 0, origin: 3 };
+    let holder = settled(5, c(2, 0, 0), 5, 0);
+    assert_eq!(Bench::push(&b.step(&[holder])).request, Some(c(2, 0, 0)));
+    assert_eq!(Bench::push(&b.step(&[serving(holder, 3, own, true)])).request, None, "refused");
+    // UAV 1, which outranks it, asks for its cell: it acts with UAV 1's priority now, and the
+    // refusal it got under its own does not hold for that one.
+    let mut pusher = settled(1, c(0, 0, 0), 0, 0);
+    let inherited = Priority { since: 0, origin: 1 };
+    pusher.intent.as_mut().unwrap().push =
+        Some(Push { priority: inherited, request: Some(c(1, 0, 0)), serves: None, refuses: false });
+    let out = b.step(&[holder, pusher]);
+    assert_eq!(b.tick as f64 * DT, 0.75, "within the turn");
+    let push = Bench::push(&out);
+    assert_eq!((push.priority, push.serves, push.request), (inherited, Some(1), Some(c(2, 0, 0))));
+}
+
+/// The tie-break draws are part of what makes a lockstep run the same run on every build:
+/// pinned here, so that a change to the hash is a deliberate one.
+#[test]
+fn the_tie_break_draws_are_pinned() {
+    assert_eq!(tie_break(3, 17, c(1, 2, 3)), 0x85d8_8b68_db55_ec97);
+    assert_eq!(tie_break(1000, 123_456, c(15, 9, 5)), 0xe3e6_477f_1cfd_441a);
+    assert_eq!(tie_break(7, 1, c(0, 0, 1)), 0x1297_a7c9_851c_4973);
+}
+
+/// `view` asking for `cell` (a push) or proposing it, with its own priority `since`.
+fn claiming(mut view: NeighbourView, cell: Cell, request: bool) -> NeighbourView {
+    let intent = view.intent.as_mut().unwrap();
+    if request {
+        intent.push.as_mut().unwrap().request = Some(cell);
+    } else {
+        intent.proposal = Some(cell);
+    }
+    view
+}
+
+#[test]
+fn pushed_it_steps_aside_rather_than_straight_on_and_refuses_when_it_cannot() {
+    let room = Room { size: [3, 3, 1], cell: 1.0 };
+    let (centre, server_cell, straight_on) = (c(1, 1, 0), c(0, 1, 0), c(2, 1, 0));
+    let sides = [c(1, 0, 0), c(1, 2, 0)];
+    let server = claiming(settled(1, server_cell, 0, 0), centre, true);
+    let inherited = Priority { since: 0, origin: 1 };
+    for tick in 0..8 {
+        // On its goal, with a newer priority than the server's.
+        let mut b = Bench::new(5, room, centre, centre);
+        b.tick = tick;
+        let out = b.step(&[server]);
+        let push = Bench::push(&out);
+        assert_eq!((push.priority, push.serves, push.refuses), (inherited, Some(1), false));
+        let x = out.intent.proposal.expect("it makes way");
+        assert!(sides.contains(&x), "tick {tick}: {x:?}, not aside");
+        assert_eq!(out.intent.mode, Mode::Arrived);
+    }
+    let mut b = Bench::new(5, room, centre, centre);
+    b.map.observe(&sides);
+    assert_eq!(b.step(&[server]).intent.proposal, Some(straight_on), "the only way out");
+    let mut b = Bench::new(5, room, centre, centre);
+    b.map.observe(&[sides[0], sides[1], straight_on]);
+    let out = b.step(&[server]);
+    assert_eq!(out.intent.proposal, None);
+    assert!(Bench::push(&out).refuses, "no way out");
+}
+
+#[test]
+fn a_cell_a_higher_precedence_neighbour_claims_is_left_to_it() {
+    let room = Room { size: [3, 2, 1], cell: 1.0 };
+    let x = c(1, 0, 0);
+    let choice = |neighbour: NeighbourView| {
+        let mut b = Bench::new(3, room, c(0, 0, 0), c(2, 0, 0));
+        let out = b.step(&[neighbour]);
+        (out.intent.proposal, Bench::push(&out).request)
+    };
+    let above = settled(1, c(1, 1, 0), 0, 0);
+    let below = settled(4, c(1, 1, 0), 0, 0);
+    assert_eq!(choice(claiming(above, x, false)), (None, None), "proposed by a higher one: it stays");
+    assert_eq!(choice(claiming(above, x, true)), (None, None), "asked for by a higher one");
+    assert_eq!(choice(claiming(below, x, false)), (Some(x), None), "a lower one's proposal does not count");
+    assert_eq!(choice(claiming(below, x, true)), (Some(x), None));
+}
+
+#[test]
+fn it_asks_for_a_cell_being_flown_out_of_or_held_by_a_lower_settled_uav_only() {
+    let x = c(1, 0, 0);
+    let request = |neighbour: NeighbourView| {
+        let (mut b, _) = corridor();
+        Bench::push(&b.step(&[neighbour])).request
+    };
+    let flying = |mut view: NeighbourView, occupied: Cell, target: Cell| {
+        let intent = view.intent.as_mut().unwrap();
+        (intent.occupied, intent.target, intent.mode) = (occupied, Some(target), Mode::Moving);
+        view
+    };
+    // Corridor: UAV 0 (priority 0, the highest) at [0,0,0] heading for [3,0,0].
+    let higher = Priority { since: 0, origin: 0 };
+    let above = |view: NeighbourView| serving(view, 9, higher, false);
+    assert_eq!(request(flying(above(settled(1, x, 0, 0)), x, c(2, 0, 0))), Some(x), "flying out of it");
+    assert_eq!(request(above(settled(1, x, 0, 0))), None, "settled with a priority as high");
+    assert_eq!(request(settled(1, x, 5, 0)), Some(x), "settled, lower");
+    let mut elsewhere = settled(1, x, 5, 0);
+    elsewhere.cell = Some(c(2, 0, 0));
+    assert_eq!(request(elsewhere), None, "not in the cell it holds yet");
+    let mut into = flying(settled(1, c(2, 0, 0), 5, 0), c(2, 0, 0), x);
+    into.cell = Some(c(2, 0, 0));
+    assert_eq!(request(into), None, "flying into it");
+    let mut behind = settled(1, c(2, 0, 0), 5, 0);
+    behind.intent.as_mut().unwrap().trail = Trail::from_cells(&[x]).unwrap();
+    assert_eq!(request(behind), None, "only a trail cell");
+}
+
+#[test]
+fn a_proposal_commits_a_tick_later_under_the_same_priority() {
+    let room = Room { size: [3, 2, 1], cell: 1.0 };
+    let mut b = Bench::new(3, room, c(0, 0, 0), c(2, 0, 0));
+    assert_eq!(b.step(&[]).intent.proposal, Some(c(1, 0, 0)));
+    b.tick -= 1;
+    let again = b.step(&[]);
+    assert_eq!((again.intent.proposal, &again.events[..]), (Some(c(1, 0, 0)), &[][..]), "not in the same tick");
+    let out = b.step(&[]);
+    assert_eq!(out.events, vec![CoordEvent::Committed(c(1, 0, 0))]);
+    assert_eq!((out.intent.occupied, out.intent.target, out.intent.mode), (c(0, 0, 0), Some(c(1, 0, 0)), Mode::Moving));
+    assert_eq!(out.setpoint, c(1, 0, 0));
+
+    // Pushed meanwhile, it proposes the same cell with another priority: a new proposal.
+    let mut b = Bench::new(3, room, c(0, 0, 0), c(2, 0, 0));
+    assert_eq!(b.step(&[]).intent.proposal, Some(c(1, 0, 0)));
+    let server = claiming(settled(1, c(0, 1, 0), 0, 0), c(0, 0, 0), true);
+    let out = b.step(&[server]);
+    assert_eq!((out.intent.proposal, &out.events[..]), (Some(c(1, 0, 0)), &[][..]));
+    let out = b.step(&[server]);
+    assert_eq!(out.events, vec![CoordEvent::Committed(c(1, 0, 0))]);
+    assert_eq!(Bench::push(&out).serves, Some(1));
+}
