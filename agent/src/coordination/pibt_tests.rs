@@ -255,9 +255,10 @@ fn a_cell_a_higher_precedence_neighbour_claims_is_left_to_it() {
 #[test]
 fn it_asks_for_a_cell_being_flown_out_of_or_held_by_a_lower_settled_uav_only() {
     let x = c(1, 0, 0);
-    let request = |neighbour: NeighbourView| {
+    let answer = |neighbour: NeighbourView| {
         let (mut b, _) = corridor();
-        Bench::push(&b.step(&[neighbour])).request
+        let out = b.step(&[neighbour]);
+        (out.intent.proposal, Bench::push(&out).request)
     };
     let flying = |mut view: NeighbourView, occupied: Cell, target: Cell| {
         let intent = view.intent.as_mut().unwrap();
@@ -267,18 +268,20 @@ fn it_asks_for_a_cell_being_flown_out_of_or_held_by_a_lower_settled_uav_only() {
     // Corridor: UAV 0 (priority 0, the highest) at [0,0,0] heading for [3,0,0].
     let higher = Priority { since: 0, origin: 0 };
     let above = |view: NeighbourView| serving(view, 9, higher, false);
-    assert_eq!(request(flying(above(settled(1, x, 0, 0)), x, c(2, 0, 0))), Some(x), "flying out of it");
-    assert_eq!(request(above(settled(1, x, 0, 0))), None, "settled with a priority as high");
-    assert_eq!(request(settled(1, x, 5, 0)), Some(x), "settled, lower");
+    assert_eq!(answer(flying(above(settled(1, x, 0, 0)), x, c(2, 0, 0))), (None, Some(x)), "flying out of it");
+    assert_eq!(answer(above(settled(1, x, 0, 0))), (None, None), "settled with a priority as high");
+    assert_eq!(answer(settled(1, x, 5, 0)), (None, Some(x)), "settled, lower");
     let mut elsewhere = settled(1, x, 5, 0);
     elsewhere.cell = Some(c(2, 0, 0));
-    assert_eq!(request(elsewhere), None, "not in the cell it holds yet");
+    assert_eq!(answer(elsewhere), (None, None), "not in the cell it holds yet");
     let mut into = flying(settled(1, c(2, 0, 0), 5, 0), c(2, 0, 0), x);
     into.cell = Some(c(2, 0, 0));
-    assert_eq!(request(into), None, "flying into it");
+    assert_eq!(answer(into), (None, None), "flying into it");
     let mut behind = settled(1, c(2, 0, 0), 5, 0);
     behind.intent.as_mut().unwrap().trail = Trail::from_cells(&[x]).unwrap();
-    assert_eq!(request(behind), None, "only a trail cell");
+    assert_eq!(answer(behind), (None, None), "only a trail cell");
+    let silent = NeighbourView { intent: None, ..settled(1, x, 5, 0) };
+    assert_eq!(answer(silent), (None, None), "in it, before its first intent");
 }
 
 #[test]
@@ -293,6 +296,7 @@ fn a_proposal_commits_a_tick_later_under_the_same_priority() {
     assert_eq!(out.events, vec![CoordEvent::Committed(c(1, 0, 0))]);
     assert_eq!((out.intent.occupied, out.intent.target, out.intent.mode), (c(0, 0, 0), Some(c(1, 0, 0)), Mode::Moving));
     assert_eq!(out.setpoint, c(1, 0, 0));
+    assert_eq!(b.coord.plan(), [c(1, 0, 0), c(2, 0, 0)], "the path ahead, from the cell it flies to");
 
     // Pushed meanwhile, it proposes the same cell with another priority: a new proposal.
     let mut b = Bench::new(3, room, c(0, 0, 0), c(2, 0, 0));
@@ -300,7 +304,33 @@ fn a_proposal_commits_a_tick_later_under_the_same_priority() {
     let server = claiming(settled(1, c(0, 1, 0), 0, 0), c(0, 0, 0), true);
     let out = b.step(&[server]);
     assert_eq!((out.intent.proposal, &out.events[..]), (Some(c(1, 0, 0)), &[][..]));
+    b.tick -= 1;
+    let again = b.step(&[server]);
+    assert_eq!((again.intent.proposal, &again.events[..]), (Some(c(1, 0, 0)), &[][..]), "not in the same tick");
     let out = b.step(&[server]);
     assert_eq!(out.events, vec![CoordEvent::Committed(c(1, 0, 0))]);
     assert_eq!(Bench::push(&out).serves, Some(1));
+}
+
+#[test]
+fn held_back_off_its_goal_it_counts_a_wait_a_turn() {
+    let room = Room { size: [4, 1, 1], cell: 1.0 };
+    // UAV 3 behind UAV 1, which outranks it: it stays.
+    let mut b = Bench::new(3, room, c(0, 0, 0), c(3, 0, 0));
+    let blocker = settled(1, c(1, 0, 0), 0, 0);
+    let mut waited = Vec::new();
+    for _ in 0..9 {
+        let out = b.step(&[blocker]);
+        assert_eq!(out.intent.proposal, None);
+        waited.extend(out.events.iter().map(|e| (b.tick, *e)));
+    }
+    // Idle from tick 1 (0.25 s): a turn of 1 s later, and again a turn after that.
+    assert_eq!(waited, vec![(5, CoordEvent::Waited { turns: 1 }), (9, CoordEvent::Waited { turns: 2 })]);
+    assert_eq!(b.coord.stats().waits, 2);
+    // On its goal it never waits.
+    let mut b = Bench::new(3, room, c(0, 0, 0), c(0, 0, 0));
+    for _ in 0..9 {
+        assert!(b.step(&[blocker]).events.is_empty());
+    }
+    assert_eq!(b.coord.stats().waits, 0);
 }
