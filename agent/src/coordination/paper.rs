@@ -66,25 +66,9 @@ impl Paper {
         }
     }
 
-    /// The real goal.
-    pub fn goal(&self) -> Cell {
-        self.goal
-    }
-
     /// The goal planned for right now: the temporary one while active.
     pub fn current_goal(&self) -> Cell {
         self.temporary_goal.unwrap_or(self.goal)
-    }
-
-    pub fn stats(&self) -> &CoordStats {
-        &self.stats
-    }
-
-    /// The A* path last planned, from the cell the UAV occupies (the one it flies from while
-    /// moving): the cells still ahead of it as it knows them now (empty before the first plan,
-    /// once arrived, or when no path was found).
-    pub fn plan(&self) -> &[Cell] {
-        &self.plan
     }
 
     /// The cell whose centre the controller should fly to.
@@ -285,6 +269,9 @@ impl Policy for Paper {
         &self.stats
     }
 
+    /// The A* path last planned, from the cell the UAV occupies (the one it flies from while
+    /// moving): the cells still ahead of it as it knows them now (empty before the first plan,
+    /// once arrived, or when no path was found).
     fn plan(&self) -> &[Cell] {
         &self.plan
     }
