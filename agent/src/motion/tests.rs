@@ -233,6 +233,55 @@ fn trail_cells_are_released_once_the_sphere_has_left_them() {
 }
 
 #[test]
+fn a_released_cell_stays_barred_for_two_ticks_as_do_the_cells_behind_the_last() {
+    let mut f = Flight::new(&straight(10), limits());
+    let first = c(0, 5, 5);
+    while f.motion.chain().first() == Some(&first) {
+        f.step(&|_, _| true);
+        assert!(f.tick < 1000, "the first cell is never released");
+    }
+    // Released at the tick just stepped.
+    let released_at = (f.tick - 1) as f64 * TICK;
+    let chain = f.motion.chain().to_vec();
+    let behind = chain[..chain.len() - 1].to_vec();
+    assert!(!behind.is_empty(), "{chain:?}");
+    let barred = |ticks: u32| f.motion.barred(released_at + f64::from(ticks) * TICK);
+    let with_first: Vec<Cell> = behind.iter().copied().chain([first]).collect();
+    assert_eq!(barred(0), with_first, "at the release");
+    assert_eq!(barred(1), with_first, "a tick later");
+    assert_eq!(barred(2), behind, "free again {BARRED_TICKS} ticks later; the chain's last cell never barred");
+}
+
+#[test]
+fn a_cell_is_released_only_once_both_the_uav_and_its_reference_have_left_it() {
+    let mut f = Flight::new(&straight(10), limits());
+    let first = c(0, 5, 5);
+    let (before, time, x, occupied) = loop {
+        let before = f.motion.clone();
+        let (time, x, occupied) = (f.tick as f64 * TICK, f.x, f.intent().occupied);
+        f.step(&|_, _| true);
+        if f.motion.chain().first() != Some(&first) {
+            break (before, time, x, occupied);
+        }
+        assert!(f.tick < 1000, "the first cell is never released");
+    };
+    // The tick that released it, replayed with the UAV lagging in the first cell, then with the
+    // UAV gone but its reference (a motion that has not flown) still there.
+    let mut lagging = before.clone();
+    lagging.release(time, &ROOM.centre(first), occupied);
+    assert_eq!(lagging.chain().first(), Some(&first), "the UAV is still in it");
+    let mut still = Motion::new(ROOM, limits(), first);
+    let mut intent = f.intent();
+    (intent.occupied, intent.target) = (first, Some(c(1, 5, 5)));
+    still.take(&intent);
+    still.release(time, &x, c(1, 5, 5));
+    assert_eq!(still.chain().first(), Some(&first), "the reference is still in it");
+    let mut replayed = before;
+    replayed.release(time, &x, occupied);
+    assert_ne!(replayed.chain().first(), Some(&first), "both have left it");
+}
+
+#[test]
 fn reach_is_half_the_range_less_the_tracking_margin() {
     assert!((reach(3.0, 1.0, 0.415) - 1.415).abs() < 1e-12);
     assert!((reach(5.0, 1.0, 0.4) - 2.4).abs() < 1e-12);
