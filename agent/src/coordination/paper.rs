@@ -113,19 +113,17 @@ impl Paper {
     fn enter(&mut self, cell: Cell, time: f64, events: &mut Vec<CoordEvent>) {
         self.stats.moves += 1;
         self.stats.path.push(cell);
-        // Off the goal, the same tick's decision plans afresh from this cell.
-        if cell == self.goal {
-            self.plan.clear();
-        }
         events.push(CoordEvent::Entered(cell));
         if self.temporary_goal.take().is_some() {
             events.push(CoordEvent::GoalRestored);
         }
         if cell == self.goal {
+            self.plan.clear();
             self.phase = Phase::Arrived { cell };
             self.stats.arrival_time = Some(time);
             events.push(CoordEvent::ArrivedAtGoal);
         } else {
+            // The same tick's decision plans afresh from this cell.
             self.phase = Phase::Holding { cell };
             self.decide_at = time;
         }
