@@ -18,9 +18,9 @@ fn pibt() -> PolicyParams {
     PolicyParams { kind: PolicyKind::Pibt, ..PolicyParams::default() }
 }
 
-/// A settled neighbour in `cell` acting with priority `since` (its own), its intent published
-/// at `tick`.
-fn settled(id: UavId, cell: Cell, since: u64, tick: u64) -> NeighbourView {
+/// A settled neighbour in `cell` acting with priority `since` (its own); [`Bench::step`] stamps
+/// its intent with the tick before.
+fn settled(id: UavId, cell: Cell, since: u64) -> NeighbourView {
     let priority = Priority { since, origin: id };
     let intent = Intent {
         rank: id,
@@ -31,7 +31,7 @@ fn settled(id: UavId, cell: Cell, since: u64, tick: u64) -> NeighbourView {
         push: Some(Push { priority, request: None, serves: None, refuses: false }),
         trail: Trail::EMPTY,
     };
-    NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: tick }
+    NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: 0 }
 }
 
 /// The same neighbour serving `serves` (with that UAV's priority `inherited`), refusing or not.
@@ -87,7 +87,7 @@ fn its_priority_is_the_tick_it_was_last_on_its_goal() {
     // A UAV that has not been on its goal keeps the priority it started with, however long it
     // has been on its way: the longest away ranks first.
     let mut away = Bench::new(3, room, c(0, 0, 0), c(3, 0, 0));
-    let blocker = settled(1, c(1, 0, 0), 0, 0);
+    let blocker = settled(1, c(1, 0, 0), 0);
     for _ in 0..3 {
         let out = away.step(&[blocker]);
         assert_eq!(Bench::push(&out).priority, Priority { since: 0, origin: 3 });
@@ -129,7 +129,7 @@ fn newly_sensed_obstacles_reroute_its_plan() {
 /// UAV 0 in a one-cell-wide corridor asks UAV 1, settled in the cell it needs, to vacate it.
 fn corridor() -> (Bench, NeighbourView) {
     let room = Room { size: [4, 1, 1], cell: 1.0 };
-    (Bench::new(0, room, c(0, 0, 0), c(3, 0, 0)), settled(1, c(1, 0, 0), 5, 0))
+    (Bench::new(0, room, c(0, 0, 0), c(3, 0, 0)), settled(1, c(1, 0, 0), 5))
 }
 
 #[test]
@@ -161,7 +161,7 @@ fn only_a_refusal_by_the_holder_for_this_uav_counts() {
     // A refusal from a UAV that is not in the cell asked for is not that cell's refusal.
     let (mut b, holder) = corridor();
     assert_eq!(Bench::push(&b.step(&[holder])).request, Some(c(1, 0, 0)));
-    let other = serving(settled(4, c(2, 0, 0), 6, 0), 0, own, true);
+    let other = serving(settled(4, c(2, 0, 0), 6), 0, own, true);
     b.step(&[holder, other]);
     assert_eq!(Bench::push(&b.step(&[holder])).request, Some(c(1, 0, 0)));
 }
@@ -172,12 +172,12 @@ fn a_new_priority_forgets_the_refusals() {
     // UAV 3 at [1,0,0] heading for [3,0,0]; UAV 5 holds [2,0,0] and refuses it.
     let mut b = Bench::new(3, room, c(1, 0, 0), c(3, 0, 0));
     let own = Priority { since: 0, origin: 3 };
-    let holder = settled(5, c(2, 0, 0), 5, 0);
+    let holder = settled(5, c(2, 0, 0), 5);
     assert_eq!(Bench::push(&b.step(&[holder])).request, Some(c(2, 0, 0)));
     assert_eq!(Bench::push(&b.step(&[serving(holder, 3, own, true)])).request, None, "refused");
     // UAV 1, which outranks it, asks for its cell: it acts with UAV 1's priority now, and the
     // refusal it got under its own does not hold for that one.
-    let mut pusher = settled(1, c(0, 0, 0), 0, 0);
+    let mut pusher = settled(1, c(0, 0, 0), 0);
     let inherited = Priority { since: 0, origin: 1 };
     pusher.intent.as_mut().unwrap().push =
         Some(Push { priority: inherited, request: Some(c(1, 0, 0)), serves: None, refuses: false });
@@ -196,7 +196,7 @@ fn the_tie_break_draws_are_pinned() {
     assert_eq!(tie_break(7, 1, c(0, 0, 1)), 0x1297_a7c9_851c_4973);
 }
 
-/// `view` asking for `cell` (a push) or proposing it, with its own priority `since`.
+/// `view` asking for `cell` (a push) or proposing it.
 fn claiming(mut view: NeighbourView, cell: Cell, request: bool) -> NeighbourView {
     let intent = view.intent.as_mut().unwrap();
     if request {
@@ -212,7 +212,7 @@ fn pushed_it_steps_aside_rather_than_straight_on_and_refuses_when_it_cannot() {
     let room = Room { size: [3, 3, 1], cell: 1.0 };
     let (centre, server_cell, straight_on) = (c(1, 1, 0), c(0, 1, 0), c(2, 1, 0));
     let sides = [c(1, 0, 0), c(1, 2, 0)];
-    let server = claiming(settled(1, server_cell, 0, 0), centre, true);
+    let server = claiming(settled(1, server_cell, 0), centre, true);
     let inherited = Priority { since: 0, origin: 1 };
     for tick in 0..8 {
         // On its goal, with a newer priority than the server's.
@@ -244,8 +244,8 @@ fn a_cell_a_higher_precedence_neighbour_claims_is_left_to_it() {
         let out = b.step(&[neighbour]);
         (out.intent.proposal, Bench::push(&out).request)
     };
-    let above = settled(1, c(1, 1, 0), 0, 0);
-    let below = settled(4, c(1, 1, 0), 0, 0);
+    let above = settled(1, c(1, 1, 0), 0);
+    let below = settled(4, c(1, 1, 0), 0);
     assert_eq!(choice(claiming(above, x, false)), (None, None), "proposed by a higher one: it stays");
     assert_eq!(choice(claiming(above, x, true)), (None, None), "asked for by a higher one");
     assert_eq!(choice(claiming(below, x, false)), (Some(x), None), "a lower one's proposal does not count");
@@ -268,19 +268,19 @@ fn it_asks_for_a_cell_being_flown_out_of_or_held_by_a_lower_settled_uav_only() {
     // Corridor: UAV 0 (priority 0, the highest) at [0,0,0] heading for [3,0,0].
     let higher = Priority { since: 0, origin: 0 };
     let above = |view: NeighbourView| serving(view, 9, higher, false);
-    assert_eq!(answer(flying(above(settled(1, x, 0, 0)), x, c(2, 0, 0))), (None, Some(x)), "flying out of it");
-    assert_eq!(answer(above(settled(1, x, 0, 0))), (None, None), "settled with a priority as high");
-    assert_eq!(answer(settled(1, x, 5, 0)), (None, Some(x)), "settled, lower");
-    let mut elsewhere = settled(1, x, 5, 0);
+    assert_eq!(answer(flying(above(settled(1, x, 0)), x, c(2, 0, 0))), (None, Some(x)), "flying out of it");
+    assert_eq!(answer(above(settled(1, x, 0))), (None, None), "settled with a priority as high");
+    assert_eq!(answer(settled(1, x, 5)), (None, Some(x)), "settled, lower");
+    let mut elsewhere = settled(1, x, 5);
     elsewhere.cell = Some(c(2, 0, 0));
     assert_eq!(answer(elsewhere), (None, None), "not in the cell it holds yet");
-    let mut into = flying(settled(1, c(2, 0, 0), 5, 0), c(2, 0, 0), x);
+    let mut into = flying(settled(1, c(2, 0, 0), 5), c(2, 0, 0), x);
     into.cell = Some(c(2, 0, 0));
     assert_eq!(answer(into), (None, None), "flying into it");
-    let mut behind = settled(1, c(2, 0, 0), 5, 0);
+    let mut behind = settled(1, c(2, 0, 0), 5);
     behind.intent.as_mut().unwrap().trail = Trail::from_cells(&[x]).unwrap();
     assert_eq!(answer(behind), (None, None), "only a trail cell");
-    let silent = NeighbourView { intent: None, ..settled(1, x, 5, 0) };
+    let silent = NeighbourView { intent: None, ..settled(1, x, 5) };
     assert_eq!(answer(silent), (None, None), "in it, before its first intent");
 }
 
@@ -301,7 +301,7 @@ fn a_proposal_commits_a_tick_later_under_the_same_priority() {
     // Pushed meanwhile, it proposes the same cell with another priority: a new proposal.
     let mut b = Bench::new(3, room, c(0, 0, 0), c(2, 0, 0));
     assert_eq!(b.step(&[]).intent.proposal, Some(c(1, 0, 0)));
-    let server = claiming(settled(1, c(0, 1, 0), 0, 0), c(0, 0, 0), true);
+    let server = claiming(settled(1, c(0, 1, 0), 0), c(0, 0, 0), true);
     let out = b.step(&[server]);
     assert_eq!((out.intent.proposal, &out.events[..]), (Some(c(1, 0, 0)), &[][..]));
     b.tick -= 1;
@@ -317,7 +317,7 @@ fn held_back_off_its_goal_it_counts_a_wait_a_turn() {
     let room = Room { size: [4, 1, 1], cell: 1.0 };
     // UAV 3 behind UAV 1, which outranks it: it stays.
     let mut b = Bench::new(3, room, c(0, 0, 0), c(3, 0, 0));
-    let blocker = settled(1, c(1, 0, 0), 0, 0);
+    let blocker = settled(1, c(1, 0, 0), 0);
     let mut waited = Vec::new();
     for _ in 0..9 {
         let out = b.step(&[blocker]);

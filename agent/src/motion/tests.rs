@@ -93,6 +93,19 @@ impl Flight {
         }
     }
 
+    /// Steps, granting every cell, until `cell` has been released; returns the motion, the time,
+    /// the position and the occupied cell as they were at the start of the releasing tick.
+    fn step_until_released(&mut self, cell: Cell) -> (Motion, f64, Vector3<f64>, Cell) {
+        loop {
+            let before = (self.motion.clone(), self.tick as f64 * TICK, self.x, self.intent().occupied);
+            self.step(&|_, _| true);
+            if self.motion.chain().first() != Some(&cell) {
+                return before;
+            }
+            assert!(self.tick < 1000, "{cell} is never released");
+        }
+    }
+
     fn arrived(&self) -> bool {
         self.occupied == self.path.len() - 1 && self.target.is_none()
     }
@@ -236,12 +249,7 @@ fn trail_cells_are_released_once_the_sphere_has_left_them() {
 fn a_released_cell_stays_barred_for_two_ticks_as_do_the_cells_behind_the_last() {
     let mut f = Flight::new(&straight(10), limits());
     let first = c(0, 5, 5);
-    while f.motion.chain().first() == Some(&first) {
-        f.step(&|_, _| true);
-        assert!(f.tick < 1000, "the first cell is never released");
-    }
-    // Released at the tick just stepped.
-    let released_at = (f.tick - 1) as f64 * TICK;
+    let (_, released_at, ..) = f.step_until_released(first);
     let chain = f.motion.chain().to_vec();
     let behind = chain[..chain.len() - 1].to_vec();
     assert!(!behind.is_empty(), "{chain:?}");
@@ -256,15 +264,7 @@ fn a_released_cell_stays_barred_for_two_ticks_as_do_the_cells_behind_the_last() 
 fn a_cell_is_released_only_once_both_the_uav_and_its_reference_have_left_it() {
     let mut f = Flight::new(&straight(10), limits());
     let first = c(0, 5, 5);
-    let (before, time, x, occupied) = loop {
-        let before = f.motion.clone();
-        let (time, x, occupied) = (f.tick as f64 * TICK, f.x, f.intent().occupied);
-        f.step(&|_, _| true);
-        if f.motion.chain().first() != Some(&first) {
-            break (before, time, x, occupied);
-        }
-        assert!(f.tick < 1000, "the first cell is never released");
-    };
+    let (before, time, x, occupied) = f.step_until_released(first);
     // The tick that released it, replayed with the UAV lagging in the first cell, then with the
     // UAV gone but its reference (a motion that has not flown) still there.
     let mut lagging = before.clone();
