@@ -32,6 +32,8 @@ struct Flight {
     x: Vector3<f64>,
     v: Vector3<f64>,
     tick: u64,
+    /// Whether a tick begins by releasing the cells left behind (always, but in one test).
+    releasing: bool,
     /// (time, reference, chain) of every tick.
     log: Vec<(f64, Setpoint, Vec<Cell>)>,
 }
@@ -46,6 +48,7 @@ impl Flight {
             x: ROOM.centre(path[0]),
             v: Vector3::zeros(),
             tick: 0,
+            releasing: true,
             log: Vec::new(),
         }
     }
@@ -65,7 +68,9 @@ impl Flight {
     fn step(&mut self, granted: &dyn Fn(u64, Cell) -> bool) {
         let time = self.tick as f64 * TICK;
         let before = self.intent();
-        self.motion.release(time, &self.x, before.occupied);
+        if self.releasing {
+            self.motion.release(time, &self.x, before.occupied);
+        }
         let goal = *self.path.last().unwrap();
         let reached = self.motion.reached(time, before.target, goal, &self.x, &self.v);
         if let Some(t) = self.target.filter(|&t| reached == Some(self.path[t])) {
@@ -258,6 +263,30 @@ fn a_released_cell_stays_barred_for_two_ticks_as_do_the_cells_behind_the_last() 
     assert_eq!(barred(0), with_first, "at the release");
     assert_eq!(barred(1), with_first, "a tick later");
     assert_eq!(barred(2), behind, "free again {BARRED_TICKS} ticks later; the chain's last cell never barred");
+}
+
+#[test]
+fn cells_released_together_are_all_barred() {
+    // Releases held back until the UAV is well inside its third cell, then made in one tick:
+    // both cells behind it go, and both stay barred as one released alone would.
+    let mut f = Flight::new(&straight(10), limits());
+    let (first, second) = (c(0, 5, 5), c(1, 5, 5));
+    f.releasing = false;
+    while !(f.occupied >= 2 && distance_to_cell(&ROOM, second, &f.x) > 0.6) {
+        f.step(&|_, _| true);
+        assert!(f.tick < 1000, "never well inside the third cell");
+    }
+    assert_eq!(&f.motion.chain()[..2], [first, second]);
+    f.releasing = true;
+    let time = f.tick as f64 * TICK;
+    f.step(&|_, _| true);
+    assert!(!f.motion.chain().contains(&first) && !f.motion.chain().contains(&second), "{:?}", f.motion.chain());
+    for ticks in [0.0, 1.0] {
+        let barred = f.motion.barred(time + ticks * TICK);
+        assert!(barred.contains(&first) && barred.contains(&second), "{ticks} ticks later: {barred:?}");
+    }
+    let later = f.motion.barred(time + 2.0 * TICK);
+    assert!(!later.contains(&first) && !later.contains(&second), "{later:?}");
 }
 
 #[test]
