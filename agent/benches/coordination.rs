@@ -39,6 +39,7 @@ fn neighbours(pibt: bool) -> Vec<NeighbourView> {
                 request,
                 serves: None,
                 refuses: false,
+                wants: None,
             });
             let proposal = (k % 5 == 1).then(|| cell.step(1, 1));
             let intent = Intent {

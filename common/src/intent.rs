@@ -131,6 +131,10 @@ pub struct Push {
     pub serves: Option<UavId>,
     /// It cannot vacate its cell for `serves`: every way out is taken.
     pub refuses: bool,
+    /// `pibt_swap` only (docs/coordination.md §13): the cell next to its own that its shortest
+    /// path to its goal takes next, whoever holds it; `None` on its goal, while moving, and
+    /// under the other policies. A neighbour learns from it that this UAV wants its cell.
+    pub wants: Option<Cell>,
 }
 
 /// The coarse state of a UAV's coordination, for its neighbours and for the world's

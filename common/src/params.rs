@@ -173,6 +173,9 @@ pub enum PolicyKind {
     /// Priority inheritance with backtracking (PIBT), decided by each UAV on what it senses
     /// (docs/coordination.md §10).
     Pibt,
+    /// PIBT with lacam3's swap: a UAV that must pass a neighbour in a corridor retreats first
+    /// and lets it through (docs/coordination.md §13).
+    PibtSwap,
 }
 
 impl PolicyKind {
@@ -181,6 +184,7 @@ impl PolicyKind {
         match self {
             PolicyKind::Paper => "paper",
             PolicyKind::Pibt => "pibt",
+            PolicyKind::PibtSwap => "pibt_swap",
         }
     }
 }
@@ -359,7 +363,7 @@ mod tests {
 
     #[test]
     fn a_policy_kind_is_named_as_the_scenario_file_writes_it() {
-        for kind in [PolicyKind::Paper, PolicyKind::Pibt] {
+        for kind in [PolicyKind::Paper, PolicyKind::Pibt, PolicyKind::PibtSwap] {
             assert_eq!(toml::Value::try_from(kind), Ok(toml::Value::String(kind.as_str().to_owned())));
         }
     }

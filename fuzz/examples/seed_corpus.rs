@@ -14,7 +14,7 @@ use serde::de::DeserializeOwned;
 use serde::Serialize;
 
 use swarm_common::grid::Cell;
-use swarm_common::intent::{Trail, Intent, Mode, StuckReason};
+use swarm_common::intent::{Intent, Mode, Priority, Push, StuckReason, Trail};
 use swarm_common::params::{ControllerGains, MotionParams, PolicyParams, VehicleParams};
 use swarm_common::protocol::world_to_agent::StateMsg;
 use swarm_common::protocol::{
@@ -144,6 +144,23 @@ fn main() {
                     ..intent(Mode::Moving)
                 },
                 ..command(Mode::Moving, vec![Cell::new(2, 0, 0), Cell::new(3, 0, 0)])
+            }),
+        ),
+        (
+            "command-pibt-swap",
+            AgentToWorld::Command(Command {
+                intent: Intent {
+                    proposal: Some(Cell::new(0, 0, 0)),
+                    push: Some(Push {
+                        priority: Priority { since: 120, origin: 2 },
+                        request: None,
+                        serves: Some(2),
+                        refuses: false,
+                        wants: Some(Cell::new(2, 0, 0)),
+                    }),
+                    ..intent(Mode::Holding)
+                },
+                ..command(Mode::Holding, vec![Cell::new(2, 0, 0), Cell::new(3, 0, 0)])
             }),
         ),
         ("leave", AgentToWorld::Leave { id: 1, reason: "the run ended: success".into() }),

@@ -8,7 +8,7 @@
 //! - [`paper`]: the paper's turn-based priorities and temporary-goal stalemate rule
 //!   (docs/coordination.md §5–§7).
 //! - [`pibt`]: priority inheritance with backtracking, decided locally
-//!   (docs/coordination.md §10).
+//!   (docs/coordination.md §10), and with `pibt_swap` its swap operation ([`swap`], §13).
 //!
 //! A new policy implements [`Policy`] in its own file and gets one arm in
 //! [`Coordinator::new`].
@@ -21,6 +21,7 @@ use crate::local_map::LocalMap;
 
 pub mod paper;
 pub mod pibt;
+pub mod swap;
 
 /// What every coordination policy offers its UAV's onboard loop.
 pub trait Policy: Send {
@@ -64,7 +65,7 @@ impl Coordinator {
     pub fn new(id: UavId, rank: u32, room: Room, start: Cell, goal: Cell, policy: PolicyParams) -> Self {
         let policy: Box<dyn Policy> = match policy.kind {
             PolicyKind::Paper => Box::new(paper::Paper::new(id, rank, room, start, goal, policy)),
-            PolicyKind::Pibt => Box::new(pibt::Pibt::new(id, room, start, goal, policy)),
+            PolicyKind::Pibt | PolicyKind::PibtSwap => Box::new(pibt::Pibt::new(id, room, start, goal, policy)),
         };
         Self { id, policy }
     }

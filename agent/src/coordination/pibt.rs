@@ -12,8 +12,9 @@
 use swarm_common::graph::DistanceField;
 use swarm_common::grid::{Cell, Room};
 use swarm_common::intent::{Intent, Mode, Priority, Push, StuckReason, Trail, UavId};
-use swarm_common::params::PolicyParams;
+use swarm_common::params::{PolicyKind, PolicyParams};
 
+use super::swap::Corridor;
 use super::{contested, intents_fresh, CoordEvent, CoordInput, CoordOutput, CoordStats, NeighbourView, Policy};
 use crate::local_map::LocalMap;
 
@@ -57,6 +58,30 @@ pub struct Pibt {
     consecutive_waits: u32,
     stats: CoordStats,
     plan: Vec<Cell>,
+    /// `pibt_swap`: the neighbour the last decision retreats for, if it does.
+    retreat_for: Option<UavId>,
+    /// `pibt_swap`: the cell it left for a neighbour to come into, kept clear of its own claims
+    /// until that neighbour has come in or given up on it.
+    yielded: Option<Yield>,
+}
+
+/// The neighbour whose request for this UAV's cell it serves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Server {
+    id: UavId,
+    /// The cell it holds.
+    cell: Cell,
+    /// Where it goes after this UAV's cell (`pibt_swap` only).
+    next: Option<Cell>,
+}
+
+/// A cell vacated for a neighbour in a swap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Yield {
+    cell: Cell,
+    to: UavId,
+    /// When the retreating UAV settled in the cell it retreated to.
+    since: f64,
 }
 
 impl Pibt {
@@ -70,7 +95,7 @@ impl Pibt {
             target: None,
             proposal: None,
             mode,
-            push: Some(Push { priority, request: None, serves: None, refuses: false }),
+            push: Some(Push { priority, request: None, serves: None, refuses: false, wants: None }),
             trail: Trail::EMPTY,
         };
         let stats = CoordStats { path: vec![start], arrival_time: arrived.then_some(0.0), ..CoordStats::default() };
@@ -91,7 +116,13 @@ impl Pibt {
             consecutive_waits: 0,
             stats,
             plan: Vec::new(),
+            retreat_for: None,
+            yielded: None,
         }
+    }
+
+    fn swaps(&self) -> bool {
+        self.policy.kind == PolicyKind::PibtSwap
     }
 
     fn own_priority(&self) -> Priority {
@@ -151,6 +182,9 @@ impl Pibt {
         if self.field.is_some() {
             self.replan(cell);
         }
+        if let Some(y) = &mut self.yielded {
+            y.since = input.time;
+        }
     }
 
     fn decide(&mut self, cell: Cell, input: &CoordInput, events: &mut Vec<CoordEvent>) {
@@ -163,10 +197,14 @@ impl Pibt {
                 p.request == Some(cell) && p.priority < own && n.intent.is_some_and(|i| i.occupied != cell)
             })
             .min_by_key(|(n, p)| (p.priority, n.id));
-        let (priority, serves, server_cell) = match server {
-            Some((n, p)) => (p.priority, Some(n.id), n.intent.map(|i| i.occupied)),
-            None => (own, None, None),
+        let (priority, server) = match server {
+            Some((n, p)) => {
+                let at = n.intent.map(|i| Server { id: n.id, cell: i.occupied, next: p.wants });
+                (p.priority, at)
+            }
+            None => (own, None),
         };
+        let serves = server.map(|s| s.id);
         // Refusals: forget them on a change of priority and once a turn; learn new ones.
         if priority != self.refused_priority || input.time >= self.refused_since + self.policy.turn_time {
             self.refused.clear();
@@ -184,7 +222,9 @@ impl Pibt {
             }
         }
         let me_key = (priority.since, priority.origin, self.id);
-        let choice = self.choose(cell, priority, me_key, serves, server_cell, input);
+        self.forget_yield(input);
+        let (choice, retreat_for) = self.choose(cell, priority, me_key, server, input);
+        self.retreat_for = retreat_for;
 
         // 3. Publish, and commit a proposal that was published unchanged the tick before.
         let published = self.intent;
@@ -213,6 +253,7 @@ impl Pibt {
         } else {
             Mode::Holding
         };
+        let wants = if self.swaps() { self.next_on_path(request.unwrap_or(cell)) } else { None };
         if let Mode::Stuck(reason) = mode {
             if self.stats.stuck != Some(reason) {
                 self.stats.stuck = Some(reason);
@@ -225,10 +266,64 @@ impl Pibt {
             target: None,
             proposal,
             mode,
-            push: Some(Push { priority, request, serves, refuses }),
+            push: Some(Push { priority, request, serves, refuses, wants }),
             trail: Trail::EMPTY,
         };
         self.count_waits(cell, input.time, events);
+    }
+
+    /// The cell after `cell` on its shortest path to the goal (none on the goal or cut off):
+    /// what `pibt_swap` publishes as [`Push::wants`], after the cell it asks for if it asks.
+    fn next_on_path(&self, cell: Cell) -> Option<Cell> {
+        let field = self.field();
+        let here = field.steps(cell);
+        if here == 0 || here == DistanceField::UNREACHABLE {
+            return None;
+        }
+        cell.neighbours6().into_iter().find(|&x| field.steps(x).checked_add(1) == Some(here))
+    }
+
+    /// Ends a yield once the neighbour it was for is in the cell or no longer claims it (a turn
+    /// after the retreat, merely wanting it is not enough).
+    fn forget_yield(&mut self, input: &CoordInput) {
+        let Some(y) = self.yielded else { return };
+        let still = input.neighbours.iter().find(|n| n.id == y.to).and_then(|n| n.intent).is_some_and(|i| {
+            let push = i.push;
+            let claims = i.target == Some(y.cell)
+                || i.proposal == Some(y.cell)
+                || push.is_some_and(|p| p.request == Some(y.cell));
+            let wants = push.is_some_and(|p| p.wants == Some(y.cell)) && input.time < y.since + self.policy.turn_time;
+            i.occupied != y.cell && (claims || wants)
+        });
+        if !still {
+            self.yielded = None;
+        }
+    }
+
+    /// lacam3's swap test: the best cell is held by a settled neighbour of lower precedence that
+    /// wants this UAV's cell, the corridor ahead leaves no room to push it aside, and the one
+    /// behind widens before it ends. Then the UAV retreats and the neighbour follows.
+    fn swap_partner(&self, cell: Cell, best: Cell, me_key: (u64, UavId, UavId), input: &CoordInput) -> Option<UavId> {
+        if best == cell {
+            return None;
+        }
+        let others = || input.neighbours.iter().filter(|n| n.id != self.id);
+        let j = others().find(|n| {
+            n.cell == Some(best)
+                && n.intent.is_some_and(|i| {
+                    i.occupied == best
+                        && i.target.is_none()
+                        && i.precedence(n.id) > me_key
+                        && i.push.is_some_and(|p| {
+                            (p.wants == Some(cell) || p.request == Some(cell)) && p.serves.is_none_or(|s| s == self.id)
+                        })
+                })
+        })?;
+        let parked = |x: Cell| {
+            others().any(|n| n.intent.is_some_and(|i| i.mode == Mode::Arrived && i.occupied == x && i.target.is_none()))
+        };
+        let corridor = Corridor { room: self.room, map: input.map, parked: &parked };
+        (corridor.required(self.field(), cell, best) && corridor.possible(best, cell)).then_some(j.id)
     }
 
     /// Step 2 and 3 of the module docs: the first usable candidate.
@@ -237,10 +332,10 @@ impl Pibt {
         cell: Cell,
         priority: Priority,
         me_key: (u64, UavId, UavId),
-        serves: Option<UavId>,
-        server_cell: Option<Cell>,
+        server: Option<Server>,
         input: &CoordInput,
-    ) -> Choice {
+    ) -> (Choice, Option<UavId>) {
+        let server_cell = server.map(|s| s.cell);
         let others = || input.neighbours.iter().filter(|n| n.id != self.id);
         let holder =
             |x: Cell| others().find(|n| n.cell == Some(x) || n.intent.is_some_and(|i| i.held_cells().any(|h| h == x)));
@@ -248,23 +343,40 @@ impl Pibt {
         // Pushed from the server's cell s into c, the cell straight on, c + (c − s), is where
         // the server is likely heading next: among equally good ways out, step aside instead.
         let straight_on = server_cell.map(|s| cell.offset(cell.delta(s)));
-        let mut candidates: Vec<(u32, bool, bool, u64, Cell)> = cell
+        // Under `pibt_swap` the server says where it goes after this cell: step elsewhere first.
+        let server_next = server.and_then(|s| s.next);
+        let mut candidates: Vec<(u32, bool, bool, bool, u64, Cell)> = cell
             .neighbours6()
             .into_iter()
             .enumerate()
-            .filter(|&(_, x)| Some(x) != server_cell && !input.map.is_known_obstacle(x) && !input.trail.contains(&x))
+            .filter(|&(_, x)| {
+                Some(x) != server_cell
+                    && !input.map.is_known_obstacle(x)
+                    && !input.trail.contains(&x)
+                    && self.yielded.is_none_or(|y| y.cell != x)
+            })
             .map(|(_, x)| {
-                (field.steps(x), Some(x) == straight_on, holder(x).is_some(), tie_break(self.id, input.tick, x), x)
+                let key = (Some(x) == server_next, Some(x) == straight_on, holder(x).is_some());
+                (field.steps(x), key.0, key.1, key.2, tie_break(self.id, input.tick, x), x)
             })
             .filter(|&(d, ..)| d != DistanceField::UNREACHABLE)
             .collect();
-        if serves.is_none() {
-            candidates.push((field.steps(cell), false, false, tie_break(self.id, input.tick, cell), cell));
+        if server.is_none() {
+            candidates.push((field.steps(cell), false, false, false, tie_break(self.id, input.tick, cell), cell));
         }
         candidates.sort_unstable();
+        let swap = match candidates.first() {
+            Some(&(.., best)) if self.swaps() => self.swap_partner(cell, best, me_key, input),
+            _ => None,
+        };
+        if swap.is_some() {
+            // Retreat: the cells furthest from the goal first, otherwise in the same order.
+            candidates.sort_unstable_by_key(|&(d, a, b, c, t, x)| (std::cmp::Reverse(d), a, b, c, t, x));
+        }
+        let retreat = |choice: Choice| (choice, swap);
         for (.., x) in candidates {
             if x == cell {
-                return Choice::Stay;
+                return (Choice::Stay, None);
             }
             let reserved = others().any(|n| {
                 n.intent.is_some_and(|i| {
@@ -276,13 +388,13 @@ impl Pibt {
                 continue;
             }
             match holder(x) {
-                None => return Choice::Propose(x),
+                None => return retreat(Choice::Propose(x)),
                 Some(n) => {
                     let Some(i) = n.intent else { continue };
                     // A UAV flying out of x frees it soon: ask for it, which keeps lower
                     // ranks off it meanwhile (the one in flight pays no attention).
                     if i.target.is_some_and(|t| t != x) && i.occupied == x {
-                        return Choice::Request(x);
+                        return retreat(Choice::Request(x));
                     }
                     let Some(p) = i.push else { continue };
                     let settled = i.target.is_none() && i.mode != Mode::Moving && n.cell == Some(i.occupied);
@@ -290,15 +402,15 @@ impl Pibt {
                     // this UAV's priority now), that has not refused.
                     let pushable = p.priority > priority || p.serves == Some(self.id);
                     if settled && i.occupied == x && pushable && !self.refused.contains(&x) {
-                        return Choice::Request(x);
+                        return retreat(Choice::Request(x));
                     }
                 }
             }
         }
-        if serves.is_some() {
-            Choice::Refuse
+        if server.is_some() {
+            (Choice::Refuse, None)
         } else {
-            Choice::Stay
+            (Choice::Stay, None)
         }
     }
 
@@ -331,9 +443,12 @@ impl Pibt {
             target: Some(to),
             proposal: None,
             mode: Mode::Moving,
-            push: Some(Push { priority, request: None, serves, refuses: false }),
+            push: Some(Push { priority, request: None, serves, refuses: false, wants: None }),
             trail: Trail::EMPTY,
         };
+        if let Some(j) = self.retreat_for {
+            self.yielded = Some(Yield { cell: from, to: j, since: f64::INFINITY });
+        }
         events.push(CoordEvent::Committed(to));
     }
 

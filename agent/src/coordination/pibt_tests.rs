@@ -28,7 +28,7 @@ fn settled(id: UavId, cell: Cell, since: u64) -> NeighbourView {
         target: None,
         proposal: None,
         mode: Mode::Holding,
-        push: Some(Push { priority, request: None, serves: None, refuses: false }),
+        push: Some(Push { priority, request: None, serves: None, refuses: false, wants: None }),
         trail: Trail::EMPTY,
     };
     NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: 0 }
@@ -37,7 +37,7 @@ fn settled(id: UavId, cell: Cell, since: u64) -> NeighbourView {
 /// The same neighbour serving `serves` (with that UAV's priority `inherited`), refusing or not.
 fn serving(mut view: NeighbourView, serves: UavId, inherited: Priority, refuses: bool) -> NeighbourView {
     let intent = view.intent.as_mut().unwrap();
-    intent.push = Some(Push { priority: inherited, request: None, serves: Some(serves), refuses });
+    intent.push = Some(Push { priority: inherited, request: None, serves: Some(serves), refuses, wants: None });
     view
 }
 
@@ -50,7 +50,11 @@ struct Bench {
 
 impl Bench {
     fn new(id: UavId, room: Room, start: Cell, goal: Cell) -> Self {
-        Self { coord: Coordinator::new(id, 0, room, start, goal, pibt()), map: LocalMap::new(room), tick: 0 }
+        Self::with(pibt(), id, room, start, goal)
+    }
+
+    fn with(policy: PolicyParams, id: UavId, room: Room, start: Cell, goal: Cell) -> Self {
+        Self { coord: Coordinator::new(id, 0, room, start, goal, policy), map: LocalMap::new(room), tick: 0 }
     }
 
     /// One tick, at time tick × DT; the neighbours' intents are stamped with the tick before.
@@ -180,7 +184,7 @@ fn a_new_priority_forgets_the_refusals() {
     let mut pusher = settled(1, c(0, 0, 0), 0);
     let inherited = Priority { since: 0, origin: 1 };
     pusher.intent.as_mut().unwrap().push =
-        Some(Push { priority: inherited, request: Some(c(1, 0, 0)), serves: None, refuses: false });
+        Some(Push { priority: inherited, request: Some(c(1, 0, 0)), serves: None, refuses: false, wants: None });
     let out = b.step(&[holder, pusher]);
     assert_eq!(b.tick as f64 * DT, 0.75, "within the turn");
     let push = Bench::push(&out);
@@ -333,4 +337,92 @@ fn held_back_off_its_goal_it_counts_a_wait_a_turn() {
         assert!(b.step(&[blocker]).events.is_empty());
     }
     assert_eq!(b.coord.stats().waits, 0);
+}
+
+fn swapping() -> PolicyParams {
+    PolicyParams { kind: PolicyKind::PibtSwap, ..PolicyParams::default() }
+}
+
+/// The room of `scenarios/dead_end.toml`: a dead-end corridor along y = 1 from x = 0 to 3,
+/// opening into the cells x = 4, 5. UAV 3 heads for the end from `start`.
+fn dead_end(policy: PolicyParams, start: Cell) -> Bench {
+    let room = Room { size: [6, 3, 1], cell: 1.0 };
+    let mut b = Bench::with(policy, 3, room, start, c(0, 1, 0));
+    let walls: Vec<Cell> = (0..4).flat_map(|x| [c(x, 0, 0), c(x, 2, 0)]).collect();
+    b.map.observe(&walls);
+    b
+}
+
+/// A settled neighbour of lower priority than UAV 3's own that wants `wants` next.
+fn wanting(id: UavId, cell: Cell, wants: Cell) -> NeighbourView {
+    let mut view = settled(id, cell, 5);
+    view.intent.as_mut().unwrap().push.as_mut().unwrap().wants = Some(wants);
+    view
+}
+
+#[test]
+fn in_a_dead_end_it_backs_out_for_the_one_that_must_leave_and_keeps_the_cell_for_it() {
+    let leaving = wanting(1, c(0, 1, 0), c(1, 1, 0));
+    // Plain PIBT pushes the one in the end deeper, where it cannot go.
+    let mut plain = dead_end(pibt(), c(1, 1, 0));
+    let out = plain.step(&[leaving]);
+    assert_eq!((out.intent.proposal, Bench::push(&out).request), (None, Some(c(0, 1, 0))));
+    assert_eq!(Bench::push(&out).wants, None, "plain PIBT says nothing of where it goes");
+    // With the swap it backs out instead, saying it wants the end next.
+    let mut b = dead_end(swapping(), c(1, 1, 0));
+    let out = b.step(&[leaving]);
+    assert_eq!((out.intent.proposal, Bench::push(&out).request), (Some(c(2, 1, 0)), None));
+    assert_eq!(Bench::push(&out).wants, Some(c(0, 1, 0)));
+    assert_eq!(b.step(&[leaving]).intent.target, Some(c(2, 1, 0)), "committed a tick later");
+    // Settled a cell back, it leaves the cell it came from to the one following it.
+    let following = claiming(leaving, c(1, 1, 0), true);
+    let out = b.step(&[following]);
+    assert_eq!(b.coord.setpoint(), c(2, 1, 0));
+    assert_eq!((out.intent.proposal, Bench::push(&out).request), (None, None), "it keeps off [1,1,0]");
+    // Once the other is in, it backs out again: the corridor ahead still ends behind it.
+    let out = b.step(&[wanting(1, c(1, 1, 0), c(2, 1, 0))]);
+    assert_eq!(out.intent.proposal, Some(c(3, 1, 0)));
+}
+
+#[test]
+fn it_swaps_only_with_a_lower_neighbour_that_wants_its_cell_where_the_way_behind_opens() {
+    let proposal = |start: Cell, neighbour: NeighbourView, walls: &[Cell]| {
+        let mut b = dead_end(swapping(), start);
+        b.map.observe(walls);
+        let out = b.step(&[neighbour]);
+        (out.intent.proposal, Bench::push(&out).request)
+    };
+    let retreat = (Some(c(2, 1, 0)), None);
+    let push = (None, Some(c(0, 1, 0)));
+    assert_eq!(proposal(c(1, 1, 0), wanting(1, c(0, 1, 0), c(1, 1, 0)), &[]), retreat);
+    // Asking for its cell counts as wanting it.
+    assert_eq!(proposal(c(1, 1, 0), claiming(settled(1, c(0, 1, 0), 5), c(1, 1, 0), true), &[]), retreat);
+    // A neighbour that wants to go elsewhere, or says nothing, is pushed as in plain PIBT.
+    assert_eq!(proposal(c(1, 1, 0), wanting(1, c(0, 1, 0), c(0, 1, 1)), &[]), push);
+    assert_eq!(proposal(c(1, 1, 0), settled(1, c(0, 1, 0), 5), &[]), push);
+    // A higher one (away from its goal as long, with a lower id) is not pushed and not swapped
+    // with: it waits.
+    let mut higher = wanting(1, c(0, 1, 0), c(1, 1, 0));
+    higher.intent.as_mut().unwrap().push.as_mut().unwrap().priority = Priority { since: 0, origin: 1 };
+    assert_eq!(proposal(c(1, 1, 0), higher, &[]), (None, None));
+    // With the mouth walled off, no way behind opens: no swap (and nowhere to go but the push).
+    let mouth = [c(4, 0, 0), c(4, 2, 0), c(5, 1, 0)];
+    assert_eq!(proposal(c(1, 1, 0), wanting(1, c(0, 1, 0), c(1, 1, 0)), &mouth), push);
+}
+
+#[test]
+fn pushed_under_pibt_swap_it_keeps_off_the_cell_its_server_goes_to_next() {
+    let room = Room { size: [3, 3, 1], cell: 1.0 };
+    let (centre, server_cell) = (c(1, 1, 0), c(0, 1, 0));
+    let sides = [c(1, 0, 0), c(1, 2, 0)];
+    for next in sides {
+        let mut server = claiming(settled(1, server_cell, 0), centre, true);
+        server.intent.as_mut().unwrap().push.as_mut().unwrap().wants = Some(next);
+        for tick in 0..8 {
+            let mut b = Bench::with(swapping(), 5, room, centre, centre);
+            b.tick = tick;
+            let x = b.step(&[server]).intent.proposal.expect("it makes way");
+            assert!(sides.contains(&x) && x != next, "tick {tick}: {x:?} with the server going on to {next:?}");
+        }
+    }
 }

@@ -85,11 +85,11 @@ mod tests {
         let bytes = encode(&Hello { protocol: 1, requested: Some(3) });
         assert_eq!(
             hex(&bytes),
-            "0601" /* envelope v6, protocol 1 */
+            "0701" /* envelope v7, protocol 1 */
                 .to_owned()
                 + "0103"
         );
-        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "060100");
+        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "070100");
     }
 
     #[test]
@@ -115,7 +115,7 @@ mod tests {
         assert_eq!(
             hex(&bytes),
             concat!(
-                "06", // envelope version
+                "07", // envelope version
                 "00", // Welcome
                 "02",
                 "02",               // id, rank
@@ -155,6 +155,6 @@ mod tests {
             )
         );
         let refused = JoinReply::Refused { reason: "no".into() };
-        assert_eq!(hex(&encode(&refused)), "0601026e6f");
+        assert_eq!(hex(&encode(&refused)), "0701026e6f");
     }
 }

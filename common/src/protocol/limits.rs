@@ -62,7 +62,7 @@ fn varint_len(v: u64) -> u64 {
 
 fn largest_command(far: Cell, plan: Vec<Cell>) -> Command {
     let priority = Priority { since: u64::MAX, origin: UavId::MAX };
-    let push = Push { priority, request: Some(far), serves: Some(UavId::MAX), refuses: true };
+    let push = Push { priority, request: Some(far), serves: Some(UavId::MAX), refuses: true, wants: Some(far) };
     let intent = Intent {
         rank: u32::MAX,
         occupied: far,
@@ -185,6 +185,7 @@ mod tests {
                     request: Some(d),
                     serves: Some(waits),
                     refuses: stuck,
+                    wants: Some(e),
                 }),
                 trail: Trail::from_cells(&[a, b, c, d, e]).unwrap(),
             };

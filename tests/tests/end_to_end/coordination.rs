@@ -132,3 +132,41 @@ fn the_corridor_swap_succeeds_over_the_bus_with_pibt_and_deadlocks_under_the_pap
     ensure!(s.status == Status::Deadlock, "{} ({})", s.status, s.reason);
     Ok(())
 }
+
+/// scenarios/dead_end.toml as a user runs it: under `pibt_swap` (the file's) the UAV heading
+/// into the dead end backs out for the one leaving it and both arrive, over the bus and in
+/// process, in stop and continuous motion; under plain PIBT the same file ends without progress.
+#[test]
+fn the_dead_end_is_passed_with_pibt_swap_and_not_with_plain_pibt() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let file = scenario("dead_end.toml");
+    let text = std::fs::read_to_string(&file)?;
+    ensure!(text.contains("kind = \"pibt_swap\""), "dead_end.toml flies pibt_swap");
+    let plain = dir.path().join("plain.toml");
+    std::fs::write(&plain, text.replace("kind = \"pibt_swap\"", "kind = \"pibt\""))?;
+    let runs: [(&Path, &str, &[&str], u8); 4] = [
+        (&file, "bus", &[], 0),
+        (&file, "continuous", &["--engine", "inproc", "--motion", "continuous"], 0),
+        (&plain, "plain", &["--engine", "inproc"], 1),
+        (&plain, "plain-continuous", &["--engine", "inproc", "--motion", "continuous"], 1),
+    ];
+    for (file, name, extra, code) in runs {
+        let out = dir.path().join(name);
+        let run = run_id("dead-end");
+        let mut args = vec!["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", &run];
+        args.extend(["--quiet", "--no-record"]);
+        args.extend(extra);
+        let output = launch(&args, TIMEOUT)?;
+        ensure!(output.status.code() == Some(i32::from(code)), "{name}: {}", String::from_utf8_lossy(&output.stderr));
+        let s = summary(&out)?;
+        ensure!(s.collisions.is_empty(), "{name}: {:?}", s.collisions);
+        if code == 0 {
+            ensure!(s.status == Status::Success, "{name}: {} ({})", s.status, s.reason);
+            ensure!(s.policy.guarantee.is_none(), "{name}: pibt_swap promises nothing: {:?}", s.policy);
+        } else {
+            ensure!(matches!(s.status, Status::Deadlock | Status::Livelock), "{name}: {} ({})", s.status, s.reason);
+            ensure!(s.uavs.iter().any(|u| !u.reached), "{name}");
+        }
+    }
+    Ok(())
+}

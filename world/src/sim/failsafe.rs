@@ -296,6 +296,7 @@ mod tests {
                 request: Some(Cell::new(1, 3, 2)),
                 serves: None,
                 refuses: false,
+                wants: None,
             }),
             trail: Trail::from_cells(&[behind]).unwrap(),
         };

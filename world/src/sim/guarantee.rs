@@ -1,6 +1,6 @@
 //! Whether the run's policy promises anything for its scenario (`summary.json` `policy`,
 //! docs/coordination.md §10): PIBT's guarantee needs a biconnected free-cell graph and fewer
-//! UAVs than free cells. The paper's rules promise nothing.
+//! UAVs than free cells. The paper's rules and `pibt_swap` promise nothing.
 
 use swarm_common::graph::{biconnectivity, Biconnectivity};
 use swarm_common::params::PolicyKind;
@@ -17,6 +17,9 @@ pub fn report(scenario: &Scenario) -> PolicyReport {
             PolicyReport { kind, temporary_goal: Some(scenario.policy.temporary_goal), guarantee: None }
         }
         PolicyKind::Pibt => PolicyReport { kind, temporary_goal: None, guarantee: Some(pibt(scenario)) },
+        // A retreat moves even the highest-ranked UAV away from its goal, which PIBT's argument
+        // does not allow for: nothing is proven (docs/coordination.md §13).
+        PolicyKind::PibtSwap => PolicyReport { kind, temporary_goal: None, guarantee: None },
     }
 }
 
