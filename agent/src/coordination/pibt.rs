@@ -63,6 +63,9 @@ pub struct Pibt {
     /// `pibt_swap`: the cell it left for a neighbour to come into, kept clear of its own claims
     /// until that neighbour has come in or given up on it.
     yielded: Option<Yield>,
+    /// `pibt_swap`: cells of neighbours parked on their goals that its distance field routes
+    /// round, until it reaches its own goal.
+    detour: Vec<Cell>,
 }
 
 /// The neighbour whose request for this UAV's cell it serves.
@@ -118,6 +121,7 @@ impl Pibt {
             plan: Vec::new(),
             retreat_for: None,
             yielded: None,
+            detour: Vec::new(),
         }
     }
 
@@ -133,14 +137,51 @@ impl Pibt {
         self.intent.push.expect("a PIBT intent always carries its push")
     }
 
-    /// The distance field for the map as it is now (rebuilt when new obstacles were sensed).
+    /// The distance field for the map as it is now (rebuilt when new obstacles were sensed, or
+    /// the detour changed; a detour that cuts the UAV off from its goal is dropped).
     fn refresh_field(&mut self, map: &LocalMap, cell: Cell) {
         let fresh = self.field.as_ref().is_some_and(|(_, count)| *count == map.known_count());
         if !fresh {
-            let field = DistanceField::new(self.room, self.goal, |c| !map.is_known_obstacle(c));
+            let detour = &self.detour;
+            let mut field =
+                DistanceField::new(self.room, self.goal, |c| !map.is_known_obstacle(c) && !detour.contains(&c));
+            if !detour.is_empty() && field.steps(cell) == DistanceField::UNREACHABLE {
+                self.detour.clear();
+                field = DistanceField::new(self.room, self.goal, |c| !map.is_known_obstacle(c));
+            }
             self.field = Some((field, map.known_count()));
             self.replan(cell);
         }
+    }
+
+    /// `pibt_swap`: when every cell one step closer is held by a neighbour parked on its goal,
+    /// and pushing it would only drive it along a corridor that ends or holds this UAV's goal,
+    /// route round it instead (docs/coordination.md §13).
+    fn route_round_parked(&mut self, cell: Cell, input: &CoordInput) {
+        let field = self.field();
+        let here = field.steps(cell);
+        if here == 0 || here == DistanceField::UNREACHABLE {
+            return;
+        }
+        let parked = |x: Cell| {
+            input.neighbours.iter().any(|n| {
+                n.id != self.id
+                    && n.cell == Some(x)
+                    && n.intent.is_some_and(|i| i.mode == Mode::Arrived && i.occupied == x && i.target.is_none())
+            })
+        };
+        let closer: Vec<Cell> =
+            cell.neighbours6().into_iter().filter(|&x| field.steps(x).checked_add(1) == Some(here)).collect();
+        if closer.is_empty() || !closer.iter().all(|&x| parked(x)) {
+            return;
+        }
+        let corridor = Corridor { room: self.room, map: input.map, parked: &parked };
+        let Some(&x) = closer.iter().find(|&&x| !self.detour.contains(&x) && corridor.required(field, cell, x)) else {
+            return;
+        };
+        self.detour.push(x);
+        self.field = None;
+        self.refresh_field(input.map, cell);
     }
 
     fn field(&self) -> &DistanceField {
@@ -163,6 +204,9 @@ impl Pibt {
                 self.since = input.tick;
             }
             self.refresh_field(input.map, cell);
+            if self.swaps() {
+                self.route_round_parked(cell, input);
+            }
             self.decide(cell, input, &mut events);
         }
         CoordOutput { setpoint: self.setpoint(), intent: self.intent, events }
@@ -184,6 +228,10 @@ impl Pibt {
         }
         if let Some(y) = &mut self.yielded {
             y.since = input.time;
+        }
+        if cell == self.goal && !self.detour.is_empty() {
+            self.detour.clear();
+            self.field = None;
         }
     }
 

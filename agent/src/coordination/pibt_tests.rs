@@ -426,3 +426,32 @@ fn pushed_under_pibt_swap_it_keeps_off_the_cell_its_server_goes_to_next() {
         }
     }
 }
+
+/// A neighbour settled on its own goal.
+fn parked(id: UavId, cell: Cell) -> NeighbourView {
+    let mut view = settled(id, cell, 40);
+    view.intent.as_mut().unwrap().mode = Mode::Arrived;
+    view
+}
+
+#[test]
+fn a_neighbour_parked_in_a_corridor_holding_its_goal_is_routed_round_if_there_is_a_way() {
+    // A ring of twelve cells round the walls (1..4, 1, 0); the goal two cells along, past a UAV
+    // parked on its own goal: pushing it would drive it round the ring ahead of this one.
+    let room = Room { size: [5, 3, 1], cell: 1.0 };
+    let walls = [c(1, 1, 0), c(2, 1, 0), c(3, 1, 0)];
+    let decide = |policy: PolicyParams, walls: &[Cell], neighbour: NeighbourView| {
+        let mut b = Bench::with(policy, 3, room, c(0, 0, 0), c(2, 0, 0));
+        b.map.observe(walls);
+        let out = b.step(&[neighbour]);
+        (out.intent.proposal, Bench::push(&out).request, b.coord.plan().len())
+    };
+    assert_eq!(decide(pibt(), &walls, parked(1, c(1, 0, 0))), (None, Some(c(1, 0, 0)), 3), "plain PIBT pushes");
+    assert_eq!(decide(swapping(), &walls, parked(1, c(1, 0, 0))), (Some(c(0, 1, 0)), None, 11), "the long way");
+    // One that is not on its goal is pushed, as in the open a parked one is: it can step aside.
+    assert_eq!(decide(swapping(), &walls, settled(1, c(1, 0, 0), 40)).1, Some(c(1, 0, 0)));
+    assert_eq!(decide(swapping(), &[], parked(1, c(1, 0, 0))).1, Some(c(1, 0, 0)));
+    // With the ring cut there is no way round: it pushes after all.
+    let cut = [walls.as_slice(), &[c(4, 1, 0)]].concat();
+    assert_eq!(decide(swapping(), &cut, parked(1, c(1, 0, 0))).1, Some(c(1, 0, 0)));
+}
