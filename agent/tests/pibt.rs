@@ -20,6 +20,10 @@ fn pibt() -> PolicyParams {
     PolicyParams { kind: PolicyKind::Pibt, ..PolicyParams::default() }
 }
 
+fn pibt_swap() -> PolicyParams {
+    PolicyParams { kind: PolicyKind::PibtSwap, ..PolicyParams::default() }
+}
+
 /// Runs until every UAV is on its goal at once; panics with the state of each UAV otherwise.
 fn solve(name: &str, room: Room, obstacles: &[Cell], specs: &[UavSpec], max_ticks: u64) -> Sim {
     let mut sim = Sim::with_specs(room, obstacles, specs, pibt());
@@ -92,6 +96,24 @@ fn biconnected_scenario(
     equal_speeds: bool,
     seed: u64,
 ) -> Option<(Room, Vec<Cell>, Vec<UavSpec>)> {
+    scenario(size, share, density, equal_speeds, seed, |b| b == Biconnectivity::Biconnected)
+}
+
+/// A random room whose free cells are connected, with cut cells or without.
+fn connected_scenario(size: [u32; 3], share: f64, density: f64, seed: u64) -> Option<(Room, Vec<Cell>, Vec<UavSpec>)> {
+    scenario(size, share, density, true, seed, |b| {
+        matches!(b, Biconnectivity::Biconnected | Biconnectivity::CutCells { .. })
+    })
+}
+
+fn scenario(
+    size: [u32; 3],
+    share: f64,
+    density: f64,
+    equal_speeds: bool,
+    seed: u64,
+    accept: impl Fn(Biconnectivity) -> bool,
+) -> Option<(Room, Vec<Cell>, Vec<UavSpec>)> {
     let room = Room { size, cell: 1.0 };
     let mut rng = SplitMix(seed);
     let mut cells: Vec<Cell> = room.cells().collect();
@@ -100,7 +122,7 @@ fn biconnected_scenario(
     let (obstacles, free) = cells.split_at(obstacle_count);
     let mut map = Occupancy::empty(room);
     obstacles.iter().for_each(|&o| map.block(o));
-    if biconnectivity(&map) != Biconnectivity::Biconnected {
+    if !accept(biconnectivity(&map)) {
         return None;
     }
     let n = ((free.len() as f64 * share) as usize).max(1);
@@ -251,4 +273,40 @@ fn late_intents_hold_a_commit_back_and_never_let_two_uavs_claim_one_cell() {
     eprintln!("{runs} runs, {stale_views} late neighbour views; each reached its goal in {each}");
     assert!(stale_views > 1000, "only {stale_views} late views");
     assert_eq!(each, runs);
+}
+
+/// Random rooms whose free cells are connected but need not be biconnected (the rooms PIBT
+/// promises nothing for), a quarter to half of them with a UAV, stop and continuous motion:
+/// under `pibt_swap` no tick breaks the invariants (no two UAVs hold one cell, none swap, none
+/// holds an obstacle, every sphere inside its held cells; checked by the simulator every tick),
+/// and on the same rooms it gets every UAV onto its goal at once at least as often as `pibt`.
+#[test]
+fn pibt_swap_keeps_the_invariants_in_crowded_rooms_with_cut_cells_and_finishes_no_fewer_than_pibt() {
+    let mut rng = SplitMix(0x5a4b);
+    let (mut runs, mut plain, mut swapping) = (0_u32, 0_u32, 0_u32);
+    while runs < 200 {
+        let size = [2 + rng.below(4) as u32, 2 + rng.below(4) as u32, 1 + rng.below(2) as u32];
+        let share = 0.25 + 0.25 * (rng.below(1000) as f64 / 1000.0);
+        let density = 0.3 * (rng.below(1000) as f64 / 1000.0);
+        let seed = rng.next();
+        let Some((room, obstacles, specs)) = connected_scenario(size, share, density, seed) else {
+            continue;
+        };
+        runs += 1;
+        let bound = 200 * specs.len() as u64 + 1000;
+        let sim = |policy: PolicyParams| {
+            let sim = Sim::with_specs(room, &obstacles, &specs, policy);
+            if runs % 2 == 0 {
+                sim.continuous()
+            } else {
+                sim
+            }
+        };
+        plain += run_random_for(sim(pibt()), bound).0 as u32;
+        swapping += run_random_for(sim(pibt_swap()), bound).0 as u32;
+    }
+    eprintln!("{runs} crowded rooms with cut cells: all on their goals at once under pibt in {plain}, under pibt_swap in {swapping}");
+    assert!(swapping >= plain, "pibt_swap {swapping} against pibt {plain}");
+    // Measured: 190 of 200 (pibt 188).
+    assert!(f64::from(swapping) >= 0.93 * f64::from(runs), "pibt_swap finished only {swapping} of {runs}");
 }
