@@ -159,10 +159,8 @@ impl Pibt {
     /// route round it instead (docs/coordination.md §13).
     fn route_round_parked(&mut self, cell: Cell, input: &CoordInput) {
         let field = self.field();
+        // On the goal or cut off from it no cell is one step closer.
         let here = field.steps(cell);
-        if here == 0 || here == DistanceField::UNREACHABLE {
-            return;
-        }
         let parked = |x: Cell| {
             input.neighbours.iter().any(|n| {
                 n.id != self.id
@@ -324,10 +322,8 @@ impl Pibt {
     /// what `pibt_swap` publishes as [`Push::wants`], after the cell it asks for if it asks.
     fn next_on_path(&self, cell: Cell) -> Option<Cell> {
         let field = self.field();
+        // On the goal or cut off from it no cell is one step closer.
         let here = field.steps(cell);
-        if here == 0 || here == DistanceField::UNREACHABLE {
-            return None;
-        }
         cell.neighbours6().into_iter().find(|&x| field.steps(x).checked_add(1) == Some(here))
     }
 

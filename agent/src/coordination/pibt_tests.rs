@@ -455,3 +455,31 @@ fn a_neighbour_parked_in_a_corridor_holding_its_goal_is_routed_round_if_there_is
     let cut = [walls.as_slice(), &[c(4, 1, 0)]].concat();
     assert_eq!(decide(swapping(), &cut, parked(1, c(1, 0, 0))).1, Some(c(1, 0, 0)));
 }
+
+#[test]
+fn a_yield_lasts_while_the_neighbour_claims_the_cell_and_a_turn_while_it_only_wants_it() {
+    // Backed out of [1,1,0] for UAV 1 and settled in [2,1,0]; how long it keeps off [1,1,0].
+    let retreated = || {
+        let mut b = dead_end(swapping(), c(1, 1, 0));
+        let leaving = wanting(1, c(0, 1, 0), c(1, 1, 0));
+        b.step(&[leaving]);
+        assert_eq!(b.step(&[leaving]).intent.target, Some(c(2, 1, 0)));
+        b
+    };
+    let claims_back = |out: CoordOutput| out.intent.proposal.or(out.intent.target) == Some(c(1, 1, 0));
+    // Proposing it, as requesting it, keeps it clear.
+    let mut b = retreated();
+    let proposing = claiming(wanting(1, c(0, 1, 0), c(1, 1, 0)), c(1, 1, 0), false);
+    for _ in 0..8 {
+        assert!(!claims_back(b.step(&[proposing])), "t = {}", b.tick as f64 * DT);
+    }
+    // Only wanting it keeps it clear for a turn after settling, then no longer.
+    let mut b = retreated();
+    let only_wanting = wanting(1, c(0, 1, 0), c(1, 1, 0));
+    let kept: Vec<bool> = (0..6).map(|_| !claims_back(b.step(&[only_wanting]))).collect();
+    assert_eq!(kept, [true, true, true, true, false, false], "settled at the first step, a turn is four");
+    // Neither claiming nor wanting it: it is forgotten at once.
+    let mut b = retreated();
+    let elsewhere = wanting(1, c(0, 1, 0), c(0, 1, 1));
+    assert!(claims_back(b.step(&[elsewhere])));
+}
