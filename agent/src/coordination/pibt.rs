@@ -58,8 +58,6 @@ pub struct Pibt {
     consecutive_waits: u32,
     stats: CoordStats,
     plan: Vec<Cell>,
-    /// `pibt_swap`: the neighbour the last decision retreats for, if it does.
-    retreat_for: Option<UavId>,
     /// `pibt_swap`: the cell it left for a neighbour to come into, kept clear of its own claims
     /// until that neighbour has come in or given up on it.
     yielded: Option<Yield>,
@@ -119,7 +117,6 @@ impl Pibt {
             consecutive_waits: 0,
             stats,
             plan: Vec::new(),
-            retreat_for: None,
             yielded: None,
             detour: Vec::new(),
         }
@@ -270,7 +267,6 @@ impl Pibt {
         let me_key = (priority.since, priority.origin, self.id);
         self.forget_yield(input);
         let (choice, retreat_for) = self.choose(cell, priority, me_key, server, input);
-        self.retreat_for = retreat_for;
 
         // 3. Publish, and commit a proposal that was published unchanged the tick before.
         let published = self.intent;
@@ -285,7 +281,7 @@ impl Pibt {
                 && published.push.is_some_and(|p| p.priority == priority)
                 && self.proposed_at < input.tick;
             if unchanged && self.may_commit(x, &published, input) {
-                self.commit(cell, x, priority, serves, events);
+                self.commit(cell, x, priority, serves, retreat_for, events);
                 return;
             }
             if published.proposal != Some(x) || published.push.is_some_and(|p| p.priority != priority) {
@@ -470,6 +466,7 @@ impl Pibt {
         to: Cell,
         priority: Priority,
         serves: Option<UavId>,
+        retreat_for: Option<UavId>,
         events: &mut Vec<CoordEvent>,
     ) {
         self.phase = Phase::Moving { from, to };
@@ -490,7 +487,8 @@ impl Pibt {
             push: Some(Push { priority, request: None, serves, refuses: false, wants: None }),
             trail: Trail::EMPTY,
         };
-        if let Some(j) = self.retreat_for {
+        // A retreat for a swap: keep the cell left clear for the neighbour it was for.
+        if let Some(j) = retreat_for {
             self.yielded = Some(Yield { cell: from, to: j, since: f64::INFINITY });
         }
         events.push(CoordEvent::Committed(to));
