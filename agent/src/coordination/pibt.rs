@@ -431,9 +431,11 @@ impl Pibt {
                 None => return retreat(Choice::Propose(x)),
                 Some(n) => {
                     let Some(i) = n.intent else { continue };
-                    // A UAV flying out of x frees it soon: ask for it, which keeps lower
-                    // ranks off it meanwhile (the one in flight pays no attention).
-                    if i.target.is_some_and(|t| t != x) && i.occupied == x {
+                    // A UAV flying out of x, or holding it only as a trail cell its sphere
+                    // is leaving (continuous motion), frees it soon: ask for it, which keeps
+                    // lower ranks off it meanwhile (the one leaving pays no attention).
+                    let leaving = i.target.is_some_and(|t| t != x) && i.occupied == x;
+                    if leaving || i.trail.as_slice().contains(&x) {
                         return retreat(Choice::Request(x));
                     }
                     let Some(p) = i.push else { continue };

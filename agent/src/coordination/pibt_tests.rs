@@ -283,7 +283,10 @@ fn it_asks_for_a_cell_being_flown_out_of_or_held_by_a_lower_settled_uav_only() {
     assert_eq!(answer(into), (None, None), "flying into it");
     let mut behind = settled(1, c(2, 0, 0), 5);
     behind.intent.as_mut().unwrap().trail = Trail::from_cells(&[x]).unwrap();
-    assert_eq!(answer(behind), (None, None), "only a trail cell");
+    assert_eq!(answer(behind), (None, Some(x)), "only a trail cell: its sphere is leaving it");
+    let mut ahead = flying(settled(1, c(2, 0, 0), 5), c(2, 0, 0), c(3, 0, 0));
+    ahead.intent.as_mut().unwrap().trail = Trail::from_cells(&[x]).unwrap();
+    assert_eq!(answer(ahead), (None, Some(x)), "a trail cell behind a UAV flying on");
     let silent = NeighbourView { intent: None, ..settled(1, x, 5) };
     assert_eq!(answer(silent), (None, None), "in it, before its first intent");
 }
