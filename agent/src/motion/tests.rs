@@ -342,3 +342,31 @@ fn cell_distance_is_zero_inside_and_euclidean_outside() {
     let corner = distance_to_cell(&ROOM, cell, &Vector3::new(3.3, 3.4, 2.5));
     assert!((corner - (0.3f64.hypot(0.4))).abs() < 1e-12);
 }
+
+#[test]
+fn the_reference_feeds_forward_the_derivatives_of_its_own_position() {
+    // A flight with ramps, a cruise, a brake for a late grant and a corner at rest.
+    let path = [c(0, 0, 5), c(1, 0, 5), c(2, 0, 5), c(3, 0, 5), c(4, 0, 5), c(4, 1, 5), c(4, 2, 5)];
+    let mut f = Flight::new(&path, limits());
+    f.fly(1200, &|tick, cell| cell.0[0] <= 3 || tick > 120);
+    assert!(f.arrived());
+    // Tick by tick, each quantity changes by the trapezoid integral of the next derivative.
+    let worst = |of: fn(&Setpoint) -> Vector3<f64>, rate: fn(&Setpoint) -> Vector3<f64>| {
+        f.log
+            .windows(2)
+            .map(|w| ((of(&w[1].1) - of(&w[0].1)) - (rate(&w[0].1) + rate(&w[1].1)) * TICK / 2.0).norm())
+            .fold(0.0, f64::max)
+    };
+    let scale = |of: fn(&Setpoint) -> Vector3<f64>| f.log.iter().map(|(_, r, _)| of(r).norm()).fold(0.0, f64::max);
+    let pairs: [(&str, fn(&Setpoint) -> Vector3<f64>, fn(&Setpoint) -> Vector3<f64>); 4] = [
+        ("x, v", |r| r.x, |r| r.v),
+        ("v, a", |r| r.v, |r| r.a),
+        ("a, jerk", |r| r.a, |r| r.jerk),
+        ("jerk, snap", |r| r.jerk, |r| r.snap),
+    ];
+    for (name, of, rate) in pairs {
+        let (err, top) = (worst(of, rate), scale(rate));
+        assert!(top > 0.0, "{name}: the derivative is never nonzero");
+        assert!(err <= 0.02 * top * TICK, "{name}: off by {err} in a tick, against {top} at most");
+    }
+}
