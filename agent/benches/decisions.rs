@@ -1,0 +1,96 @@
+//! How long one UAV's decision takes in a crowd: every call of the onboard loop (local map,
+//! neighbour tracking, coordination, continuous motion's chain and reference, controller) timed
+//! while 100 UAVs fly dense 10 × 10 × 4 rooms with 15 % obstacle cells, the rooms
+//! `launch batch --room 10,10,4 --density 0.15` generates for the same seeds, under each PIBT
+//! policy in both motions. The world's tick runs in this process, untimed, as in the in-process
+//! engine. Prints the median, p99, p99.9 and the largest time of one call over all the calls of
+//! all the runs of a row, and how each run ended.
+//!
+//! `cargo bench -p swarm-agent --bench decisions -- [UAVS [SEEDS]]` (default 100 UAVs, seeds
+//! 0..3). Timings depend on the machine and what else it runs: compare rows measured together.
+
+use std::time::Instant;
+
+use swarm_agent::onboard::Onboard;
+use swarm_common::protocol::AgentConfig;
+use swarm_common::scenario::random::random_obstacles;
+use swarm_common::scenario::Scenario;
+use swarm_world::sim::WorldSim;
+
+const SIZE: [u32; 3] = [10, 10, 4];
+const DENSITY: f64 = 0.15;
+
+/// The scenario `launch batch` runs for this room, UAV count, seed, policy and motion.
+fn scenario(uavs: u32, seed: u64, policy: &str, motion: &str) -> Scenario {
+    let obstacles = random_obstacles(SIZE, DENSITY, seed);
+    let [x, y, z] = SIZE;
+    let mut text =
+        format!("name = \"decisions-{uavs}u-seed{seed}\"\nseed = {seed}\n\n[room]\nsize = [{x}, {y}, {z}]\n");
+    for c in obstacles.blocked_cells() {
+        let [i, j, k] = c.0;
+        text += &format!("\n[[obstacle]]\nmin = [{i}, {j}, {k}]\nmax = [{}, {}, {}]\n", i + 1, j + 1, k + 1);
+    }
+    text += &format!("\n[random]\nuavs = {uavs}\n\n[policy]\nkind = \"{policy}\"\n\n[motion]\nkind = \"{motion}\"\n");
+    Scenario::from_toml_str(&text).expect("a generated scenario is valid")
+}
+
+/// Runs the scenario to its end; returns how it ended and the time of every onboard call [ns].
+fn timed_run(scenario: &Scenario) -> (String, Vec<u64>) {
+    let mut sim = WorldSim::new(scenario);
+    let mut agents: Vec<Onboard> =
+        scenario.uavs.iter().map(|u| Onboard::new(AgentConfig::for_uav(scenario, u.id, u.start))).collect();
+    let mut times = Vec::new();
+    while sim.ending().is_none() {
+        for (agent, obs) in agents.iter_mut().zip(&sim.observations()) {
+            let started = Instant::now();
+            let command = std::hint::black_box(agent.on_observation(obs));
+            times.push(started.elapsed().as_nanos() as u64);
+            sim.set_command(command).expect("an onboard command is valid");
+        }
+        sim.advance();
+    }
+    let ending = sim.ending().expect("the loop ran to the end");
+    (format!("{} at {:.1} s", ending.status.as_str(), sim.time()), times)
+}
+
+fn percentile(sorted: &[u64], p: f64) -> f64 {
+    let at = ((sorted.len() as f64 - 1.0) * p).round() as usize;
+    sorted[at] as f64 / 1e3
+}
+
+fn main() {
+    // `cargo bench` passes `--bench` first; the numbers after it are ours.
+    let numbers: Vec<u64> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let uavs = numbers.first().copied().unwrap_or(100) as u32;
+    let seeds = numbers.get(1).copied().unwrap_or(3);
+    println!(
+        "{uavs} UAVs in {}×{}×{} rooms, {} % obstacle cells, seeds 0..{seeds}\n",
+        SIZE[0],
+        SIZE[1],
+        SIZE[2],
+        DENSITY * 100.0
+    );
+    println!("| policy | motion | calls | median [µs] | p99 [µs] | p99.9 [µs] | max [µs] | runs |");
+    println!("|---|---|---:|---:|---:|---:|---:|---|");
+    for policy in ["pibt", "pibt_swap"] {
+        for motion in ["stop", "continuous"] {
+            let mut all = Vec::new();
+            let mut endings = Vec::new();
+            for seed in 0..seeds {
+                let (ending, times) = timed_run(&scenario(uavs, seed, policy, motion));
+                endings.push(format!("{seed}: {ending}"));
+                all.extend(times);
+            }
+            all.sort_unstable();
+            println!(
+                "| {policy} | {motion} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {} |",
+                all.len(),
+                percentile(&all, 0.5),
+                percentile(&all, 0.99),
+                percentile(&all, 0.999),
+                percentile(&all, 1.0),
+                endings.join("; ")
+            );
+        }
+    }
+}
