@@ -370,3 +370,20 @@ fn the_reference_feeds_forward_the_derivatives_of_its_own_position() {
         assert!(err <= 0.02 * top * TICK, "{name}: off by {err} in a tick, against {top} at most");
     }
 }
+
+#[test]
+fn the_cruise_speed_is_set_by_the_tighter_of_the_reach_and_the_lookahead_rules() {
+    let sustained = |room: f64| sustained_speed(room, GRANT_TICKS as f64 * TICK, 4.905);
+    // The defaults: 0.415 m between the stop point and the furthest claimable cell.
+    assert_eq!(limits().cruise_speed(1.0), sustained(reach(3.0, 1.0, 0.415) - 1.0));
+    // A long sensing range leaves the lookahead rule: (lookahead − ½) cells of 2 m.
+    let far = Limits { reach: reach(12.0, 2.0, 0.415), max_speed: 100.0, ..limits() };
+    for lookahead in 1..=2 {
+        let room = (lookahead as f64 - 0.5) * 2.0;
+        assert_eq!(Limits { lookahead, ..far }.cruise_speed(2.0), sustained(room), "lookahead {lookahead}");
+    }
+    // Too short a room to cruise: it hops at max_speed.
+    let short = Limits { reach: reach(2.2, 1.0, 0.415), ..limits() };
+    assert!(sustained(short.reach - 1.0) < MIN_CRUISE);
+    assert_eq!(short.cruise_speed(1.0), 2.0);
+}
