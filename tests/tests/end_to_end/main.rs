@@ -17,6 +17,7 @@ mod motion;
 mod paper;
 mod plot;
 mod recording;
+mod regressions;
 mod scenarios;
 mod secure;
 mod shard;
