@@ -25,6 +25,7 @@ fn limits() -> Limits {
 
 /// One UAV on a fixed path; `granted(tick, cell)` says whether the policy may commit to a cell.
 struct Flight {
+    room: Room,
     motion: Motion,
     path: Vec<Cell>,
     occupied: usize,
@@ -40,12 +41,17 @@ struct Flight {
 
 impl Flight {
     fn new(path: &[Cell], limits: Limits) -> Self {
+        Self::in_room(ROOM, path, limits)
+    }
+
+    fn in_room(room: Room, path: &[Cell], limits: Limits) -> Self {
         Self {
-            motion: Motion::new(ROOM, limits, path[0]),
+            room,
+            motion: Motion::new(room, limits, path[0]),
             path: path.to_vec(),
             occupied: 0,
             target: None,
-            x: ROOM.centre(path[0]),
+            x: room.centre(path[0]),
             v: Vector3::zeros(),
             tick: 0,
             releasing: true,
@@ -117,7 +123,7 @@ impl Flight {
 
     /// The largest distance any sphere around the reference pokes outside the chain it held.
     fn worst_excursion(&self) -> f64 {
-        self.log.iter().map(|(_, r, held)| excursion(&r.x, 0.415, held)).fold(0.0, f64::max)
+        self.log.iter().map(|(_, r, held)| excursion(&self.room, &r.x, 0.415, held)).fold(0.0, f64::max)
     }
 
     fn top_speed(&self) -> f64 {
@@ -126,15 +132,15 @@ impl Flight {
 }
 
 /// How far the sphere at `p` pokes into cells outside `held` [m] (checks the 27 cells around).
-fn excursion(p: &Vector3<f64>, r: f64, held: &[Cell]) -> f64 {
-    let home = ROOM.cell_containing(p).unwrap();
+fn excursion(room: &Room, p: &Vector3<f64>, r: f64, held: &[Cell]) -> f64 {
+    let home = room.cell_containing(p).unwrap();
     let mut worst: f64 = 0.0;
     for d in [-1, 0, 1] {
         for e in [-1, 0, 1] {
             for f in [-1, 0, 1] {
                 let cell = home.offset([d, e, f]);
                 if !held.contains(&cell) {
-                    worst = worst.max(r - distance_to_cell(&ROOM, cell, p));
+                    worst = worst.max(r - distance_to_cell(room, cell, p));
                 }
             }
         }
@@ -177,16 +183,17 @@ fn the_reference_keeps_to_its_limits() {
 
 #[test]
 fn the_chain_never_reaches_further_than_lookahead_or_reach() {
-    for lookahead in 1..=4 {
-        let mut f = Flight::new(&straight(12), Limits { lookahead, ..limits() });
+    // With the default sensing range the reach rule binds first; with a long one, lookahead.
+    for (lookahead, reach) in (1..=4).flat_map(|l| [(l, limits().reach), (l, reach(12.0, 1.0, 0.415))]) {
+        let mut f = Flight::new(&straight(12), Limits { lookahead, reach, ..limits() });
         f.fly(1500, &|_, _| true);
-        assert!(f.arrived(), "lookahead {lookahead}");
+        assert!(f.arrived(), "lookahead {lookahead}, reach {reach}");
         for (_, r, held) in &f.log {
             let here = ROOM.cell_containing(&r.x).unwrap();
             let i = held.iter().position(|&h| h == here).expect("the UAV is in a cell it holds");
             assert!(held.len() - 1 - i <= lookahead, "{held:?} from {here}");
             let last = ROOM.centre(*held.last().unwrap());
-            assert!((last - r.x).norm() <= limits().reach + 1e-9, "{held:?} from {:?}", r.x);
+            assert!((last - r.x).norm() <= reach + 1e-9, "{held:?} from {:?}", r.x);
         }
     }
 }
@@ -294,6 +301,8 @@ fn a_cell_is_released_only_once_both_the_uav_and_its_reference_have_left_it() {
     let mut f = Flight::new(&straight(10), limits());
     let first = c(0, 5, 5);
     let (before, time, x, occupied) = f.step_until_released(first);
+    // Released in the first tick its sphere was clear of it by the margin, not before.
+    assert!(distance_to_cell(&ROOM, first, &x) > 0.415 + RELEASE_MARGIN);
     // The tick that released it, replayed with the UAV lagging in the first cell, then with the
     // UAV gone but its reference (a motion that has not flown) still there.
     let mut lagging = before.clone();
@@ -386,4 +395,21 @@ fn the_cruise_speed_is_set_by_the_tighter_of_the_reach_and_the_lookahead_rules()
     let short = Limits { reach: reach(2.2, 1.0, 0.415), ..limits() };
     assert!(sustained(short.reach - 1.0) < MIN_CRUISE);
     assert_eq!(short.cruise_speed(1.0), 2.0);
+}
+
+#[test]
+fn in_a_room_of_two_metre_cells_the_reference_keeps_to_its_limits_and_its_cells() {
+    let room = Room { size: [12, 12, 12], cell: 2.0 };
+    // The shortest sensing range continuous motion accepts for 2 m cells (3 cells − 2 radii).
+    let limits = Limits { reach: reach(3.0 * 2.0 - 2.0 * 0.415, 2.0, 0.415), ..limits() };
+    let path = [c(0, 0, 5), c(1, 0, 5), c(2, 0, 5), c(3, 0, 5), c(3, 1, 5), c(3, 2, 5)];
+    let mut f = Flight::in_room(room, &path, limits);
+    f.fly(1500, &|_, _| true);
+    assert!(f.arrived(), "{:?}", f.motion.chain());
+    assert!(f.worst_excursion() <= 0.0, "{}", f.worst_excursion());
+    let top = f.top_speed();
+    assert!(top > 1.0 && top <= 2.0 + 1e-9, "top speed {top}");
+    for (t, r, _) in &f.log {
+        assert!(r.a.norm() <= 4.905 * (1.0 + 1e-6), "{t}: accel {}", r.a.norm());
+    }
 }
