@@ -400,8 +400,8 @@ fn the_cruise_speed_is_set_by_the_tighter_of_the_reach_and_the_lookahead_rules()
 #[test]
 fn in_a_room_of_two_metre_cells_the_reference_keeps_to_its_limits_and_its_cells() {
     let room = Room { size: [12, 12, 12], cell: 2.0 };
-    // The shortest sensing range continuous motion accepts for 2 m cells (3 cells − 2 radii).
-    let limits = Limits { reach: reach(3.0 * 2.0 - 2.0 * 0.415, 2.0, 0.415), ..limits() };
+    // An 8 m sensing range: a cell can be claimed 1.415 m before the stop point.
+    let limits = Limits { reach: reach(8.0, 2.0, 0.415), ..limits() };
     let path = [c(0, 0, 5), c(1, 0, 5), c(2, 0, 5), c(3, 0, 5), c(3, 1, 5), c(3, 2, 5)];
     let mut f = Flight::in_room(room, &path, limits);
     f.fly(1500, &|_, _| true);
@@ -409,7 +409,19 @@ fn in_a_room_of_two_metre_cells_the_reference_keeps_to_its_limits_and_its_cells(
     assert!(f.worst_excursion() <= 0.0, "{}", f.worst_excursion());
     let top = f.top_speed();
     assert!(top > 1.0 && top <= 2.0 + 1e-9, "top speed {top}");
-    for (t, r, _) in &f.log {
+    let corner = room.centre(c(3, 0, 5));
+    let moving: Vec<bool> = f.log.iter().map(|(_, r, _)| r.v.norm() > 0.0).collect();
+    let (start, end) = (moving.iter().position(|&m| m).unwrap(), moving.iter().rposition(|&m| m).unwrap());
+    for (i, (t, r, held)) in f.log.iter().enumerate() {
         assert!(r.a.norm() <= 4.905 * (1.0 + 1e-6), "{t}: accel {}", r.a.norm());
+        // It comes to rest on the way only at the corner, and claims only within reach.
+        if (start..end).contains(&i) && !moving[i] {
+            assert!((r.x - corner).norm() < 1e-9, "{t}: at rest at {:?}", r.x);
+        }
+        let last = room.centre(*held.last().unwrap());
+        // Along the chain: round the corner when the reference is before it and the cell after.
+        let round = (r.x.y - corner.y).abs() < 1e-9 && last.y > corner.y + 1e-9;
+        let along = if round { (last - corner).norm() + (corner - r.x).norm() } else { (last - r.x).norm() };
+        assert!(along <= limits.reach + 1e-9, "{t}: {held:?} claimed from {:?}", r.x);
     }
 }
