@@ -10,7 +10,8 @@ use swarm_tests::{launch, summary};
 
 const TIMEOUT: Duration = Duration::from_secs(300);
 
-/// A dense room of a recorded batch: UAVs, seed, policy, motion, and what ended it then.
+/// A dense room of a recorded batch: UAVs, seed, the policy and motion it must now succeed
+/// with, and how the run the batch recorded ended.
 struct Lost {
     uavs: u32,
     seed: u64,
@@ -23,9 +24,30 @@ struct Lost {
 /// still leaving the cell (its sphere in the cell, the cell in its trail), and the third UAV
 /// of the chain flew back into it, again and again.
 const TRAIL_PUSHES: [Lost; 3] = [
-    Lost { uavs: 60, seed: 15, policy: "pibt", motion: "continuous", then: "livelock: UAVs 18 keep moving" },
-    Lost { uavs: 60, seed: 24, policy: "pibt", motion: "continuous", then: "livelock: UAVs 6 keep moving" },
-    Lost { uavs: 40, seed: 8, policy: "pibt", motion: "continuous", then: "livelock: UAVs 5, 33 keep moving" },
+    Lost { uavs: 60, seed: 15, policy: "pibt", motion: "continuous", then: "livelock" },
+    Lost { uavs: 60, seed: 24, policy: "pibt", motion: "continuous", then: "livelock" },
+    Lost { uavs: 40, seed: 8, policy: "pibt", motion: "continuous", then: "livelock" },
+];
+
+/// Plain PIBT in stop motion, docs/batch/policies/dense-40-80: two UAVs taking turns on
+/// neighbouring goals, or a UAV pushing another into a dead end; `pibt_swap` passes them.
+const PIBT_LOST_AT_60_AND_80: [Lost; 5] = [
+    Lost { uavs: 60, seed: 16, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
+    Lost { uavs: 80, seed: 12, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
+    Lost { uavs: 80, seed: 13, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
+    Lost { uavs: 80, seed: 16, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
+    Lost { uavs: 80, seed: 28, policy: "pibt_swap", motion: "stop", then: "pibt: deadlock" },
+];
+
+/// The same, docs/batch/policies/dense-80-pibt (seeds 30–129), all but the two that
+/// `pibt_swap` still loses (52 and 124: two goals in a dead end reached in the wrong order).
+const PIBT_LOST_AT_80: [Lost; 6] = [
+    Lost { uavs: 80, seed: 30, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
+    Lost { uavs: 80, seed: 88, policy: "pibt_swap", motion: "stop", then: "pibt: deadlock" },
+    Lost { uavs: 80, seed: 89, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
+    Lost { uavs: 80, seed: 95, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
+    Lost { uavs: 80, seed: 99, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
+    Lost { uavs: 80, seed: 113, policy: "pibt_swap", motion: "stop", then: "pibt: deadlock" },
 ];
 
 fn run_all(lost: &[Lost]) -> Result<()> {
@@ -73,4 +95,14 @@ fn run_all(lost: &[Lost]) -> Result<()> {
 #[test]
 fn dense_rooms_lost_to_a_push_given_up_while_its_cell_was_being_left_now_succeed() -> Result<()> {
     run_all(&TRAIL_PUSHES)
+}
+
+#[test]
+fn dense_rooms_plain_pibt_lost_at_60_and_80_uavs_succeed_under_pibt_swap() -> Result<()> {
+    run_all(&PIBT_LOST_AT_60_AND_80)
+}
+
+#[test]
+fn dense_rooms_plain_pibt_lost_in_the_hundred_seeds_at_80_uavs_succeed_under_pibt_swap() -> Result<()> {
+    run_all(&PIBT_LOST_AT_80)
 }
