@@ -177,6 +177,18 @@ mod tests {
         let end = p.at(p.end_time() + 1.0);
         assert!((end.s - 1.8).abs() < 1e-12 && end.v == 0.0);
         assert!((0..=100).all(|k| p.at(3.0 + p.duration * k as f64 / 100.0).v >= -1e-12));
+        // Already at rest there is nothing to stop: no ramp, and it stays where it is.
+        let still = Piece::stop_within(3.0, 1.0, 0.0, 0.8);
+        assert!(!still.ramping_at(3.0), "{still:?}");
+        assert_eq!((still.at(10.0).s, still.at(10.0).v), (1.0, 0.0));
+    }
+
+    #[test]
+    fn a_ramp_is_over_at_its_end_time_and_a_rest_never_ramps() {
+        let p = Piece::ramp(2.0, 0.0, 0.0, 1.0, 4.905);
+        assert!(p.ramping_at(2.0) && p.ramping_at(p.end_time() - 1e-9));
+        assert!(!p.ramping_at(p.end_time()), "over at {}", p.end_time());
+        assert!(!Piece::rest(2.0, 0.0).ramping_at(2.0));
     }
 
     #[test]
