@@ -156,8 +156,6 @@ impl Pibt {
     /// route round it instead (docs/coordination.md §13).
     fn route_round_parked(&mut self, cell: Cell, input: &CoordInput) {
         let field = self.field();
-        // On the goal or cut off from it no cell is one step closer.
-        let here = field.steps(cell);
         let parked = |x: Cell| {
             input.neighbours.iter().any(|n| {
                 n.id != self.id
@@ -165,8 +163,7 @@ impl Pibt {
                     && n.intent.is_some_and(|i| i.mode == Mode::Arrived && i.occupied == x && i.target.is_none())
             })
         };
-        let closer: Vec<Cell> =
-            cell.neighbours6().into_iter().filter(|&x| field.steps(x).checked_add(1) == Some(here)).collect();
+        let closer: Vec<Cell> = self.closer_cells(cell).collect();
         if closer.is_empty() || !closer.iter().all(|&x| parked(x)) {
             return;
         }
@@ -317,10 +314,15 @@ impl Pibt {
     /// The cell after `cell` on its shortest path to the goal (none on the goal or cut off):
     /// what `pibt_swap` publishes as [`Push::wants`], after the cell it asks for if it asks.
     fn next_on_path(&self, cell: Cell) -> Option<Cell> {
+        self.closer_cells(cell).next()
+    }
+
+    /// The face neighbours of `cell` one step closer to the goal on its map, in `neighbours6`
+    /// order (none on the goal or cut off from it).
+    fn closer_cells(&self, cell: Cell) -> impl Iterator<Item = Cell> + '_ {
         let field = self.field();
-        // On the goal or cut off from it no cell is one step closer.
         let here = field.steps(cell);
-        cell.neighbours6().into_iter().find(|&x| field.steps(x).checked_add(1) == Some(here))
+        cell.neighbours6().into_iter().filter(move |&x| field.steps(x).checked_add(1) == Some(here))
     }
 
     /// Ends a yield once the neighbour it was for is in the cell or no longer claims it (a turn
