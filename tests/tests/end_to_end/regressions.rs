@@ -10,50 +10,48 @@ use swarm_tests::{launch, summary};
 
 const TIMEOUT: Duration = Duration::from_secs(300);
 
-/// A dense room of a recorded batch: UAVs, seed, the policy and motion it must now succeed
-/// with, and how the run the batch recorded ended.
+/// A dense room of a recorded batch: UAVs, seed, and how the run the batch recorded ended.
 struct Lost {
     uavs: u32,
     seed: u64,
-    policy: &'static str,
-    motion: &'static str,
     then: &'static str,
+}
+
+const fn lost(uavs: u32, seed: u64, then: &'static str) -> Lost {
+    Lost { uavs, seed, then }
 }
 
 /// Plain PIBT in continuous motion: a pushed UAV gave its push up while the one it pushed was
 /// still leaving the cell (its sphere in the cell, the cell in its trail), and the third UAV
-/// of the chain flew back into it, again and again.
-const TRAIL_PUSHES: [Lost; 3] = [
-    Lost { uavs: 60, seed: 15, policy: "pibt", motion: "continuous", then: "livelock" },
-    Lost { uavs: 60, seed: 24, policy: "pibt", motion: "continuous", then: "livelock" },
-    Lost { uavs: 40, seed: 8, policy: "pibt", motion: "continuous", then: "livelock" },
-];
+/// of the chain flew back into it, again and again. They must succeed under `pibt`.
+const TRAIL_PUSHES: [Lost; 3] = [lost(60, 15, "livelock"), lost(60, 24, "livelock"), lost(40, 8, "livelock")];
 
 /// Plain PIBT in stop motion, docs/batch/policies/dense-40-80: two UAVs taking turns on
 /// neighbouring goals, or a UAV pushing another into a dead end; `pibt_swap` passes them.
 const PIBT_LOST_AT_60_AND_80: [Lost; 5] = [
-    Lost { uavs: 60, seed: 16, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
-    Lost { uavs: 80, seed: 12, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
-    Lost { uavs: 80, seed: 13, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
-    Lost { uavs: 80, seed: 16, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
-    Lost { uavs: 80, seed: 28, policy: "pibt_swap", motion: "stop", then: "pibt: deadlock" },
+    lost(60, 16, "pibt: livelock"),
+    lost(80, 12, "pibt: livelock"),
+    lost(80, 13, "pibt: livelock"),
+    lost(80, 16, "pibt: livelock"),
+    lost(80, 28, "pibt: deadlock"),
 ];
 
 /// The same, docs/batch/policies/dense-80-pibt (seeds 30–129), all but the two that
 /// `pibt_swap` still loses (52 and 124: two goals in a dead end reached in the wrong order).
 const PIBT_LOST_AT_80: [Lost; 6] = [
-    Lost { uavs: 80, seed: 30, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
-    Lost { uavs: 80, seed: 88, policy: "pibt_swap", motion: "stop", then: "pibt: deadlock" },
-    Lost { uavs: 80, seed: 89, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
-    Lost { uavs: 80, seed: 95, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
-    Lost { uavs: 80, seed: 99, policy: "pibt_swap", motion: "stop", then: "pibt: livelock" },
-    Lost { uavs: 80, seed: 113, policy: "pibt_swap", motion: "stop", then: "pibt: deadlock" },
+    lost(80, 30, "pibt: livelock"),
+    lost(80, 88, "pibt: deadlock"),
+    lost(80, 89, "pibt: livelock"),
+    lost(80, 95, "pibt: livelock"),
+    lost(80, 99, "pibt: livelock"),
+    lost(80, 113, "pibt: deadlock"),
 ];
 
-fn run_all(lost: &[Lost]) -> Result<()> {
+/// Runs each room under `policy` in `motion`; each must succeed.
+fn run_all(policy: &str, motion: &str, rooms: &[Lost]) -> Result<()> {
     let dir = tempfile::tempdir()?;
-    for l in lost {
-        let out = dir.path().join(format!("{}-{}-{}u-seed{}", l.policy, l.motion, l.uavs, l.seed));
+    for l in rooms {
+        let out = dir.path().join(format!("{policy}-{motion}-{}u-seed{}", l.uavs, l.seed));
         let (uavs, seed) = (l.uavs.to_string(), l.seed.to_string());
         let args = [
             "batch",
@@ -66,9 +64,9 @@ fn run_all(lost: &[Lost]) -> Result<()> {
             "--seeds",
             &seed,
             "--policy",
-            l.policy,
+            policy,
             "--motion",
-            l.motion,
+            motion,
             "--engine",
             "inproc",
             "--jobs",
@@ -80,7 +78,7 @@ fn run_all(lost: &[Lost]) -> Result<()> {
             out.to_str().unwrap(),
         ];
         let output = launch(&args, TIMEOUT)?;
-        let name = format!("{} {} motion, {} UAVs, seed {} (then: {})", l.policy, l.motion, l.uavs, l.seed, l.then);
+        let name = format!("{policy} {motion} motion, {} UAVs, seed {} (then: {})", l.uavs, l.seed, l.then);
         let stderr = String::from_utf8_lossy(&output.stderr);
         let s = summary(&out.join("runs").join(format!("{}u-seed{}", l.uavs, l.seed)))
             .map_err(|e| anyhow::anyhow!("{name}: no summary ({e}); launch said: {stderr}"))?;
@@ -94,15 +92,15 @@ fn run_all(lost: &[Lost]) -> Result<()> {
 
 #[test]
 fn dense_rooms_lost_to_a_push_given_up_while_its_cell_was_being_left_now_succeed() -> Result<()> {
-    run_all(&TRAIL_PUSHES)
+    run_all("pibt", "continuous", &TRAIL_PUSHES)
 }
 
 #[test]
 fn dense_rooms_plain_pibt_lost_at_60_and_80_uavs_succeed_under_pibt_swap() -> Result<()> {
-    run_all(&PIBT_LOST_AT_60_AND_80)
+    run_all("pibt_swap", "stop", &PIBT_LOST_AT_60_AND_80)
 }
 
 #[test]
 fn dense_rooms_plain_pibt_lost_in_the_hundred_seeds_at_80_uavs_succeed_under_pibt_swap() -> Result<()> {
-    run_all(&PIBT_LOST_AT_80)
+    run_all("pibt_swap", "stop", &PIBT_LOST_AT_80)
 }
