@@ -59,10 +59,17 @@ fn percentile(sorted: &[u64], p: f64) -> f64 {
 }
 
 fn main() {
-    // `cargo bench` passes `--bench` first; the numbers after it are ours.
-    let numbers: Vec<u64> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    // `cargo bench` passes `--bench`; the numbers after `--` are ours.
+    let numbers: Vec<u64> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .map(|a| {
+            a.parse().unwrap_or_else(|_| panic!("decisions: expected `-- [UAVS [SEEDS]]`, whole numbers; got {a:?}"))
+        })
+        .collect();
     let uavs = numbers.first().copied().unwrap_or(100) as u32;
     let seeds = numbers.get(1).copied().unwrap_or(3);
+    assert!(uavs >= 1 && seeds >= 1, "decisions: at least one UAV and one seed, got {uavs} UAVs and {seeds} seeds");
     println!(
         "{uavs} UAVs in {}×{}×{} rooms, {} % obstacle cells, seeds 0..{seeds}\n",
         SIZE[0],
