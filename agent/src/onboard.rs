@@ -8,7 +8,7 @@ use swarm_common::protocol::{AgentConfig, Command, Observation};
 use swarm_common::state::RigidBodyState;
 use tracing::{debug, info, info_span};
 
-use crate::controller::{Controller, Setpoint};
+use crate::controller::{Controller, Integral, Setpoint};
 use crate::coordination::{CoordEvent, CoordInput, Coordinator, NeighbourView};
 use crate::local_map::LocalMap;
 use crate::motion::{Limits, Motion};
@@ -32,6 +32,8 @@ pub struct Onboard {
     tracker: NeighbourTracker,
     coordinator: Coordinator,
     controller: Controller,
+    /// The controller's integral terms, when `[controller] integral` is on.
+    integral: Option<Integral>,
     /// Continuous motion's held chain and reference; `None` in stop motion.
     motion: Option<Motion>,
     last: Option<Command>,
@@ -64,6 +66,7 @@ impl Onboard {
             tracker: NeighbourTracker::new(hold, PREDICTION_FORGET_S),
             motion,
             controller: Controller::new(&config.vehicle, &config.controller),
+            integral: (config.controller.integral == Some(true)).then(|| Integral::new(&config.controller)),
             coordinator,
             config,
             last: None,
@@ -127,7 +130,10 @@ impl Onboard {
             }
         };
         let setpoint = reference.x;
-        let control = self.controller.update(&state, &reference);
+        let control = match self.integral.as_mut() {
+            None => self.controller.update(&state, &reference),
+            Some(integral) => self.controller.update_integral(&state, &reference, integral, self.config.tick_period),
+        };
         let stats = self.coordinator.stats();
         let command = Command {
             id: self.config.id,

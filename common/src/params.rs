@@ -38,6 +38,14 @@ pub struct VehicleParams {
     /// 2010's recovery from upside down (its case (ii)) needs them: upside down the controller
     /// asks for negative thrust, which rotors clamped at 0 cannot give.
     pub reversible_rotors: bool,
+    /// Drag areas C_D·A along the body axes b1, b2, b3 [m²], each finite and ≥ 0: the air
+    /// pushes the body with F = −½ ρ ‖u‖ R (C_D·A ⊙ u), u = Rᵀ(v − w) the velocity relative to the
+    /// air w in body axes (docs/model.md §8). Default (`None`, the key left out): no drag in still
+    /// air; [`VehicleParams::DEFAULT_DRAG_AREA`] once the scenario has air (a `[wind]` table or
+    /// `downwash = true`).
+    pub drag_area: Option<[f64; 3]>,
+    /// Whether each UAV's rotor wake pushes the UAVs below it down (docs/model.md §8). Default false.
+    pub downwash: bool,
 }
 
 impl Default for VehicleParams {
@@ -51,6 +59,8 @@ impl Default for VehicleParams {
             radius: None,
             max_rotor_thrust: None,
             reversible_rotors: false,
+            drag_area: None,
+            downwash: false,
         }
     }
 }
@@ -58,6 +68,22 @@ impl Default for VehicleParams {
 impl VehicleParams {
     /// Thrust-to-weight ratio behind the default rotor limit.
     pub const DEFAULT_THRUST_TO_WEIGHT: f64 = 2.5;
+
+    /// The drag areas C_D·A [m²] along b1, b2, b3 when the scenario has air and gives none: a
+    /// bluff body (C_D ≈ 1.1) seen from the side over the arms, hub and rotors (about 0.055 m²),
+    /// and from above over the four rotor discs and the hub (about 0.09 m²). Estimates from the
+    /// default vehicle's geometry, not measurements (docs/model.md §8).
+    pub const DEFAULT_DRAG_AREA: [f64; 3] = [0.06, 0.06, 0.10];
+
+    /// The drag areas a scenario with air uses: `drag_area` as written, or [`Self::DEFAULT_DRAG_AREA`].
+    pub fn drag_area_or_default(&self) -> [f64; 3] {
+        self.drag_area.unwrap_or(Self::DEFAULT_DRAG_AREA)
+    }
+
+    /// The area swept by the four rotors, 4 π r² [m²].
+    pub fn disc_area(&self) -> f64 {
+        4.0 * std::f64::consts::PI * self.rotor_radius * self.rotor_radius
+    }
 
     /// The inertia matrix J.
     pub fn inertia_matrix(&self) -> Matrix3<f64> {
@@ -92,11 +118,38 @@ pub struct ControllerGains {
     /// Desired heading b1d in the world frame (normalised on use; must not be vertical).
     /// Default e1.
     pub heading: [f64; 3],
+    /// Integral action on position and attitude (docs/model.md §9). Default (`None`, the key
+    /// left out): on when the scenario has air or noisy estimates (a `[wind]` or `[estimate]`
+    /// table, `vehicle.drag_area`, `vehicle.downwash = true`), off otherwise, so that a
+    /// scenario in still air with exact states flies the paper's controller. A loaded
+    /// [`Scenario`](crate::scenario::Scenario) has it resolved to `Some`.
+    pub integral: Option<bool>,
+    /// Position integral gain k_i [N/(m·s)], finite and ≥ 0. Default 4.
+    pub ki: f64,
+    /// Largest force the position integral may add, ‖k_i e_i‖ [N], finite and > 0. Default 8.
+    pub ki_limit: f64,
+    /// Attitude integral gain k_I [N·m/s], finite and ≥ 0. Default 1.
+    #[serde(rename = "kI")]
+    pub k_i_r: f64,
+    /// Largest moment the attitude integral may add, ‖k_I e_I‖ [N·m], finite and > 0. Default 0.2.
+    #[serde(rename = "kI_limit")]
+    pub k_i_r_limit: f64,
 }
 
 impl Default for ControllerGains {
     fn default() -> Self {
-        Self { kx: 25.0, kv: 40.0, k_r: 50.0, k_omega: 2.5, heading: [1.0, 0.0, 0.0] }
+        Self {
+            kx: 25.0,
+            kv: 40.0,
+            k_r: 50.0,
+            k_omega: 2.5,
+            heading: [1.0, 0.0, 0.0],
+            integral: None,
+            ki: 4.0,
+            ki_limit: 8.0,
+            k_i_r: 1.0,
+            k_i_r_limit: 0.2,
+        }
     }
 }
 
@@ -104,7 +157,7 @@ impl ControllerGains {
     /// Lee 2010's own gains for its m = 4.34 kg vehicle: k_x = 16 m, k_v = 5.6 m,
     /// k_R = 8.81, k_Ω = 2.54.
     pub fn lee2010(mass: f64) -> Self {
-        Self { kx: 16.0 * mass, kv: 5.6 * mass, k_r: 8.81, k_omega: 2.54, heading: [1.0, 0.0, 0.0] }
+        Self { kx: 16.0 * mass, kv: 5.6 * mass, k_r: 8.81, k_omega: 2.54, ..Self::default() }
     }
 }
 
@@ -319,6 +372,53 @@ impl MotionParams {
         } else {
             (Self::THRUST_SHARE * VehicleParams::DEFAULT_THRUST_TO_WEIGHT - 1.0) * GRAVITY
         }
+    }
+}
+
+/// `[wind]`: the air the UAVs fly in (docs/model.md §8). A scenario without the table flies in
+/// still air, without drag unless `vehicle.drag_area` is written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WindParams {
+    /// Mean wind in the world frame [m/s], each component finite. Default [0, 0, 0].
+    pub mean: [f64; 3],
+    /// Gust intensity σ [m/s], finite and ≥ 0: the standard deviation of each component of the
+    /// gusts. Default 0 (a steady wind).
+    pub gust: f64,
+    /// Gust correlation length L [m], finite and > 0: two points r apart feel gusts whose
+    /// correlation is exp(−r/L). Default 2.
+    pub gust_length: f64,
+    /// Air density ρ [kg/m³], finite and > 0. Default 1.225 (the ISA at sea level).
+    pub density: f64,
+}
+
+impl Default for WindParams {
+    fn default() -> Self {
+        Self { mean: [0.0; 3], gust: 0.0, gust_length: 2.0, density: 1.225 }
+    }
+}
+
+/// `[estimate]`: how far each agent's knowledge of its own state is from the truth (docs/model.md
+/// §10). Each standard deviation is finite and ≥ 0; the noise is white, Gaussian and seeded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimateParams {
+    /// σ of each position component [m]. Default 0.
+    pub position: f64,
+    /// σ of each velocity component [m/s]. Default 0.
+    pub velocity: f64,
+    /// σ of each component of the attitude error, a rotation vector in body axes [rad]. Default 0.
+    pub attitude: f64,
+    /// σ of each body-rate component [rad/s]. Default 0.
+    pub rate: f64,
+    /// Also write every estimate the agents were given to `estimates.csv` (docs/files.md §4).
+    /// Default false.
+    pub record: bool,
+}
+
+impl Default for EstimateParams {
+    fn default() -> Self {
+        Self { position: 0.0, velocity: 0.0, attitude: 0.0, rate: 0.0, record: false }
     }
 }
 

@@ -5,6 +5,7 @@
 //! Sans-io cores (plain functions of their inputs; no bus, no clock):
 //! - [`physics`]: the mixer, the rigid-body dynamics, the Lie-group integrator, the fleet
 //!   stepped under zero-order hold, collisions, and the spatial hash they search.
+//! - [`air`]: wind and gusts, the airframe's drag, the rotor wake of a UAV above another.
 //! - [`sim`]: the world tick by tick: sensing, observations out, commands in, physics, the
 //!   failsafe, per-UAV books, the containment check and tracking errors, end conditions.
 //! - [`clock`]: the lockstep and real-time clocks' rules: which commands apply, whom a
@@ -24,6 +25,7 @@
 //! The run folder's files (`trajectory.csv`, `events.csv`, `summary.json`) are owned by
 //! `swarm_common::run_folder`.
 
+pub mod air;
 pub mod cli;
 pub mod clock;
 pub mod driver;

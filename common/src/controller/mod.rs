@@ -43,12 +43,14 @@
 //! - **Finite inputs so large that the arithmetic overflows**: the wrench is replaced by zero,
 //!   the diagnostic fields are left as computed. The controller never panics.
 
+mod integral;
 mod setpoint;
 mod unit_vector;
 
 #[cfg(test)]
 mod tests;
 
+pub use integral::{Bias, Integral, INTEGRATE_BELOW_SPEED};
 pub use setpoint::Setpoint;
 
 use crate::geometry::{attitude_error, hat, vee};
@@ -157,10 +159,28 @@ impl Controller {
 
     /// The command for `state` tracking `sp` (see the module doc for degenerate inputs).
     pub fn update(&self, state: &RigidBodyState, sp: &Setpoint) -> ControlOutput {
+        self.checked(state, sp, None)
+    }
+
+    /// [`Controller::update`] with integral action: the command with `integral`'s bias added,
+    /// after which `integral` is advanced by one control period `dt` [s] (integral.rs).
+    pub fn update_integral(
+        &self,
+        state: &RigidBodyState,
+        sp: &Setpoint,
+        integral: &mut Integral,
+        dt: f64,
+    ) -> ControlOutput {
+        let out = self.checked(state, sp, Some(&integral.bias()));
+        integral.integrate(&out.e_x, &out.e_v, &out.e_r, dt);
+        out
+    }
+
+    fn checked(&self, state: &RigidBodyState, sp: &Setpoint, bias: Option<&Bias>) -> ControlOutput {
         if !state.is_finite() || !sp.is_finite() {
             return ControlOutput::undefined();
         }
-        let out = self.track(state, sp);
+        let out = self.track(state, sp, bias);
         if out.wrench.is_finite() {
             out
         } else {
@@ -168,7 +188,7 @@ impl Controller {
         }
     }
 
-    fn track(&self, s: &RigidBodyState, sp: &Setpoint) -> ControlOutput {
+    fn track(&self, s: &RigidBodyState, sp: &Setpoint, bias: Option<&Bias>) -> ControlOutput {
         let m = self.mass;
         let e3 = Vector3::z();
         let b3 = s.r * e3;
@@ -176,7 +196,10 @@ impl Controller {
 
         let e_x = s.x - sp.x;
         let e_v = s.v - sp.v;
-        let force = -self.kx * e_x - self.kv * e_v + m * (GRAVITY * e3 + sp.a);
+        let mut force = -self.kx * e_x - self.kv * e_v + m * (GRAVITY * e3 + sp.a);
+        if let Some(b) = bias {
+            force += b.force;
+        }
         let thrust = force.dot(&b3);
 
         let e_a = -GRAVITY * e3 + b3 * (thrust / m) - sp.a;
@@ -207,8 +230,11 @@ impl Controller {
         let omega_c_body = rt_rc * omega_c;
         let e_omega = s.omega - omega_c_body;
         let j = &self.inertia;
-        let moment = -self.k_r * e_r - self.k_omega * e_omega + s.omega.cross(&(j * s.omega))
+        let mut moment = -self.k_r * e_r - self.k_omega * e_omega + s.omega.cross(&(j * s.omega))
             - j * (s.omega.cross(&omega_c_body) - rt_rc * omega_c_dot);
+        if let Some(b) = bias {
+            moment += b.moment;
+        }
 
         ControlOutput {
             wrench: Wrench { thrust, moment },

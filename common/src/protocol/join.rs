@@ -85,11 +85,11 @@ mod tests {
         let bytes = encode(&Hello { protocol: 1, requested: Some(3) });
         assert_eq!(
             hex(&bytes),
-            "0701" /* envelope v7, protocol 1 */
+            "0801" /* envelope v8, protocol 1 */
                 .to_owned()
                 + "0103"
         );
-        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "070100");
+        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "080100");
     }
 
     #[test]
@@ -115,7 +115,7 @@ mod tests {
         assert_eq!(
             hex(&bytes),
             concat!(
-                "07", // envelope version
+                "08", // envelope version
                 "00", // Welcome
                 "02",
                 "02",               // id, rank
@@ -133,6 +133,8 @@ mod tests {
                 "00",               // radius None: arm + rotor_radius
                 "00",               // max_rotor_thrust None
                 "00",               // reversible_rotors false
+                "00",               // drag_area None
+                "00",               // downwash false
                 "0000000000003940",
                 "0000000000004440",
                 "0000000000004940",
@@ -140,6 +142,11 @@ mod tests {
                 "000000000000f03f",
                 "0000000000000000",
                 "0000000000000000", // heading e1
+                "00",               // integral None (resolved by the scenario)
+                "0000000000001040", // ki 4
+                "0000000000002040", // ki_limit 8
+                "000000000000f03f", // kI 1
+                "9a9999999999c93f", // kI_limit 0.2
                 "00",
                 "02",
                 "000000000000f03f",
@@ -155,6 +162,6 @@ mod tests {
             )
         );
         let refused = JoinReply::Refused { reason: "no".into() };
-        assert_eq!(hex(&encode(&refused)), "0701026e6f");
+        assert_eq!(hex(&encode(&refused)), "0801026e6f");
     }
 }

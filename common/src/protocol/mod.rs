@@ -25,7 +25,7 @@ pub use join::{AgentConfig, Hello, JoinReply};
 pub use world_to_agent::{Neighbour, Observation, RunEnd, WorldToAgent};
 
 /// Version of the wire protocol. Bump it with every change of a message's encoding.
-pub const PROTOCOL_VERSION: u16 = 7;
+pub const PROTOCOL_VERSION: u16 = 8;
 
 /// The largest message either side accepts [bytes]. An observation of a UAV that senses
 /// the whole default sphere (≈ 120 cells) and a dozen neighbours is about 1 KiB.

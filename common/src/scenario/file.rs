@@ -11,7 +11,8 @@ use serde::Deserialize;
 
 use super::ObstacleBox;
 use crate::params::{
-    ControllerGains, FailsafeParams, MotionParams, PolicyParams, SensingParams, SimParams, VehicleParams,
+    ControllerGains, EstimateParams, FailsafeParams, MotionParams, PolicyParams, SensingParams, SimParams,
+    VehicleParams, WindParams,
 };
 
 /// The whole file. Missing tables and keys take the paper's values.
@@ -46,6 +47,8 @@ pub(super) struct ScenarioFile {
     pub failsafe: FailsafeParams,
     #[serde(default)]
     pub motion: MotionParams,
+    pub wind: Option<WindParams>,
+    pub estimate: Option<EstimateParams>,
 }
 
 fn default_name() -> String {

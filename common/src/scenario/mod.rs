@@ -73,7 +73,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::grid::{Cell, Occupancy, Room};
 use crate::params::{
-    ControllerGains, FailsafeParams, MotionParams, PolicyParams, SensingParams, SimParams, VehicleParams,
+    ControllerGains, EstimateParams, FailsafeParams, MotionParams, PolicyParams, SensingParams, SimParams,
+    VehicleParams, WindParams,
 };
 use crate::state::RigidBodyState;
 
@@ -108,6 +109,11 @@ pub struct Scenario {
     pub policy: PolicyParams,
     pub failsafe: FailsafeParams,
     pub motion: MotionParams,
+    /// `[wind]` as written; `None` when the file has no such table.
+    pub wind: Option<WindParams>,
+    /// `[estimate]` as written; `None` when the file has no such table: every agent is told its
+    /// true state.
+    pub estimate: Option<EstimateParams>,
     /// What the loader changed in what the file says, in file order; the world logs them.
     pub notes: Vec<Note>,
 }
@@ -220,6 +226,15 @@ impl Scenario {
         validate::policy(&file.policy)?;
         validate::failsafe(&file.failsafe)?;
         validate::motion(&room, &file.vehicle, &file.sensing, &file.motion)?;
+        if let Some(wind) = &file.wind {
+            validate::wind(wind)?;
+        }
+        if let Some(estimate) = &file.estimate {
+            validate::estimate(estimate)?;
+        }
+        let mut controller = file.controller.clone();
+        let disturbed = has_air(file.wind.as_ref(), &file.vehicle) || file.estimate.is_some();
+        controller.integral = Some(controller.integral.unwrap_or(disturbed));
         let mut notes = Vec::new();
         let uavs = uavs::setups(&file, &obstacles, &mut notes)?;
         Ok(Scenario {
@@ -231,12 +246,14 @@ impl Scenario {
             obstacles,
             uavs,
             vehicle: file.vehicle,
-            controller: file.controller,
+            controller,
             sim: file.sim,
             sensing: file.sensing,
             policy: file.policy,
             failsafe: file.failsafe,
             motion: file.motion,
+            wind: file.wind,
+            estimate: file.estimate,
             notes,
         })
     }
@@ -251,6 +268,21 @@ impl Scenario {
     pub fn uav_count(&self) -> usize {
         self.uavs.len()
     }
+
+    /// Whether the UAVs fly in air that pushes them: a `[wind]` table, `vehicle.drag_area` or
+    /// `vehicle.downwash = true`. Without air the world integrates the paper's model as it stands.
+    pub fn has_air(&self) -> bool {
+        has_air(self.wind.as_ref(), &self.vehicle)
+    }
+
+    /// The wind the UAVs fly in: `[wind]`, or still air of the default density.
+    pub fn wind_or_still(&self) -> WindParams {
+        self.wind.clone().unwrap_or_default()
+    }
+}
+
+fn has_air(wind: Option<&WindParams>, vehicle: &VehicleParams) -> bool {
+    wind.is_some() || vehicle.drag_area.is_some() || vehicle.downwash
 }
 
 #[cfg(test)]

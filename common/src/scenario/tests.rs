@@ -60,7 +60,7 @@ fn a_minimal_file_takes_the_paper_defaults() {
     assert!(s.obstacle_boxes.is_empty());
     assert_eq!(s.obstacles.free_count(), 1728);
     assert_eq!(s.vehicle, VehicleParams::default());
-    assert_eq!(s.controller, ControllerGains::default());
+    assert_eq!(s.controller, ControllerGains { integral: Some(false), ..ControllerGains::default() }, "no air: no integral");
     assert_eq!(s.sim, SimParams::default());
     assert_eq!(s.sensing, SensingParams::default());
     assert_eq!(s.policy, PolicyParams::default());

@@ -8,7 +8,8 @@ use super::file::RoomFile;
 use super::{ObstacleBox, ScenarioError, MAX_AXIS_CELLS, MAX_ROOM_CELLS};
 use crate::grid::{Occupancy, Room};
 use crate::params::{
-    ControllerGains, FailsafeParams, MotionKind, MotionParams, PolicyParams, SensingParams, SimParams, VehicleParams,
+    ControllerGains, EstimateParams, FailsafeParams, MotionKind, MotionParams, PolicyParams, SensingParams,
+    SimParams, VehicleParams, WindParams,
 };
 use crate::GRAVITY;
 
@@ -177,6 +178,21 @@ pub(super) fn vehicle(room: &Room, v: &VehicleParams) -> Result<(), ScenarioErro
             ));
         }
     }
+    if v.downwash && v.rotor_radius == 0.0 {
+        return Err(ScenarioError::invalid(
+            "vehicle.downwash",
+            "needs rotors of some size: the wake's speed is √(T / 2ρA) over the discs' area A, and \
+             vehicle.rotor_radius = 0 makes A = 0",
+        ));
+    }
+    if let Some(area) = v.drag_area {
+        if let Some(a) = area.iter().find(|a| !(a.is_finite() && **a >= 0.0)) {
+            return Err(ScenarioError::invalid(
+                "vehicle.drag_area",
+                format!("each C_D·A must be a finite number >= 0 [m²], got {a} in {area:?}"),
+            ));
+        }
+    }
     let weight = v.mass * GRAVITY;
     if 4.0 * v.rotor_limit() < weight {
         return Err(ScenarioError::invalid(
@@ -191,6 +207,31 @@ pub(super) fn vehicle(room: &Room, v: &VehicleParams) -> Result<(), ScenarioErro
     Ok(())
 }
 
+/// `key` must be finite and ≥ 0.
+fn non_negative(key: &str, value: f64) -> Result<(), ScenarioError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid(key, format!("must be a finite number >= 0, got {value}")))
+    }
+}
+
+pub(super) fn wind(w: &WindParams) -> Result<(), ScenarioError> {
+    if !w.mean.iter().all(|c| c.is_finite()) {
+        return Err(ScenarioError::invalid("wind.mean", format!("must be three finite numbers [m/s], got {:?}", w.mean)));
+    }
+    non_negative("wind.gust", w.gust)?;
+    positive("wind.gust_length", w.gust_length)?;
+    positive("wind.density", w.density)
+}
+
+pub(super) fn estimate(e: &EstimateParams) -> Result<(), ScenarioError> {
+    non_negative("estimate.position", e.position)?;
+    non_negative("estimate.velocity", e.velocity)?;
+    non_negative("estimate.attitude", e.attitude)?;
+    non_negative("estimate.rate", e.rate)
+}
+
 /// `metres` rounded to whole nanometres, for messages.
 fn nanometres(metres: f64) -> f64 {
     (metres * 1e9).round() / 1e9
@@ -201,6 +242,10 @@ pub(super) fn controller(c: &ControllerGains) -> Result<(), ScenarioError> {
     positive("controller.kv", c.kv)?;
     positive("controller.kR", c.k_r)?;
     positive("controller.kOmega", c.k_omega)?;
+    non_negative("controller.ki", c.ki)?;
+    positive("controller.ki_limit", c.ki_limit)?;
+    non_negative("controller.kI", c.k_i_r)?;
+    positive("controller.kI_limit", c.k_i_r_limit)?;
     let heading = Vector3::from(c.heading);
     if !heading.iter().all(|h| h.is_finite()) || heading.norm() == 0.0 {
         return Err(ScenarioError::invalid(

@@ -2,11 +2,13 @@
 //! that UAV's rotors once, and the wrench the rotors really produce is held over the tick's
 //! physics sub-steps (zero-order hold, docs/model.md §5).
 
+use nalgebra::Vector3;
 use swarm_common::params::VehicleParams;
 use swarm_common::state::{RigidBodyState, Wrench};
 
 use crate::physics::dynamics::BodyParams;
-use crate::physics::integrator::step;
+use crate::air::drag::Drag;
+use crate::physics::integrator::{step, step_in_air};
 use crate::physics::mixer::{Actuation, Mixer};
 
 /// The fewest UAVs one thread steps at a time in [`Fleet::step_held_parallel`]: one step
@@ -127,13 +129,14 @@ impl Fleet {
     /// (`actuations[i].applied`, from [`Fleet::actuate`]). A UAV set inactive since is not
     /// integrated. Panics if `actuations.len() != len()`.
     pub fn step_held(&mut self, actuations: &[Actuation], dt: f64) {
-        assert_eq!(actuations.len(), self.len(), "one actuation per UAV");
-        let uavs = self.states.iter_mut().zip(&self.vehicles).zip(&self.active);
-        for (((state, vehicle), &active), act) in uavs.zip(actuations) {
-            if active {
-                *state = step(state, &act.applied, &vehicle.body, dt);
-            }
-        }
+        self.step_all(actuations, None, dt, false);
+    }
+
+    /// [`Fleet::step_held`] through air: UAV `i` flies through air moving at
+    /// `air.velocities[i]` [m/s] and feels `air.drag` (integrator.rs, [`step_in_air`]).
+    /// Panics if `air.velocities.len() != len()`.
+    pub fn step_held_in_air(&mut self, actuations: &[Actuation], air: &InAir, dt: f64) {
+        self.step_all(actuations, Some(air), dt, false);
     }
 
     /// [`Fleet::step_held`] with the UAVs shared out over the threads of the rayon pool it is
@@ -141,26 +144,48 @@ impl Fleet {
     /// only its own state, so the states are the same bits as [`Fleet::step_held`]'s for any
     /// number of threads.
     pub fn step_held_parallel(&mut self, actuations: &[Actuation], dt: f64) {
+        self.step_all(actuations, None, dt, true);
+    }
+
+    /// [`Fleet::step_held_in_air`] shared out like [`Fleet::step_held_parallel`].
+    pub fn step_held_in_air_parallel(&mut self, actuations: &[Actuation], air: &InAir, dt: f64) {
+        self.step_all(actuations, Some(air), dt, true);
+    }
+
+    fn step_all(&mut self, actuations: &[Actuation], air: Option<&InAir>, dt: f64, parallel: bool) {
         use rayon::prelude::*;
         assert_eq!(actuations.len(), self.len(), "one actuation per UAV");
-        self.states
-            .par_iter_mut()
-            .zip(&self.vehicles)
-            .zip(&self.active)
-            .zip(actuations)
-            .with_min_len(PARALLEL_CHUNK)
-            .for_each(|(((state, vehicle), &active), act)| {
-                if active {
-                    *state = step(state, &act.applied, &vehicle.body, dt);
-                }
-            });
+        if let Some(air) = air {
+            assert_eq!(air.velocities.len(), self.len(), "one air velocity per UAV");
+        }
+        let one = |i: usize, state: &mut RigidBodyState| {
+            if self.active[i] {
+                let (body, wrench) = (&self.vehicles[i].body, &actuations[i].applied);
+                *state = match air {
+                    None => step(state, wrench, body, dt),
+                    Some(air) => step_in_air(state, wrench, body, dt, air.drag, &air.velocities[i]),
+                };
+            }
+        };
+        if parallel {
+            self.states.par_iter_mut().enumerate().with_min_len(PARALLEL_CHUNK).for_each(|(i, s)| one(i, s));
+        } else {
+            self.states.iter_mut().enumerate().for_each(|(i, s)| one(i, s));
+        }
     }
+}
+
+/// The air a tick's physics steps fly through: the airframe's drag and the air's velocity at
+/// each UAV, held over the tick.
+#[derive(Debug, Clone, Copy)]
+pub struct InAir<'a> {
+    pub drag: &'a Drag,
+    pub velocities: &'a [Vector3<f64>],
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Vector3;
     use swarm_common::GRAVITY;
 
     fn hover(v: &VehicleParams) -> Wrench {

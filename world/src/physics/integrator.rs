@@ -19,13 +19,43 @@ use nalgebra::Vector3;
 use swarm_common::geometry::so3_exp;
 use swarm_common::state::{RigidBodyState, Wrench};
 
+use crate::air::drag::Drag;
 use crate::physics::dynamics::{angular_acceleration, linear_acceleration, BodyParams};
 
 /// Advances `state` by `dt` [s] under `wrench` (thrust [N], body moment [N·m]) held constant
 /// over the step. Fourth-order accurate; R stays on SO(3) to rounding. Allocation-free.
 pub fn step(state: &RigidBodyState, wrench: &Wrench, body: &BodyParams, dt: f64) -> RigidBodyState {
-    let RigidBodyState { x, v, r, omega } = *state;
     let f = wrench.thrust;
+    stepped(state, wrench, body, dt, |b3, _| linear_acceleration(b3, f, body))
+}
+
+/// [`step`] through air moving at `air` [m/s] (held over the step): the drag of each stage's
+/// velocity relative to the air is added to v̇, with the body axes of the step's start (they
+/// turn by well under a degree in one step).
+pub fn step_in_air(
+    state: &RigidBodyState,
+    wrench: &Wrench,
+    body: &BodyParams,
+    dt: f64,
+    drag: &Drag,
+    air: &Vector3<f64>,
+) -> RigidBodyState {
+    let f = wrench.thrust;
+    let r = state.r;
+    let per_mass = 1.0 / body.mass;
+    stepped(state, wrench, body, dt, |b3, v| linear_acceleration(b3, f, body) + drag.force(&r, v, air) * per_mass)
+}
+
+/// One RKMK4 step with v̇ = `accel(b3, v)` at each stage.
+#[inline]
+fn stepped(
+    state: &RigidBodyState,
+    wrench: &Wrench,
+    body: &BodyParams,
+    dt: f64,
+    accel: impl Fn(&Vector3<f64>, &Vector3<f64>) -> Vector3<f64>,
+) -> RigidBodyState {
+    let RigidBodyState { x, v, r, omega } = *state;
     let m = &wrench.moment;
     let half = 0.5 * dt;
     let e3 = Vector3::z();
@@ -33,7 +63,7 @@ pub fn step(state: &RigidBodyState, wrench: &Wrench, body: &BodyParams, dt: f64)
 
     // Stage 1 (u = 0).
     let kx1 = v;
-    let kv1 = linear_acceleration(&r.column(2).into_owned(), f, body);
+    let kv1 = accel(&r.column(2).into_owned(), &v);
     let kw1 = angular_acceleration(&omega, m, body);
     let ku1 = omega;
 
@@ -41,7 +71,7 @@ pub fn step(state: &RigidBodyState, wrench: &Wrench, body: &BodyParams, dt: f64)
     let u2 = ku1 * half;
     let w2 = omega + kw1 * half;
     let kx2 = v + kv1 * half;
-    let kv2 = linear_acceleration(&b3_at(&u2), f, body);
+    let kv2 = accel(&b3_at(&u2), &kx2);
     let kw2 = angular_acceleration(&w2, m, body);
     let ku2 = dexp_inv(&u2, &w2);
 
@@ -49,7 +79,7 @@ pub fn step(state: &RigidBodyState, wrench: &Wrench, body: &BodyParams, dt: f64)
     let u3 = ku2 * half;
     let w3 = omega + kw2 * half;
     let kx3 = v + kv2 * half;
-    let kv3 = linear_acceleration(&b3_at(&u3), f, body);
+    let kv3 = accel(&b3_at(&u3), &kx3);
     let kw3 = angular_acceleration(&w3, m, body);
     let ku3 = dexp_inv(&u3, &w3);
 
@@ -57,7 +87,7 @@ pub fn step(state: &RigidBodyState, wrench: &Wrench, body: &BodyParams, dt: f64)
     let u4 = ku3 * dt;
     let w4 = omega + kw3 * dt;
     let kx4 = v + kv3 * dt;
-    let kv4 = linear_acceleration(&b3_at(&u4), f, body);
+    let kv4 = accel(&b3_at(&u4), &kx4);
     let kw4 = angular_acceleration(&w4, m, body);
     let ku4 = dexp_inv(&u4, &w4);
 

@@ -27,13 +27,16 @@ use swarm_common::scenario::Scenario;
 use swarm_common::state::{RigidBodyState, Wrench};
 use swarm_common::summary::{CollisionRecord, Containment, EventKind, EventRecord, PolicyReport, Reject};
 
-use crate::physics::fleet::Fleet;
+use crate::air::Air;
+use crate::physics::fleet::{Fleet, InAir};
+use crate::sim::estimate::Estimator;
 use crate::sim::sensing::{ObstacleColumns, Sensing};
 
 mod books;
 mod command;
 pub mod containment;
 mod ending;
+pub mod estimate;
 pub mod failsafe;
 #[cfg(test)]
 mod fixture;
@@ -93,6 +96,10 @@ pub struct WorldSim {
     /// Share the per-UAV work (physics steps, sensing) out over the rayon pool the caller runs
     /// in ([`WorldSim::new_parallel`]).
     parallel: bool,
+    /// Wind, drag and downwash; `None` in still air (the paper's model).
+    air: Option<Air>,
+    /// The errors of what each agent is told of its own state; `None`: the truth.
+    estimator: Option<Estimator>,
 }
 
 impl WorldSim {
@@ -142,6 +149,8 @@ impl WorldSim {
             events: Vec::new(),
             command_limits: command_limits(&scenario.vehicle),
             parallel,
+            air: Air::of(scenario),
+            estimator: scenario.estimate.clone().map(|e| Estimator::new(e, scenario.seed)),
         };
         sim.update_occupancy();
         sim
@@ -196,6 +205,10 @@ impl WorldSim {
             self.progress.learned(time);
         }
         let states = self.fleet.states();
+        let own = |i: usize| match &self.estimator {
+            None => StateMsg::from(&states[i]),
+            Some(e) => StateMsg::from(&e.estimate(i, self.tick, &states[i])),
+        };
         perceptions
             .into_iter()
             .enumerate()
@@ -203,7 +216,7 @@ impl WorldSim {
                 id: i as UavId,
                 tick: self.tick,
                 time,
-                state: StateMsg::from(&states[i]),
+                state: own(i),
                 obstacles: p.obstacles,
                 neighbours: p
                     .neighbours
@@ -333,11 +346,23 @@ impl WorldSim {
         // Every sub-step's positions, for the contacts of the whole tick at once: they change
         // nothing the next sub-step integrates, only what is reported.
         let mut positions = Vec::with_capacity(steps as usize);
+        // The air at each UAV, from the tick's start, held over its steps.
+        let air_velocities = self.air.as_ref().map(|air| {
+            let thrusts: Vec<f64> = actuations.iter().map(|a| a.applied.thrust).collect();
+            air.velocities(&start_states, &thrusts, time)
+        });
         for step in 0..steps {
-            if self.parallel {
-                self.fleet.step_held_parallel(&actuations, self.sim.dt);
-            } else {
-                self.fleet.step_held(&actuations, self.sim.dt);
+            match (&self.air, &air_velocities) {
+                (Some(air), Some(velocities)) => {
+                    let in_air = InAir { drag: air.drag(), velocities };
+                    if self.parallel {
+                        self.fleet.step_held_in_air_parallel(&actuations, &in_air, self.sim.dt);
+                    } else {
+                        self.fleet.step_held_in_air(&actuations, &in_air, self.sim.dt);
+                    }
+                }
+                _ if self.parallel => self.fleet.step_held_parallel(&actuations, self.sim.dt),
+                _ => self.fleet.step_held(&actuations, self.sim.dt),
             }
             let t = time + (step + 1) as f64 * self.sim.dt;
             self.check_faults(t, &start_states);
