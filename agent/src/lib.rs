@@ -12,6 +12,7 @@
 //!   (docs/coordination.md §5–§7).
 //! - [`motion`]: continuous motion: the cells held ahead and the smooth reference flown
 //!   through them (docs/coordination.md §11, docs/model.md §7).
+//! - [`velocity_filter`]: the low-pass on a noisy velocity estimate (docs/model.md §10).
 //! - [`onboard`]: all of the above as one function: observation in, command out.
 //!
 //! Process shell:
@@ -27,3 +28,4 @@ pub mod motion;
 pub mod onboard;
 pub mod prediction;
 pub mod runtime;
+pub mod velocity_filter;

@@ -8,11 +8,12 @@ use swarm_common::protocol::{AgentConfig, Command, Observation};
 use swarm_common::state::RigidBodyState;
 use tracing::{debug, info, info_span};
 
-use crate::controller::{Controller, Integral, Setpoint};
+use crate::controller::{limit_yaw, Controller, Integral, Setpoint};
 use crate::coordination::{CoordEvent, CoordInput, Coordinator, NeighbourView};
 use crate::local_map::LocalMap;
 use crate::motion::{Limits, Motion};
 use crate::prediction::NeighbourTracker;
+use crate::velocity_filter::VelocityFilter;
 use swarm_common::params::MotionKind;
 
 /// How long a neighbour's last step still predicts its next one [s]: a little over the
@@ -34,6 +35,8 @@ pub struct Onboard {
     controller: Controller,
     /// The controller's integral terms, when `[controller] integral` is on.
     integral: Option<Integral>,
+    /// The low-pass on the velocity estimate, when `[controller] velocity_filter` > 0.
+    velocity_filter: Option<VelocityFilter>,
     /// Continuous motion's held chain and reference; `None` in stop motion.
     motion: Option<Motion>,
     last: Option<Command>,
@@ -66,7 +69,13 @@ impl Onboard {
             tracker: NeighbourTracker::new(hold, PREDICTION_FORGET_S),
             motion,
             controller: Controller::new(&config.vehicle, &config.controller),
-            integral: (config.controller.integral == Some(true)).then(|| Integral::new(&config.controller)),
+            integral: (config.controller.integral == Some(true))
+                .then(|| Integral::new(config.vehicle.mass, &config.controller)),
+            velocity_filter: config
+                .controller
+                .velocity_filter
+                .filter(|&tau| tau > 0.0)
+                .map(|tau| VelocityFilter::new(tau, config.tick_period)),
             coordinator,
             config,
             last: None,
@@ -85,7 +94,10 @@ impl Onboard {
         }
         // What this UAV logs while it answers is about this UAV at this tick.
         let _span = info_span!("uav", id = obs.id, tick = obs.tick).entered();
-        let state = RigidBodyState::from(&obs.state);
+        let mut state = RigidBodyState::from(&obs.state);
+        if let Some(filter) = self.velocity_filter.as_mut() {
+            state.v = filter.filter(state.v);
+        }
         self.map.observe(&obs.obstacles);
         let seen: Vec<(u32, Cell)> = obs.neighbours.iter().filter_map(|n| n.cell.map(|c| (n.id, c))).collect();
         self.tracker.observe(obs.time, &seen);
@@ -130,10 +142,13 @@ impl Onboard {
             }
         };
         let setpoint = reference.x;
-        let control = match self.integral.as_mut() {
+        let mut control = match self.integral.as_mut() {
             None => self.controller.update(&state, &reference),
             Some(integral) => self.controller.update_integral(&state, &reference, integral, self.config.tick_period),
         };
+        if self.config.controller.limit_yaw == Some(true) {
+            control.wrench = limit_yaw(&control.wrench, &self.config.vehicle);
+        }
         let stats = self.coordinator.stats();
         let command = Command {
             id: self.config.id,

@@ -134,6 +134,15 @@ pub struct ControllerGains {
     /// Largest moment the attitude integral may add, ‖k_I e_I‖ [N·m], finite and > 0. Default 0.2.
     #[serde(rename = "kI_limit")]
     pub k_i_r_limit: f64,
+    /// Time constant τ [s] of the first-order low-pass each agent runs on its velocity estimate
+    /// before the controller and the arrival check use it, finite and ≥ 0 (0: no filter). Default
+    /// (`None`, the key left out): [`ControllerGains::NOISY_VELOCITY_FILTER`] when the scenario
+    /// has an `[estimate]` table, 0 otherwise; resolved to `Some` in a loaded scenario.
+    pub velocity_filter: Option<f64>,
+    /// Lower the yaw moment of a command to what the rotors can give beside its thrust, roll and
+    /// pitch (docs/model.md §9), rather than leaving the clamping to the rotors. Default (`None`):
+    /// on exactly when `integral` is; resolved to `Some` in a loaded scenario.
+    pub limit_yaw: Option<bool>,
 }
 
 impl Default for ControllerGains {
@@ -149,11 +158,18 @@ impl Default for ControllerGains {
             ki_limit: 8.0,
             k_i_r: 1.0,
             k_i_r_limit: 0.2,
+            velocity_filter: None,
+            limit_yaw: None,
         }
     }
 }
 
 impl ControllerGains {
+    /// The velocity filter's default time constant with noisy estimates [s]: it takes white
+    /// velocity noise to 0.32 of itself (σ·√(α/(2 − α)), α = 1 − e^(−dt/τ) at 100 Hz), enough for 2 cm/s
+    /// of noise not to saturate the default vehicle's rotors through the velocity gain.
+    pub const NOISY_VELOCITY_FILTER: f64 = 0.05;
+
     /// Lee 2010's own gains for its m = 4.34 kg vehicle: k_x = 16 m, k_v = 5.6 m,
     /// k_R = 8.81, k_Ω = 2.54.
     pub fn lee2010(mass: f64) -> Self {

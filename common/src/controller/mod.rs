@@ -46,12 +46,14 @@
 mod integral;
 mod setpoint;
 mod unit_vector;
+mod yaw_limit;
 
 #[cfg(test)]
 mod tests;
 
 pub use integral::{Bias, Integral, INTEGRATE_BELOW_SPEED};
 pub use setpoint::Setpoint;
+pub use yaw_limit::limit_yaw;
 
 use crate::geometry::{attitude_error, hat, vee};
 use crate::params::{ControllerGains, VehicleParams};
@@ -172,7 +174,7 @@ impl Controller {
         dt: f64,
     ) -> ControlOutput {
         let out = self.checked(state, sp, Some(&integral.bias()));
-        integral.integrate(&out.e_x, &out.e_v, &out.e_r, dt);
+        integral.integrate(&out.e_x, &out.e_v, &out.e_r, sp, dt);
         out
     }
 

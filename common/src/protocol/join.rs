@@ -147,6 +147,8 @@ mod tests {
                 "0000000000002040", // ki_limit 8
                 "000000000000f03f", // kI 1
                 "9a9999999999c93f", // kI_limit 0.2
+                "00",               // velocity_filter None (resolved by the scenario)
+                "00",               // limit_yaw None (resolved by the scenario)
                 "00",
                 "02",
                 "000000000000f03f",

@@ -235,6 +235,9 @@ impl Scenario {
         let mut controller = file.controller.clone();
         let disturbed = has_air(file.wind.as_ref(), &file.vehicle) || file.estimate.is_some();
         controller.integral = Some(controller.integral.unwrap_or(disturbed));
+        let filter = if file.estimate.is_some() { ControllerGains::NOISY_VELOCITY_FILTER } else { 0.0 };
+        controller.velocity_filter = Some(controller.velocity_filter.unwrap_or(filter));
+        controller.limit_yaw = Some(controller.limit_yaw.unwrap_or(disturbed));
         let mut notes = Vec::new();
         let uavs = uavs::setups(&file, &obstacles, &mut notes)?;
         Ok(Scenario {

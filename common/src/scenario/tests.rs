@@ -60,7 +60,16 @@ fn a_minimal_file_takes_the_paper_defaults() {
     assert!(s.obstacle_boxes.is_empty());
     assert_eq!(s.obstacles.free_count(), 1728);
     assert_eq!(s.vehicle, VehicleParams::default());
-    assert_eq!(s.controller, ControllerGains { integral: Some(false), ..ControllerGains::default() }, "no air: no integral");
+    assert_eq!(
+        s.controller,
+        ControllerGains {
+            integral: Some(false),
+            velocity_filter: Some(0.0),
+            limit_yaw: Some(false),
+            ..ControllerGains::default()
+        },
+        "no air, exact estimates: no integral, no filter, yaw left to the rotors"
+    );
     assert_eq!(s.sim, SimParams::default());
     assert_eq!(s.sensing, SensingParams::default());
     assert_eq!(s.policy, PolicyParams::default());

@@ -8,8 +8,8 @@ use super::file::RoomFile;
 use super::{ObstacleBox, ScenarioError, MAX_AXIS_CELLS, MAX_ROOM_CELLS};
 use crate::grid::{Occupancy, Room};
 use crate::params::{
-    ControllerGains, EstimateParams, FailsafeParams, MotionKind, MotionParams, PolicyParams, SensingParams,
-    SimParams, VehicleParams, WindParams,
+    ControllerGains, EstimateParams, FailsafeParams, MotionKind, MotionParams, PolicyParams, SensingParams, SimParams,
+    VehicleParams, WindParams,
 };
 use crate::GRAVITY;
 
@@ -218,7 +218,10 @@ fn non_negative(key: &str, value: f64) -> Result<(), ScenarioError> {
 
 pub(super) fn wind(w: &WindParams) -> Result<(), ScenarioError> {
     if !w.mean.iter().all(|c| c.is_finite()) {
-        return Err(ScenarioError::invalid("wind.mean", format!("must be three finite numbers [m/s], got {:?}", w.mean)));
+        return Err(ScenarioError::invalid(
+            "wind.mean",
+            format!("must be three finite numbers [m/s], got {:?}", w.mean),
+        ));
     }
     non_negative("wind.gust", w.gust)?;
     positive("wind.gust_length", w.gust_length)?;
@@ -246,6 +249,9 @@ pub(super) fn controller(c: &ControllerGains) -> Result<(), ScenarioError> {
     positive("controller.ki_limit", c.ki_limit)?;
     non_negative("controller.kI", c.k_i_r)?;
     positive("controller.kI_limit", c.k_i_r_limit)?;
+    if let Some(tau) = c.velocity_filter {
+        non_negative("controller.velocity_filter", tau)?;
+    }
     let heading = Vector3::from(c.heading);
     if !heading.iter().all(|h| h.is_finite()) || heading.norm() == 0.0 {
         return Err(ScenarioError::invalid(

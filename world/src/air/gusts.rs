@@ -125,10 +125,19 @@ mod tests {
 
     /// The sample standard deviation of each component and the sample correlation at each lag
     /// of `lags` along `direction`, over `samples` points spaced `spacing` apart.
-    fn statistics(field: &GustField, direction: Vector3<f64>, spacing: f64, samples: usize, lags: &[usize]) -> (Vector3<f64>, Vec<f64>) {
-        let points: Vec<Vector3<f64>> =
-            (0..samples + lags.iter().max().unwrap()).map(|i| field.velocity(&(direction * (i as f64 * spacing)), 0.0) - field.mean()).collect();
-        let sigma = Vector3::from_fn(|c, _| (points[..samples].iter().map(|p| p[c] * p[c]).sum::<f64>() / samples as f64).sqrt());
+    fn statistics(
+        field: &GustField,
+        direction: Vector3<f64>,
+        spacing: f64,
+        samples: usize,
+        lags: &[usize],
+    ) -> (Vector3<f64>, Vec<f64>) {
+        let points: Vec<Vector3<f64>> = (0..samples + lags.iter().max().unwrap())
+            .map(|i| field.velocity(&(direction * (i as f64 * spacing)), 0.0) - field.mean())
+            .collect();
+        let sigma = Vector3::from_fn(|c, _| {
+            (points[..samples].iter().map(|p| p[c] * p[c]).sum::<f64>() / samples as f64).sqrt()
+        });
         let var = sigma.map(|s| s * s).sum();
         let correlation = lags
             .iter()
@@ -189,7 +198,11 @@ mod tests {
         let x = Vector3::new(1.0, 2.0, 3.0);
         let a = GustField::new(mean, 1.0, 2.0, 7);
         assert_eq!(a, GustField::new(mean, 1.0, 2.0, 7), "same seed, same field");
-        assert_ne!(a.velocity(&x, 1.0), GustField::new(mean, 1.0, 2.0, 8).velocity(&x, 1.0), "another seed, another field");
+        assert_ne!(
+            a.velocity(&x, 1.0),
+            GustField::new(mean, 1.0, 2.0, 8).velocity(&x, 1.0),
+            "another seed, another field"
+        );
         assert_ne!(a.velocity(&x, 1.0), a.velocity(&(x + Vector3::new(0.5, 0.0, 0.0)), 1.0), "it varies in space");
     }
 

@@ -6,8 +6,8 @@ use nalgebra::Vector3;
 use swarm_common::params::VehicleParams;
 use swarm_common::state::{RigidBodyState, Wrench};
 
-use crate::physics::dynamics::BodyParams;
 use crate::air::drag::Drag;
+use crate::physics::dynamics::BodyParams;
 use crate::physics::integrator::{step, step_in_air};
 use crate::physics::mixer::{Actuation, Mixer};
 

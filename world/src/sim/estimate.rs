@@ -70,7 +70,12 @@ mod tests {
         let mut squares = [0.0; 4];
         for k in 0..n {
             let e = est.estimate(3, k, &truth);
-            let errors = [e.x - truth.x, e.v - truth.v, vee(&(truth.r.transpose() * e.r - e.r.transpose() * truth.r)) * 0.5, e.omega];
+            let errors = [
+                e.x - truth.x,
+                e.v - truth.v,
+                vee(&(truth.r.transpose() * e.r - e.r.transpose() * truth.r)) * 0.5,
+                e.omega,
+            ];
             assert!(orthogonality_error(&e.r) < 1e-14);
             for (a, err) in errors.iter().enumerate() {
                 sums[a] += err;
@@ -102,7 +107,10 @@ mod tests {
     #[test]
     fn zero_sigma_is_the_truth() {
         let est = Estimator::new(EstimateParams::default(), 7);
-        let truth = RigidBodyState { omega: Vector3::new(0.1, 0.2, 0.3), ..RigidBodyState::at_rest(Vector3::new(1.0, 2.0, 3.0)) };
+        let truth = RigidBodyState {
+            omega: Vector3::new(0.1, 0.2, 0.3),
+            ..RigidBodyState::at_rest(Vector3::new(1.0, 2.0, 3.0))
+        };
         assert_eq!(est.estimate(0, 5, &truth), truth);
     }
 }

@@ -1,0 +1,97 @@
+//! Yaw given up first (docs/model.md §9): when the rotors cannot produce a command's thrust,
+//! roll and pitch moments and yaw moment all at once, the agent lowers the yaw moment to what
+//! they can give with the other three, as flight stacks' mixers do (PX4's mixer desaturates yaw
+//! before roll and pitch). The default vehicle needs it: its rotors' torque coefficient
+//! (c_τf = 8·10⁻⁴ m) gives it under 0.04 N·m of yaw at hover, while the attitude gain k_R = 50
+//! asks 0.05 N·m for a yaw error of one milliradian, which the second-order coupling of roll
+//! and pitch errors of 0.03 rad (what 2 cm/s of velocity noise tilts b3c by) already makes. Left
+//! to the plant's clamping, such a yaw command takes two rotors to zero and two to their limit,
+//! and roll and pitch are lost.
+//!
+//! With the allocation of docs/model.md §3, rotor i gives f_i = b_i + s_i y with b_i the share of
+//! thrust, roll and pitch, s = (−1, +1, −1, +1) and y = M3 / (4 c_τf). Each rotor's range
+//! [floor, f_max] bounds y to an interval; the yaw kept is the desired y clamped into their
+//! intersection, or zero when thrust, roll and pitch alone already leave the range.
+
+use nalgebra::Vector3;
+
+use crate::params::VehicleParams;
+use crate::state::Wrench;
+
+/// `command` with its yaw moment lowered, keeping its sign, to the largest the rotors of
+/// `vehicle` can produce alongside its thrust and roll and pitch moments; unchanged when they
+/// can produce it all.
+pub fn limit_yaw(command: &Wrench, vehicle: &VehicleParams) -> Wrench {
+    let d = vehicle.arm;
+    let c = vehicle.torque_coeff;
+    let limit = vehicle.rotor_limit();
+    let floor = if vehicle.reversible_rotors { -limit } else { 0.0 };
+    let (f, m) = (command.thrust, command.moment);
+    let base =
+        [f / 4.0 - m.y / (2.0 * d), f / 4.0 + m.x / (2.0 * d), f / 4.0 + m.y / (2.0 * d), f / 4.0 - m.x / (2.0 * d)];
+    let sign = [-1.0, 1.0, -1.0, 1.0];
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (b, s) in base.iter().zip(sign) {
+        // floor ≤ b + s y ≤ limit
+        let (a, z) = ((floor - b) * s, (limit - b) * s);
+        lo = lo.max(a.min(z));
+        hi = hi.min(a.max(z));
+    }
+    let wanted = m.z / (4.0 * c);
+    // No interval (thrust, roll and pitch alone leave the range), or one that holds only yaws of
+    // the other sign: no yaw at all, and the plant clamps the rest.
+    let kept = if lo <= hi { wanted.clamp(lo, hi) } else { 0.0 };
+    let kept = if kept * wanted < 0.0 { 0.0 } else { kept };
+    if kept == wanted {
+        return *command;
+    }
+    Wrench { thrust: f, moment: Vector3::new(m.x, m.y, 4.0 * c * kept) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::GRAVITY;
+
+    fn rotors(w: &Wrench, v: &VehicleParams) -> [f64; 4] {
+        let (d, c) = (v.arm, v.torque_coeff);
+        let (f, m) = (w.thrust, w.moment);
+        let y = m.z / (4.0 * c);
+        [
+            f / 4.0 - m.y / (2.0 * d) - y,
+            f / 4.0 + m.x / (2.0 * d) + y,
+            f / 4.0 + m.y / (2.0 * d) - y,
+            f / 4.0 - m.x / (2.0 * d) + y,
+        ]
+    }
+
+    #[test]
+    fn a_command_the_rotors_can_give_is_unchanged() {
+        let v = VehicleParams::default();
+        let w = Wrench { thrust: v.mass * GRAVITY, moment: Vector3::new(0.5, -0.3, 0.01) };
+        assert_eq!(limit_yaw(&w, &v), w);
+    }
+
+    #[test]
+    fn too_much_yaw_is_cut_to_what_the_rotors_give_and_roll_pitch_thrust_stay() {
+        let v = VehicleParams::default();
+        let hover = v.mass * GRAVITY;
+        for yaw in [0.2, -0.2, 5.0] {
+            let w = Wrench { thrust: hover, moment: Vector3::new(1.0, -0.5, yaw) };
+            let out = limit_yaw(&w, &v);
+            assert_eq!((out.thrust, out.moment.x, out.moment.y), (w.thrust, w.moment.x, w.moment.y));
+            assert!(out.moment.z.abs() < yaw.abs() && out.moment.z * yaw > 0.0, "{yaw}: {}", out.moment.z);
+            let r = rotors(&out, &v);
+            let (lo, hi) = r.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &f| (a.min(f), b.max(f)));
+            assert!(lo >= -1e-9 && hi <= v.rotor_limit() + 1e-9, "{r:?}");
+            assert!(lo.abs() < 1e-9 || (hi - v.rotor_limit()).abs() < 1e-9, "a rotor at its bound: {r:?}");
+        }
+    }
+
+    #[test]
+    fn no_yaw_when_roll_and_pitch_already_saturate() {
+        let v = VehicleParams::default();
+        let w = Wrench { thrust: 10.0, moment: Vector3::new(4.0, 0.0, 0.1) };
+        assert_eq!(limit_yaw(&w, &v).moment, Vector3::new(4.0, 0.0, 0.0));
+    }
+}
