@@ -126,7 +126,8 @@ pub struct ControllerGains {
     pub integral: Option<bool>,
     /// Position integral gain k_i [N/(m·s)], finite and ≥ 0. Default 4.
     pub ki: f64,
-    /// Largest force the position integral may add, ‖k_i e_i‖ [N], finite and > 0. Default 8.
+    /// Largest force the position integral may add, ‖k_i e_i‖ [N], finite and > 0. Default 16
+    /// (0.38 m g for the default vehicle: enough for the downwash one cell below a hovering UAV).
     pub ki_limit: f64,
     /// Attitude integral gain k_I [N·m/s], finite and ≥ 0. Default 1.
     #[serde(rename = "kI")]
@@ -155,7 +156,7 @@ impl Default for ControllerGains {
             heading: [1.0, 0.0, 0.0],
             integral: None,
             ki: 4.0,
-            ki_limit: 8.0,
+            ki_limit: 16.0,
             k_i_r: 1.0,
             k_i_r_limit: 0.2,
             velocity_filter: None,

@@ -89,7 +89,13 @@ fn paper_is_five_random_uavs_in_the_paper_room_with_paper_defaults() {
         (s.vehicle, s.controller, s.sim, s.sensing, s.policy),
         (
             VehicleParams::default(),
-            ControllerGains::default(),
+            // Still air, exact states: the paper's controller, no integral, no filter.
+            ControllerGains {
+                integral: Some(false),
+                velocity_filter: Some(0.0),
+                limit_yaw: Some(false),
+                ..ControllerGains::default()
+            },
             SimParams::default(),
             SensingParams::default(),
             PolicyParams::default()

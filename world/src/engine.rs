@@ -120,6 +120,8 @@ pub fn deadline_missed(pending: &[usize], tick: u64, deadline_s: f64, sim: &mut 
 pub struct RunFiles {
     /// None when the run writes no `trajectory.csv` (an in-process batch's screening).
     trajectory: Option<TrajectoryWriter>,
+    /// `estimates.csv`, when `[estimate] record` asks for it.
+    estimates: Option<TrajectoryWriter>,
     recorder: Recorder,
     flown: FlownPath,
 }
@@ -129,6 +131,10 @@ impl RunFiles {
     pub async fn start(scenario: &Scenario, out: &Path, record: &RecordOptions, trajectory: bool) -> Result<Self> {
         Ok(Self {
             trajectory: if trajectory { Some(TrajectoryWriter::create(out)?) } else { None },
+            estimates: match &scenario.estimate {
+                Some(e) if e.record => Some(TrajectoryWriter::create_estimates(out)?),
+                _ => None,
+            },
             recorder: Recorder::start(scenario, out, record).await?,
             flown: FlownPath::default(),
         })
@@ -144,6 +150,9 @@ impl RunFiles {
     pub fn tick(&mut self, rows: Vec<TrajectoryRow>, sim: &WorldSim) -> Result<()> {
         self.recorder.tick(&rows, sim)?;
         self.flown.add(&rows);
+        if let Some(writer) = &mut self.estimates {
+            writer.write(sim.estimate_rows(&rows))?;
+        }
         match &mut self.trajectory {
             Some(writer) => Ok(writer.write(rows)?),
             None => Ok(()),
@@ -189,6 +198,9 @@ pub async fn finish(
     files.flown.add(&last);
     if let Some(mut writer) = files.trajectory {
         writer.write(last)?;
+        writer.finish()?;
+    }
+    if let Some(writer) = files.estimates {
         writer.finish()?;
     }
     files.recorder.finish().await?;

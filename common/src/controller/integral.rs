@@ -32,7 +32,9 @@
 //!
 //! The integrals are advanced after each command by one control period (forward Euler; ε by ten
 //! semi-implicit Euler steps), and treated as constant in the feed-forward Ωc, Ω̇c (they change
-//! by at most k_i·‖r‖·dt per tick). The state lives with the caller: [`Integral`] is plain data,
+//! by at most k_i·‖r‖·dt per tick). The feed-forward's predicted acceleration counts −k_i e_i as
+//! the push that acts besides the rotors: without it, a steady push makes the prediction wrong
+//! by F/m, and the Ωc it implies holds a steady attitude error against k_R. The state lives with the caller: [`Integral`] is plain data,
 //! one per UAV.
 
 use nalgebra::Vector3;

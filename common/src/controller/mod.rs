@@ -204,7 +204,12 @@ impl Controller {
         }
         let thrust = force.dot(&b3);
 
-        let e_a = -GRAVITY * e3 + b3 * (thrust / m) - sp.a;
+        // The predicted acceleration. With integral action its bias is the controller's estimate
+        // of the push that acts besides the rotors (−bias), and the prediction counts it.
+        let mut e_a = -GRAVITY * e3 + b3 * (thrust / m) - sp.a;
+        if let Some(b) = bias {
+            e_a -= b.force / m;
+        }
         let force_dot = -self.kx * e_v - self.kv * e_a + m * sp.jerk;
         let thrust_dot = force_dot.dot(&b3) + force.dot(&b3_dot);
         let e_j = (b3 * thrust_dot + b3_dot * thrust) / m - sp.jerk;

@@ -144,7 +144,7 @@ mod tests {
                 "0000000000000000", // heading e1
                 "00",               // integral None (resolved by the scenario)
                 "0000000000001040", // ki 4
-                "0000000000002040", // ki_limit 8
+                "0000000000003040", // ki_limit 16
                 "000000000000f03f", // kI 1
                 "9a9999999999c93f", // kI_limit 0.2
                 "00",               // velocity_filter None (resolved by the scenario)

@@ -31,6 +31,11 @@ pub const SCENARIO_FILE: &str = "scenario.toml";
 pub const TRAJECTORY_FILE: &str = "trajectory.csv";
 /// `trajectory.csv` while the run goes; renamed to [`TRAJECTORY_FILE`] when complete.
 pub const TRAJECTORY_PARTIAL_FILE: &str = "trajectory.csv.partial";
+/// What each agent was told of its own state, tick by tick, when `[estimate] record` asks for it
+/// (docs/files.md §4): the columns of `trajectory.csv` with the estimate in place of the truth.
+pub const ESTIMATES_FILE: &str = "estimates.csv";
+/// `estimates.csv` while the run goes.
+pub const ESTIMATES_PARTIAL_FILE: &str = "estimates.csv.partial";
 /// What happened to each UAV, in order (docs/files.md §5).
 pub const EVENTS_FILE: &str = "events.csv";
 /// How the run ended (docs/files.md §3).
@@ -123,8 +128,18 @@ const ROWS_PER_SEND: usize = 256;
 impl TrajectoryWriter {
     /// Creates `<dir>/trajectory.csv.partial`; [`TrajectoryWriter::finish`] renames it.
     pub fn create(dir: &Path) -> Result<Self> {
-        let target = dir.join(TRAJECTORY_FILE);
-        let partial = dir.join(TRAJECTORY_PARTIAL_FILE);
+        Self::create_as(dir, TRAJECTORY_FILE, TRAJECTORY_PARTIAL_FILE)
+    }
+
+    /// Creates `<dir>/estimates.csv.partial`: rows of [`TrajectoryRow`] whose state is an
+    /// agent's estimate, in the same columns.
+    pub fn create_estimates(dir: &Path) -> Result<Self> {
+        Self::create_as(dir, ESTIMATES_FILE, ESTIMATES_PARTIAL_FILE)
+    }
+
+    fn create_as(dir: &Path, name: &'static str, partial_file: &str) -> Result<Self> {
+        let target = dir.join(name);
+        let partial = dir.join(partial_file);
         let file = File::create(&partial).map_err(io_error(|| format!("creating {}", partial.display())))?;
         // A small buffer reaches the disk often: if the world dies, `launch` keeps every complete
         // tick that made it there.
@@ -133,7 +148,7 @@ impl TrajectoryWriter {
         let (rows, queue) = mpsc::sync_channel::<Vec<Vec<TrajectoryRow>>>(QUEUED_SENDS);
         let path = partial.clone();
         let thread = std::thread::Builder::new()
-            .name(TRAJECTORY_FILE.into())
+            .name(name.into())
             .spawn(move || -> Result<()> {
                 let mut format = RowFormat::default();
                 for ticks in queue {

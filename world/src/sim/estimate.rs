@@ -37,6 +37,11 @@ impl Estimator {
         Self { sigma, seed }
     }
 
+    /// Whether `[estimate] record` asks for `estimates.csv`.
+    pub fn records(&self) -> bool {
+        self.sigma.record
+    }
+
     /// UAV `id`'s estimate of `truth` at tick `tick`.
     pub fn estimate(&self, id: usize, tick: u64, truth: &RigidBodyState) -> RigidBodyState {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);

@@ -100,6 +100,8 @@ pub struct WorldSim {
     air: Option<Air>,
     /// The errors of what each agent is told of its own state; `None`: the truth.
     estimator: Option<Estimator>,
+    /// The estimates of the last observations, by UAV, when `[estimate] record` asks for them.
+    estimates: Option<(u64, Vec<RigidBodyState>)>,
 }
 
 impl WorldSim {
@@ -151,6 +153,7 @@ impl WorldSim {
             parallel,
             air: Air::of(scenario),
             estimator: scenario.estimate.clone().map(|e| Estimator::new(e, scenario.seed)),
+            estimates: None,
         };
         sim.update_occupancy();
         sim
@@ -205,11 +208,15 @@ impl WorldSim {
             self.progress.learned(time);
         }
         let states = self.fleet.states();
-        let own = |i: usize| match &self.estimator {
+        let estimates: Option<Vec<RigidBodyState>> = self
+            .estimator
+            .as_ref()
+            .map(|e| states.iter().enumerate().map(|(i, s)| e.estimate(i, self.tick, s)).collect());
+        let own = |i: usize| match &estimates {
             None => StateMsg::from(&states[i]),
-            Some(e) => StateMsg::from(&e.estimate(i, self.tick, &states[i])),
+            Some(e) => StateMsg::from(&e[i]),
         };
-        perceptions
+        let observations = perceptions
             .into_iter()
             .enumerate()
             .map(|(i, p)| Observation {
@@ -237,6 +244,23 @@ impl WorldSim {
                         }
                     })
                     .collect(),
+            })
+            .collect();
+        if self.estimator.as_ref().is_some_and(Estimator::records) {
+            self.estimates = estimates.map(|e| (self.tick, e));
+        }
+        observations
+    }
+
+    /// `rows` (a tick's, from [`WorldSim::advance`]) with each state replaced by the estimate its
+    /// agent was told at that tick, for `estimates.csv`; a UAV without one keeps its true state.
+    pub fn estimate_rows(&self, rows: &[TrajectoryRow]) -> Vec<TrajectoryRow> {
+        rows.iter()
+            .map(|r| match &self.estimates {
+                Some((tick, e)) if (*tick as f64 * self.sim.tick_period() - r.time).abs() < 1e-9 => {
+                    TrajectoryRow { state: e[r.id as usize], ..*r }
+                }
+                _ => *r,
             })
             .collect()
     }
