@@ -296,6 +296,16 @@ pub struct PolicyParams {
     /// `"goal"` (default): the stalemate rule's temporary goal is goal + e1; `"position"`: the
     /// UAV's own cell + e1. The paper's rules only.
     pub temporary_goal: TemporaryGoal,
+    /// Cells straight above and below a neighbour that a UAV treats as that neighbour's when it
+    /// commits a move (docs/coordination.md §14): with `vehicle.downwash`, 1 keeps every UAV out
+    /// of the wake one cell below another. Default 0 (only the neighbour's own cells). At most
+    /// [`PolicyParams::MAX_DOWNWASH_CLEARANCE`], and its cells within `sensing.range`.
+    pub downwash_clearance: u32,
+}
+
+impl PolicyParams {
+    /// The deepest downwash clearance [cells].
+    pub const MAX_DOWNWASH_CLEARANCE: u32 = 8;
 }
 
 impl Default for PolicyParams {
@@ -306,6 +316,7 @@ impl Default for PolicyParams {
             turn_time: 1.0,
             stuck_after: 20,
             temporary_goal: TemporaryGoal::Goal,
+            downwash_clearance: 0,
         }
     }
 }

@@ -115,12 +115,17 @@ pub(crate) fn intents_fresh(neighbours: &[NeighbourView], me: UavId, proposed: u
 }
 
 /// The second half: some neighbour is in `cell`, holds it, or proposes it and outranks `intent`,
-/// the claim this UAV published (as `me`).
-pub(crate) fn contested(neighbours: &[NeighbourView], me: UavId, intent: &Intent, cell: Cell) -> bool {
+/// the claim this UAV published (as `me`). With a downwash clearance of k cells
+/// (`[policy] downwash_clearance`, docs/coordination.md §14), a neighbour's cell k or fewer
+/// cells straight above or below `cell` counts as `cell` itself: no UAV commits into another's
+/// wake, nor over another.
+pub(crate) fn contested(neighbours: &[NeighbourView], me: UavId, intent: &Intent, cell: Cell, clearance: u32) -> bool {
+    let covers =
+        |c: Cell| c == cell || (c.0[0] == cell.0[0] && c.0[1] == cell.0[1] && c.0[2].abs_diff(cell.0[2]) <= clearance);
     neighbours.iter().filter(|n| n.id != me).any(|n| {
-        n.cell == Some(cell)
+        n.cell.is_some_and(covers)
             || n.intent.is_some_and(|i| {
-                i.held_cells().any(|c| c == cell) || (i.proposal == Some(cell) && i.outranks(n.id, intent, me))
+                i.held_cells().any(covers) || (i.proposal.is_some_and(covers) && i.outranks(n.id, intent, me))
             })
     })
 }
@@ -220,9 +225,43 @@ mod tests {
     }
 
     #[test]
+    fn with_a_downwash_clearance_a_neighbour_straight_above_or_below_contests_the_cell() {
+        let at = |z: i32| Cell::new(3, 3, z);
+        let target = at(4);
+        let mine = intent(5, Cell::new(2, 3, 4), None, Some(target));
+        let contested = |n: NeighbourView, k: u32| contested(&[n], 1, &mine, target, k);
+        let settled = |cell: Cell| view(2, Some(cell), Some(intent(9, cell, None, None)), 0);
+        for (z, k, expected) in [
+            (5, 0, false),
+            (5, 1, true),
+            (3, 1, true),
+            (6, 1, false),
+            (6, 2, true),
+            (2, 2, true),
+            (1, 2, false),
+            (7, 3, true),
+        ] {
+            assert_eq!(contested(settled(at(z)), k), expected, "neighbour at z = {z}, clearance {k}");
+        }
+        assert!(!contested(settled(Cell::new(4, 3, 5)), 3), "a column aside is clear");
+        assert!(!contested(settled(Cell::new(3, 4, 4)), 3), "so is the cell beside");
+        // A cell it holds ahead or proposes with precedence counts as well, and one it flies from.
+        assert!(contested(view(2, Some(at(7)), Some(intent(9, at(7), Some(at(6)), None)), 0), 2), "flying to it");
+        assert!(
+            contested(view(2, Some(at(7)), Some(intent(4, at(7), None, Some(at(5)))), 0), 1),
+            "proposed, outranking"
+        );
+        assert!(
+            !contested(view(2, Some(at(7)), Some(intent(6, at(7), None, Some(at(5)))), 0), 1),
+            "proposed, outranked"
+        );
+        assert!(contested(view(2, None, Some(intent(9, at(5), None, None)), 0), 1), "out of the room but holding");
+    }
+
+    #[test]
     fn a_cell_is_contested_by_a_neighbour_in_it_holding_it_or_proposing_it_with_precedence() {
         let mine = intent(5, c(0), None, Some(c(3)));
-        let contested = |n: NeighbourView| contested(&[n], 1, &mine, c(3));
+        let contested = |n: NeighbourView| contested(&[n], 1, &mine, c(3), 0);
         assert!(!contested(view(2, Some(c(6)), Some(intent(0, c(6), None, None)), 0)), "far away");
         assert!(contested(view(2, Some(c(3)), None, 0)), "in it, with no intent yet");
         assert!(contested(view(2, Some(c(4)), Some(intent(9, c(3), None, None)), 0)), "it occupies the cell");

@@ -155,7 +155,7 @@ impl Paper {
             }
             return;
         }
-        let contested = contested(input.neighbours, self.id, &self.intent(), next);
+        let contested = contested(input.neighbours, self.id, &self.intent(), next, self.policy.downwash_clearance);
         if contested || self.first_step(cell, input) != Some(next) {
             self.wait(cell, input, events);
         } else {

@@ -461,7 +461,7 @@ impl Pibt {
     /// The paper's commit check (docs/coordination.md §5), with the intent published last tick.
     fn may_commit(&self, x: Cell, published: &Intent, input: &CoordInput) -> bool {
         intents_fresh(input.neighbours, self.id, self.proposed_at, input.tick)
-            && !contested(input.neighbours, self.id, published, x)
+            && !contested(input.neighbours, self.id, published, x, self.policy.downwash_clearance)
     }
 
     fn commit(

@@ -154,6 +154,7 @@ mod tests {
                 "000000000000f03f",
                 "14",               // policy: paper, max_wait 2, turn_time 1, stuck_after 20
                 "00",               // temporary_goal: goal (+ e1)
+                "00",               // downwash_clearance 0
                 "9a9999999999a93f", // arrive_tol 0.05
                 "7b14ae47e17a843f", // tick_period 0.01
                 "0000000000000840", // sensing_range 3

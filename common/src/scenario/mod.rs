@@ -224,6 +224,7 @@ impl Scenario {
         validate::sim(&room, &file.sim)?;
         validate::sensing(&room, &file.sim, &file.sensing)?;
         validate::policy(&file.policy)?;
+        validate::downwash_clearance(&room, &file.sensing, &file.policy)?;
         validate::failsafe(&file.failsafe)?;
         validate::motion(&room, &file.vehicle, &file.sensing, &file.motion)?;
         if let Some(wind) = &file.wind {

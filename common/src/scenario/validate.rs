@@ -357,6 +357,35 @@ pub(super) fn policy(p: &PolicyParams) -> Result<(), ScenarioError> {
             "must be at least 1: a UAV would report itself stuck before its first wait",
         ));
     }
+    if p.downwash_clearance > PolicyParams::MAX_DOWNWASH_CLEARANCE {
+        return Err(ScenarioError::invalid(
+            "policy.downwash_clearance",
+            format!(
+                "{} cells is more than the limit of {}",
+                p.downwash_clearance,
+                PolicyParams::MAX_DOWNWASH_CLEARANCE
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The clearance's cells must be seen: a UAV k cells above or below is k·cell away.
+pub(super) fn downwash_clearance(room: &Room, sensing: &SensingParams, p: &PolicyParams) -> Result<(), ScenarioError> {
+    let reach = p.downwash_clearance as f64 * room.cell;
+    if reach > sensing.range {
+        return Err(ScenarioError::invalid(
+            "policy.downwash_clearance",
+            format!(
+                "{} cells of {} m reach {reach} m, beyond sensing.range = {} m: a UAV could not see the neighbours it \
+                 must keep clear of; lower it to {} or widen the range",
+                p.downwash_clearance,
+                room.cell,
+                sensing.range,
+                (sensing.range / room.cell).floor()
+            ),
+        ));
+    }
     Ok(())
 }
 
