@@ -29,6 +29,12 @@
 //! those of the continuous law at the tick instant. [`FeedForward::Off`] sets Ωc = Ω̇c = 0, the
 //! "drop it" variant, so that tests can show what the feed-forward buys.
 //!
+//! # Integral action and yaw limiting
+//! [`Controller::update_integral`] adds the integral terms of [`Integral`] (docs/model.md §9) to
+//! F_d and M, and counts the integral's bias as a known push in the predicted acceleration; the
+//! stateless [`Controller::update`] is the law above exactly. [`limit_yaw`] lowers a command's yaw
+//! moment to what the rotors can give beside its thrust, roll and pitch.
+//!
 //! # Degenerate inputs
 //! - **Free-fall set-point** (‖F_d‖ < 10⁻⁶ m g, e.g. ẍ_d = −g e3 on the trajectory): the thrust
 //!   direction is undefined, so b3c is the current body axis R e3 with zero derivatives: the
