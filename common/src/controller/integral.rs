@@ -260,6 +260,53 @@ mod tests {
     }
 
     #[test]
+    fn a_reference_that_accelerates_as_its_derivatives_say_moves_the_model_not() {
+        let mut i = Integral::new(MASS, &gains());
+        let a = Vector3::new(0.5, -0.25, 0.1);
+        for k in 0..500 {
+            let t = k as f64 * 0.01;
+            let sp = Setpoint { v: a * t, a, ..hold(a * (0.5 * t * t)) };
+            i.integrate(&Vector3::zeros(), &Vector3::zeros(), &Vector3::zeros(), &sp, 0.01);
+        }
+        assert!(i.nominal_error().unwrap().norm() < 1e-12, "{}", i.nominal_error().unwrap());
+    }
+
+    #[test]
+    fn a_jump_of_the_reference_velocity_starts_the_model_moving() {
+        let mut i = Integral::new(MASS, &gains());
+        let x = Vector3::new(1.0, 2.0, 3.0);
+        i.integrate(&Vector3::zeros(), &Vector3::zeros(), &Vector3::zeros(), &hold(x), 0.01);
+        // v_d jumps to 0.3 m/s along y and stays, x_d follows it: the error's rate jumps by −0.3.
+        let v = Vector3::new(0.0, 0.3, 0.0);
+        let mut errors = Vec::new();
+        for k in 1..=100 {
+            let sp = Setpoint { v, ..hold(x + v * ((k as f64 - 0.5) * 0.01)) };
+            i.integrate(&Vector3::zeros(), &Vector3::zeros(), &Vector3::zeros(), &sp, 0.01);
+            errors.push(i.nominal_error().unwrap());
+        }
+        // The nominal loop from ε = 0, ε̇ = −0.3 m/s (x_d moves as the trapezoid of v_d says).
+        let g = ControllerGains::default();
+        let (mut e, mut e_dot) = (Vector3::<f64>::zeros(), -v);
+        for (k, got) in errors.iter().enumerate() {
+            if k > 0 {
+                for _ in 0..MODEL_STEPS {
+                    let h = 0.01 / MODEL_STEPS as f64;
+                    e_dot -= (e * g.kx + e_dot * g.kv) * (h / MASS);
+                    e += e_dot * h;
+                }
+            }
+            if k == 0 {
+                // The first tick: the model moved from rest, then jumped.
+                assert!(got.norm() < 1e-12, "{got}");
+                continue;
+            }
+            assert!((got - e).norm() < 1e-12, "tick {k}: {got} vs {e}");
+        }
+        // The free loop from ε̇ = −0.3 m/s: about 2 cm after a second, on its way back to 0.
+        assert!(errors[99].y < -0.015, "it has moved: {}", errors[99].y);
+    }
+
+    #[test]
     fn the_position_integral_waits_while_the_uav_moves() {
         let mut i = Integral::new(MASS, &gains());
         let sp = hold(Vector3::zeros());

@@ -88,6 +88,57 @@ mod tests {
         }
     }
 
+    /// The rotor thrusts of `w` from the allocation built from the rotors' positions and spins
+    /// (docs/model.md §3), inverted numerically: independent of `limit_yaw`'s closed form.
+    fn allocated(w: &Wrench, v: &VehicleParams) -> [f64; 4] {
+        use nalgebra::{Matrix4, Vector4};
+        let (d, c) = (v.arm, v.torque_coeff);
+        let rotors = [(d, 0.0, -1.0), (0.0, d, 1.0), (-d, 0.0, -1.0), (0.0, -d, 1.0)];
+        let mut a = Matrix4::zeros();
+        for (i, (x, y, spin)) in rotors.iter().enumerate() {
+            let moment = Vector3::new(*x, *y, 0.0).cross(&Vector3::z()) + Vector3::z() * (spin * c);
+            a.set_column(i, &Vector4::new(1.0, moment.x, moment.y, moment.z));
+        }
+        let f = a.try_inverse().unwrap() * Vector4::new(w.thrust, w.moment.x, w.moment.y, w.moment.z);
+        [f[0], f[1], f[2], f[3]]
+    }
+
+    fn feasible(w: &Wrench, v: &VehicleParams) -> bool {
+        let floor = if v.reversible_rotors { -v.rotor_limit() } else { 0.0 };
+        allocated(w, v).iter().all(|&f| f >= floor - 1e-9 && f <= v.rotor_limit() + 1e-9)
+    }
+
+    #[test]
+    fn the_yaw_kept_is_the_largest_the_rotors_can_give_for_every_rotor_at_its_bound() {
+        let hover = VehicleParams::default().mass * crate::GRAVITY;
+        for v in [VehicleParams::default(), VehicleParams { reversible_rotors: true, ..VehicleParams::default() }] {
+            for (f, mx, my) in [
+                (hover, 1.5, 0.0),
+                (hover, -1.5, 0.0),
+                (hover, 0.0, 1.5),
+                (hover, 0.0, -1.5),
+                (0.4 * hover, 0.7, -0.3),
+                (1.8 * hover, -0.4, 0.9),
+                (hover, 0.0, 0.0),
+            ] {
+                for yaw in [0.3, -0.3, 0.05, -0.05] {
+                    let w = Wrench { thrust: f, moment: Vector3::new(mx, my, yaw) };
+                    let out = limit_yaw(&w, &v);
+                    assert_eq!((out.thrust, out.moment.x, out.moment.y), (f, mx, my));
+                    assert!(feasible(&out, &v), "{w:?} → {out:?}: {:?}", allocated(&out, &v));
+                    if feasible(&w, &v) {
+                        assert_eq!(out, w, "feasible as asked");
+                        continue;
+                    }
+                    // Any more yaw of the same sign is beyond the rotors.
+                    let more = Wrench { moment: Vector3::new(mx, my, out.moment.z + yaw.signum() * 1e-6), ..out };
+                    assert!(!feasible(&more, &v), "{w:?}: {} is not the most yaw", out.moment.z);
+                    assert!(out.moment.z * yaw >= 0.0 && out.moment.z.abs() < yaw.abs());
+                }
+            }
+        }
+    }
+
     #[test]
     fn no_yaw_when_roll_and_pitch_already_saturate() {
         let v = VehicleParams::default();
