@@ -284,3 +284,31 @@ fn gusts_and_noise_give_the_same_bytes_for_the_same_seed_and_others_for_another(
     let b = world_bytes(&text(8));
     assert_ne!(a, b, "another seed, other bytes");
 }
+
+#[test]
+fn estimates_are_kept_for_estimates_csv_only_when_the_scenario_asks() {
+    let text = |record: bool| {
+        format!(
+            "[estimate]\nposition = 0.01\nrecord = {record}\n[[uav]]\nstart = [1, 1, 1]\ngoal = [3, 1, 1]\n\
+             [[uav]]\nstart = [5, 5, 5]\ngoal = [5, 7, 5]\n"
+        )
+    };
+    for record in [true, false] {
+        let s = scenario(&text(record));
+        let mut sim = WorldSim::new(&s);
+        let observations = sim.observations();
+        let told: Vec<RigidBodyState> = observations.iter().map(|o| RigidBodyState::from(&o.state)).collect();
+        let rows = sim.advance();
+        let kept = sim.estimate_rows(&rows);
+        assert_eq!(kept.len(), rows.len());
+        for ((k, r), t) in kept.iter().zip(&rows).zip(&told) {
+            assert_eq!((k.time, k.id, k.applied, k.setpoint), (r.time, r.id, r.applied, r.setpoint));
+            if record {
+                assert_eq!(k.state, *t, "the estimate the agent was told");
+                assert_ne!(k.state, r.state);
+            } else {
+                assert_eq!(k.state, r.state, "nothing kept: the truth");
+            }
+        }
+    }
+}

@@ -123,6 +123,8 @@ fn cauchy_radius(u: f64) -> f64 {
 mod tests {
     use super::*;
 
+    const PINNED: [f64; 3] = [2.6868402143219585, -0.45381604670886905, -0.40928057862422695];
+
     /// The sample standard deviation of each component and the sample correlation at each lag
     /// of `lags` along `direction`, over `samples` points spaced `spacing` apart.
     fn statistics(
@@ -204,6 +206,14 @@ mod tests {
             "another seed, another field"
         );
         assert_ne!(a.velocity(&x, 1.0), a.velocity(&(x + Vector3::new(0.5, 0.0, 0.0)), 1.0), "it varies in space");
+    }
+
+    #[test]
+    fn the_draw_is_pinned() {
+        // The same file gives the same gusts on every run: a change of the draw shows here.
+        let field = GustField::new(Vector3::new(2.0, 0.0, 0.0), 1.0, 2.0, 7);
+        let v = field.velocity(&Vector3::new(1.0, 2.0, 3.0), 4.5);
+        assert_eq!(v.as_slice(), &PINNED);
     }
 
     #[test]

@@ -110,6 +110,24 @@ mod tests {
     }
 
     #[test]
+    fn the_draw_is_pinned() {
+        // A function of (seed, UAV, tick) alone: a change of the stream layout shows here.
+        let est = Estimator::new(sigma(), 7);
+        let truth = RigidBodyState {
+            omega: Vector3::new(0.1, 0.2, 0.3),
+            ..RigidBodyState::at_rest(Vector3::new(1.0, 2.0, 3.0))
+        };
+        let e = est.estimate(3, 100, &truth);
+        assert_eq!(e.x.as_slice(), &PINNED_X);
+        assert_eq!(e.v.as_slice(), &PINNED_V);
+        assert_eq!(e.omega.as_slice(), &PINNED_OMEGA);
+    }
+
+    const PINNED_X: [f64; 3] = [0.9893660861196598, 1.9885393446217368, 3.0039308460724365];
+    const PINNED_V: [f64; 3] = [-0.0019279694721180572, -0.015331580499576176, -0.04086270139780965];
+    const PINNED_OMEGA: [f64; 3] = [0.08562843370588835, 0.20301906778397272, 0.3026095166109243];
+
+    #[test]
     fn zero_sigma_is_the_truth() {
         let est = Estimator::new(EstimateParams::default(), 7);
         let truth = RigidBodyState {
