@@ -11,7 +11,8 @@
 //! With the allocation of docs/model.md §3, rotor i gives f_i = b_i + s_i y with b_i the share of
 //! thrust, roll and pitch, s = (−1, +1, −1, +1) and y = M3 / (4 c_τf). Each rotor's range
 //! [floor, f_max] bounds y to an interval; the yaw kept is the desired y clamped into their
-//! intersection, or zero when thrust, roll and pitch alone already leave the range.
+//! intersection with [0, y] (yaw is only ever lowered), or zero when that is empty: when thrust,
+//! roll and pitch alone leave the range, or only more yaw or yaw of the other sense would fit.
 
 use nalgebra::Vector3;
 
@@ -38,10 +39,11 @@ pub fn limit_yaw(command: &Wrench, vehicle: &VehicleParams) -> Wrench {
         hi = hi.min(a.max(z));
     }
     let wanted = m.z / (4.0 * c);
-    // No interval (thrust, roll and pitch alone leave the range), or one that holds only yaws of
-    // the other sign: no yaw at all, and the plant clamps the rest.
+    // Yaw is only ever lowered, never added nor turned round: the yaws that may be kept lie between
+    // 0 and the one asked for. None of them fitting (thrust, roll and pitch alone leave the range,
+    // or only more yaw, or yaw of the other sense, would fit): no yaw, and the plant clamps the rest.
+    let (lo, hi) = (lo.max(wanted.min(0.0)), hi.min(wanted.max(0.0)));
     let kept = if lo <= hi { wanted.clamp(lo, hi) } else { 0.0 };
-    let kept = if kept * wanted < 0.0 { 0.0 } else { kept };
     if kept == wanted {
         return *command;
     }
@@ -137,6 +139,25 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn yaw_is_never_added_nor_turned_round() {
+        let v = VehicleParams::default();
+        let d = v.arm;
+        // Rotor 2 over its limit by 0.4 N unless some yaw of the negative sense is added; rotor 4,
+        // 1 and 3 well inside: the interval of yaws that fit holds negative ones only.
+        let (quarter, over) = (20.0, v.rotor_limit() + 0.4 - 20.0);
+        let base = Wrench { thrust: 4.0 * quarter, moment: Vector3::new(2.0 * d * over, 0.0, 0.0) };
+        assert!(!feasible(&base, &v), "{:?}", allocated(&base, &v));
+        assert_eq!(limit_yaw(&base, &v), base, "no yaw asked for: none added");
+        let positive = Wrench { moment: Vector3::new(base.moment.x, 0.0, 0.001), ..base };
+        assert_eq!(limit_yaw(&positive, &v).moment.z, 0.0, "not turned round");
+        // 1 mN·m the other way is too little to fit (0.4 N on rotor 2 is 1.28 mN·m): not raised.
+        let negative = Wrench { moment: Vector3::new(base.moment.x, 0.0, -0.001), ..base };
+        assert_eq!(limit_yaw(&negative, &v).moment.z, 0.0, "not raised");
+        let enough = Wrench { moment: Vector3::new(base.moment.x, 0.0, -0.002), ..base };
+        assert_eq!(limit_yaw(&enough, &v), enough, "asked for, and enough to fit");
     }
 
     #[test]
