@@ -418,11 +418,14 @@ pub struct WindParams {
     pub gust_length: f64,
     /// Air density ρ [kg/m³], finite and > 0. Default 1.225 (the ISA at sea level).
     pub density: f64,
+    /// Time [s] over which the wind (mean and gusts) rises linearly from still air at t = 0 to
+    /// its full strength, finite and ≥ 0. Default 0: at full strength from the start.
+    pub rise: f64,
 }
 
 impl Default for WindParams {
     fn default() -> Self {
-        Self { mean: [0.0; 3], gust: 0.0, gust_length: 2.0, density: 1.225 }
+        Self { mean: [0.0; 3], gust: 0.0, gust_length: 2.0, density: 1.225, rise: 0.0 }
     }
 }
 

@@ -225,7 +225,8 @@ pub(super) fn wind(w: &WindParams) -> Result<(), ScenarioError> {
     }
     non_negative("wind.gust", w.gust)?;
     positive("wind.gust_length", w.gust_length)?;
-    positive("wind.density", w.density)
+    positive("wind.density", w.density)?;
+    non_negative("wind.rise", w.rise)
 }
 
 pub(super) fn estimate(e: &EstimateParams) -> Result<(), ScenarioError> {

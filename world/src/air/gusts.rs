@@ -45,6 +45,8 @@ struct Mode {
 #[derive(Debug, Clone, PartialEq)]
 pub struct GustField {
     mean: Vector3<f64>,
+    /// The wind rises linearly over this long from t = 0 [s]; 0: full from the start.
+    rise: f64,
     /// σ √(2/N) [m/s].
     amplitude: f64,
     modes: [Vec<Mode>; 3],
@@ -82,7 +84,12 @@ impl GustField {
                 .collect()
         };
         let modes = [modes_of(&mut rng), modes_of(&mut rng), modes_of(&mut rng)];
-        Self { mean, amplitude: sigma * (2.0 / MODES as f64).sqrt(), modes }
+        Self { mean, rise: 0.0, amplitude: sigma * (2.0 / MODES as f64).sqrt(), modes }
+    }
+
+    /// The same field rising linearly from still air at t = 0 to full strength at `rise` [s] (≥ 0).
+    pub fn rising_over(self, rise: f64) -> Self {
+        Self { rise, ..self }
     }
 
     /// The mean wind [m/s].
@@ -96,7 +103,12 @@ impl GustField {
         let gust = |modes: &[Mode]| -> f64 {
             modes.iter().map(|m| (m.k.dot(&carried) - m.omega * t + m.phase).cos()).sum::<f64>() * self.amplitude
         };
-        self.mean + Vector3::new(gust(&self.modes[0]), gust(&self.modes[1]), gust(&self.modes[2]))
+        let full = self.mean + Vector3::new(gust(&self.modes[0]), gust(&self.modes[1]), gust(&self.modes[2]));
+        if t < self.rise {
+            full * (t / self.rise)
+        } else {
+            full
+        }
     }
 }
 
@@ -214,6 +226,19 @@ mod tests {
         let field = GustField::new(Vector3::new(2.0, 0.0, 0.0), 1.0, 2.0, 7);
         let v = field.velocity(&Vector3::new(1.0, 2.0, 3.0), 4.5);
         assert_eq!(v.as_slice(), &PINNED);
+    }
+
+    #[test]
+    fn a_rising_wind_grows_linearly_to_the_full_field() {
+        let full = GustField::new(Vector3::new(4.0, 0.0, 0.0), 1.0, 2.0, 7);
+        let rising = full.clone().rising_over(10.0);
+        let x = Vector3::new(1.0, 2.0, 3.0);
+        assert_eq!(rising.velocity(&x, 0.0), Vector3::zeros(), "still air at the start");
+        assert!((rising.velocity(&x, 2.5) - full.velocity(&x, 2.5) * 0.25).norm() < 1e-12);
+        assert_eq!(rising.velocity(&x, 10.0), full.velocity(&x, 10.0));
+        assert_eq!(rising.velocity(&x, 12.0), full.velocity(&x, 12.0));
+        let instant = full.clone().rising_over(0.0);
+        assert_eq!(instant.velocity(&x, 0.0), full.velocity(&x, 0.0), "no rise: full at once");
     }
 
     #[test]

@@ -35,7 +35,8 @@ impl Air {
         let wind = scenario.wind_or_still();
         let v = &scenario.vehicle;
         Some(Self {
-            wind: GustField::new(Vector3::from(wind.mean), wind.gust, wind.gust_length, scenario.seed),
+            wind: GustField::new(Vector3::from(wind.mean), wind.gust, wind.gust_length, scenario.seed)
+                .rising_over(wind.rise),
             drag: Drag::new(v.drag_area_or_default(), wind.density),
             downwash: v.downwash.then(|| Downwash::new(v.disc_area(), wind.density)),
         })
