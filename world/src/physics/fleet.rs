@@ -129,14 +129,14 @@ impl Fleet {
     /// (`actuations[i].applied`, from [`Fleet::actuate`]). A UAV set inactive since is not
     /// integrated. Panics if `actuations.len() != len()`.
     pub fn step_held(&mut self, actuations: &[Actuation], dt: f64) {
-        self.step_all(actuations, None, dt, false);
+        self.step_held_through(actuations, None, dt, false);
     }
 
     /// [`Fleet::step_held`] through air: UAV `i` flies through air moving at
     /// `air.velocities[i]` [m/s] and feels `air.drag` (integrator.rs, [`step_in_air`]).
     /// Panics if `air.velocities.len() != len()`.
     pub fn step_held_in_air(&mut self, actuations: &[Actuation], air: &InAir, dt: f64) {
-        self.step_all(actuations, Some(air), dt, false);
+        self.step_held_through(actuations, Some(air), dt, false);
     }
 
     /// [`Fleet::step_held`] with the UAVs shared out over the threads of the rayon pool it is
@@ -144,15 +144,13 @@ impl Fleet {
     /// only its own state, so the states are the same bits as [`Fleet::step_held`]'s for any
     /// number of threads.
     pub fn step_held_parallel(&mut self, actuations: &[Actuation], dt: f64) {
-        self.step_all(actuations, None, dt, true);
+        self.step_held_through(actuations, None, dt, true);
     }
 
-    /// [`Fleet::step_held_in_air`] shared out like [`Fleet::step_held_parallel`].
-    pub fn step_held_in_air_parallel(&mut self, actuations: &[Actuation], air: &InAir, dt: f64) {
-        self.step_all(actuations, Some(air), dt, true);
-    }
-
-    fn step_all(&mut self, actuations: &[Actuation], air: Option<&InAir>, dt: f64, parallel: bool) {
+    /// One physics step of every active UAV, in still air (`air` = `None`, [`Fleet::step_held`])
+    /// or through `air` ([`Fleet::step_held_in_air`]), on the calling thread or shared out over
+    /// the rayon pool when `parallel` ([`Fleet::step_held_parallel`]): the same bits either way.
+    pub fn step_held_through(&mut self, actuations: &[Actuation], air: Option<&InAir>, dt: f64, parallel: bool) {
         use rayon::prelude::*;
         assert_eq!(actuations.len(), self.len(), "one actuation per UAV");
         if let Some(air) = air {

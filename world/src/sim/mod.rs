@@ -252,17 +252,16 @@ impl WorldSim {
         observations
     }
 
-    /// `rows` (a tick's, from [`WorldSim::advance`]) with each state replaced by the estimate its
-    /// agent was told at that tick, for `estimates.csv`; a UAV without one keeps its true state.
+    /// `rows` (those of the tick [`WorldSim::advance`] just integrated) with each state replaced
+    /// by the estimate its agent was told at that tick, for `estimates.csv`; without estimates of
+    /// that tick, the rows as they are.
     pub fn estimate_rows(&self, rows: &[TrajectoryRow]) -> Vec<TrajectoryRow> {
-        rows.iter()
-            .map(|r| match &self.estimates {
-                Some((tick, e)) if (*tick as f64 * self.sim.tick_period() - r.time).abs() < 1e-9 => {
-                    TrajectoryRow { state: e[r.id as usize], ..*r }
-                }
-                _ => *r,
-            })
-            .collect()
+        match &self.estimates {
+            Some((tick, e)) if tick + 1 == self.tick => {
+                rows.iter().map(|r| TrajectoryRow { state: e[r.id as usize], ..*r }).collect()
+            }
+            _ => rows.to_vec(),
+        }
     }
 
     /// Takes an agent's command; it holds until a newer one arrives (zero-order hold).
@@ -373,21 +372,11 @@ impl WorldSim {
         // The air at each UAV, from the tick's start, held over its steps.
         let air_velocities = self.air.as_ref().map(|air| {
             let thrusts: Vec<f64> = actuations.iter().map(|a| a.applied.thrust).collect();
-            air.velocities(&start_states, &thrusts, time)
+            (*air.drag(), air.velocities(&start_states, &thrusts, time))
         });
+        let in_air = air_velocities.as_ref().map(|(drag, velocities)| InAir { drag, velocities });
         for step in 0..steps {
-            match (&self.air, &air_velocities) {
-                (Some(air), Some(velocities)) => {
-                    let in_air = InAir { drag: air.drag(), velocities };
-                    if self.parallel {
-                        self.fleet.step_held_in_air_parallel(&actuations, &in_air, self.sim.dt);
-                    } else {
-                        self.fleet.step_held_in_air(&actuations, &in_air, self.sim.dt);
-                    }
-                }
-                _ if self.parallel => self.fleet.step_held_parallel(&actuations, self.sim.dt),
-                _ => self.fleet.step_held(&actuations, self.sim.dt),
-            }
+            self.fleet.step_held_through(&actuations, in_air.as_ref(), self.sim.dt, self.parallel);
             let t = time + (step + 1) as f64 * self.sim.dt;
             self.check_faults(t, &start_states);
             positions.push(self.fleet.states().iter().map(|s| s.x).collect::<Vec<_>>());
