@@ -310,5 +310,8 @@ fn estimates_are_kept_for_estimates_csv_only_when_the_scenario_asks() {
                 assert_eq!(k.state, r.state, "nothing kept: the truth");
             }
         }
+        // A tick integrated without new observations has no estimates of its own: its rows stay.
+        let later = sim.advance();
+        assert_eq!(sim.estimate_rows(&later), later, "no stale estimates on a later tick");
     }
 }
