@@ -575,3 +575,47 @@ fn random_uavs_are_drawn_from_the_seed() {
     }
     eprintln!("seed 7: {:?}", a.uavs.iter().map(|u| (u.start, u.goal)).collect::<Vec<_>>());
 }
+
+#[test]
+fn bad_air_estimate_and_integral_values_are_refused_by_key() {
+    for (snippet, key, fragment) in [
+        ("[wind]\nmean = [1.0, nan, 0.0]", "wind.mean", "three finite numbers"),
+        ("[wind]\ngust = -1.0", "wind.gust", ">= 0"),
+        ("[wind]\ngust_length = 0.0", "wind.gust_length", "> 0"),
+        ("[wind]\ndensity = inf", "wind.density", "> 0"),
+        ("[wind]\nrise = -2.0", "wind.rise", ">= 0"),
+        ("[estimate]\nposition = -0.01", "estimate.position", ">= 0"),
+        ("[estimate]\nvelocity = nan", "estimate.velocity", ">= 0"),
+        ("[estimate]\nattitude = -1.0", "estimate.attitude", ">= 0"),
+        ("[estimate]\nrate = inf", "estimate.rate", ">= 0"),
+        ("[vehicle]\ndrag_area = [0.1, -0.1, 0.1]", "vehicle.drag_area", "-0.1"),
+        ("[vehicle]\ndownwash = true\nrotor_radius = 0.0", "vehicle.downwash", "rotor_radius = 0"),
+        ("[controller]\nki = -1.0", "controller.ki", ">= 0"),
+        ("[controller]\nki_limit = 0.0", "controller.ki_limit", "> 0"),
+        ("[controller]\nkI = nan", "controller.kI", ">= 0"),
+        ("[controller]\nkI_limit = -1.0", "controller.kI_limit", "> 0"),
+        ("[controller]\nvelocity_filter = -0.05", "controller.velocity_filter", ">= 0"),
+        ("[policy]\ndownwash_clearance = 9", "policy.downwash_clearance", "limit of 8"),
+        ("[policy]\ndownwash_clearance = 4", "policy.downwash_clearance", "beyond sensing.range = 3 m"),
+    ] {
+        assert_invalid(with_uav(snippet), key, &[fragment]);
+    }
+}
+
+#[test]
+fn air_or_noise_turns_integral_action_yaw_limiting_and_the_filter_on_unless_written() {
+    let c = |snippet: &str| with_uav(snippet).unwrap().controller;
+    let on = c("[wind]");
+    assert_eq!((on.integral, on.limit_yaw, on.velocity_filter), (Some(true), Some(true), Some(0.0)));
+    let noisy = c("[estimate]\nposition = 0.01");
+    assert_eq!((noisy.integral, noisy.limit_yaw), (Some(true), Some(true)));
+    assert_eq!(noisy.velocity_filter, Some(ControllerGains::NOISY_VELOCITY_FILTER));
+    let wake = c("[vehicle]\ndownwash = true");
+    assert_eq!(wake.integral, Some(true));
+    let drag = c("[vehicle]\ndrag_area = [0.1, 0.1, 0.1]");
+    assert_eq!(drag.integral, Some(true));
+    let off = c("[wind]\n[controller]\nintegral = false\nlimit_yaw = false");
+    assert_eq!((off.integral, off.limit_yaw), (Some(false), Some(false)));
+    let still = c("[controller]\nintegral = true\nvelocity_filter = 0.1");
+    assert_eq!((still.integral, still.limit_yaw, still.velocity_filter), (Some(true), Some(false), Some(0.1)));
+}
