@@ -310,3 +310,37 @@ fn pibt_swap_keeps_the_invariants_in_crowded_rooms_with_cut_cells_and_finishes_n
     // Measured: 190 of 200 (pibt 188).
     assert!(f64::from(swapping) >= 0.93 * f64::from(runs), "pibt_swap finished only {swapping} of {runs}");
 }
+
+fn pibt_make_way() -> PolicyParams {
+    PolicyParams { kind: PolicyKind::PibtMakeWay, ..PolicyParams::default() }
+}
+
+/// The room of `scenarios/dead_end.toml`: a dead-end corridor along y = 1 from x = 0 to 3,
+/// opening into the 2 × 3 cells at x = 4, 5.
+fn dead_end_room() -> (Room, Vec<Cell>) {
+    let room = Room { size: [6, 3, 1], cell: 1.0 };
+    (room, (0..4).flat_map(|x| [c(x, 0, 0), c(x, 2, 0)]).collect())
+}
+
+/// Two goals one behind the other at the end of a dead end, the UAV of the outer one there
+/// first: the other must get past it. Under `pibt_swap` the two take turns for ever (the one
+/// coming in pushes the first deeper, onto its own goal, then the swap backs them out again);
+/// under `pibt_make_way` the first leaves the corridor until the other has passed, then comes
+/// back.
+#[test]
+fn stacked_goals_in_a_dead_end_are_filled_from_the_far_end_under_pibt_make_way() {
+    let (room, obstacles) = dead_end_room();
+    let pairs = [(c(2, 1, 0), c(1, 1, 0)), (c(5, 0, 0), c(0, 1, 0))];
+    for ticks_per_cell in [4, 7] {
+        let specs = specs(&pairs, ticks_per_cell);
+        let mut swap = Sim::with_specs(room, &obstacles, &specs, pibt_swap());
+        assert!(swap.run_until(4000, Sim::all_arrived).is_none(), "pibt_swap solved the stacked dead end");
+        let mut sim = Sim::with_specs(room, &obstacles, &specs, pibt_make_way());
+        if sim.run_until(4000, Sim::all_arrived).is_none() {
+            sim.report("stacked dead end");
+            panic!("pibt_make_way: not every UAV on its goal");
+        }
+        let first = &sim.flyers[0].coord.stats().path;
+        assert!(first.iter().any(|x| x.0[0] >= 4), "UAV 0 left the corridor: {first:?}");
+    }
+}

@@ -19,18 +19,34 @@ impl DistanceField {
     /// Breadth-first from `goal` through the cells of `room` that `free` accepts (the goal
     /// itself always counts as free).
     pub fn new(room: Room, goal: Cell, free: impl Fn(Cell) -> bool) -> Self {
+        Self::to_nearest(room, &[goal], free)
+    }
+
+    /// Breadth-first from every cell of `goals` at once: the steps to the nearest of them
+    /// (each counts as free). [`Self::goal`] is the first; outside cells among `goals` are left
+    /// out.
+    pub fn to_nearest(room: Room, goals: &[Cell], free: impl Fn(Cell) -> bool) -> Self {
         let n = room.cell_count();
+        let goal = goals.first().copied().unwrap_or(Cell::new(-1, -1, -1));
         let mut steps = vec![Self::UNREACHABLE; n];
-        let Some(g) = room.index(goal) else { return Self { room, goal, steps } };
+        let sources: Vec<usize> = goals.iter().filter_map(|&g| room.index(g)).collect();
+        if sources.is_empty() {
+            return Self { room, goal, steps };
+        }
         // Linear indices throughout (x fastest): a cell's face neighbours are ±1, ±nx, ±nx·ny
         // away. `free` is asked once per cell; breadth-first distances do not depend on the
         // order neighbours are visited in.
         let [nx, ny, nz] = room.size.map(|s| s as usize);
         let layer = nx * ny;
-        let open: Vec<bool> = (0..n).map(|i| i == g || free(room.cell_at_index(i))).collect();
+        let mut open: Vec<bool> = (0..n).map(|i| free(room.cell_at_index(i))).collect();
         let mut queue: Vec<u32> = Vec::with_capacity(n);
-        steps[g] = 0;
-        queue.push(g as u32);
+        for &g in &sources {
+            open[g] = true;
+            if steps[g] == Self::UNREACHABLE {
+                steps[g] = 0;
+                queue.push(g as u32);
+            }
+        }
         let mut head = 0;
         while let Some(&i) = queue.get(head) {
             head += 1;

@@ -246,6 +246,10 @@ pub enum PolicyKind {
     /// PIBT with lacam3's swap: a UAV that must pass a neighbour in a corridor retreats first
     /// and lets it through (docs/coordination.md §13).
     PibtSwap,
+    /// `pibt_swap`, and a UAV parked on its goal at the mouth of a dead end makes way for a
+    /// neighbour whose goal lies deeper: it leaves the corridor until that neighbour has passed
+    /// (docs/coordination.md §14).
+    PibtMakeWay,
 }
 
 impl PolicyKind {
@@ -255,6 +259,7 @@ impl PolicyKind {
             PolicyKind::Paper => "paper",
             PolicyKind::Pibt => "pibt",
             PolicyKind::PibtSwap => "pibt_swap",
+            PolicyKind::PibtMakeWay => "pibt_make_way",
         }
     }
 }
@@ -494,8 +499,16 @@ mod tests {
 
     #[test]
     fn a_policy_kind_is_named_as_the_scenario_file_writes_it() {
-        for kind in [PolicyKind::Paper, PolicyKind::Pibt, PolicyKind::PibtSwap] {
+        for kind in [PolicyKind::Paper, PolicyKind::Pibt, PolicyKind::PibtSwap, PolicyKind::PibtMakeWay] {
             assert_eq!(toml::Value::try_from(kind), Ok(toml::Value::String(kind.as_str().to_owned())));
+        }
+    }
+
+    #[test]
+    fn a_policy_kind_travels_as_its_variant_index() {
+        let kinds = [PolicyKind::Paper, PolicyKind::Pibt, PolicyKind::PibtSwap, PolicyKind::PibtMakeWay];
+        for (index, kind) in kinds.into_iter().enumerate() {
+            assert_eq!(postcard::to_stdvec(&kind).unwrap(), vec![index as u8], "{kind:?}");
         }
     }
 

@@ -64,6 +64,22 @@ pub struct Pibt {
     /// `pibt_swap`: cells of neighbours parked on their goals that its distance field routes
     /// round, until it reaches its own goal.
     detour: Vec<Cell>,
+    /// `pibt_make_way`: the neighbour it has left its goal for, and the cells it keeps out of
+    /// until that neighbour has passed.
+    making_way: Option<MakeWay>,
+}
+
+/// Off its goal for a neighbour whose goal lies deeper in a dead end (docs/coordination.md
+/// §14): its distance field leads to the nearest cell outside `clear`.
+#[derive(Debug, Clone, PartialEq)]
+struct MakeWay {
+    to: UavId,
+    /// The dead end beyond its goal: once the neighbour is in one of these, the way is made.
+    beyond: Vec<Cell>,
+    /// The dead end, the goal and the corridor out to the first cell with two ways on.
+    clear: Vec<Cell>,
+    /// It gives up and heads back for its goal at this time.
+    until: f64,
 }
 
 /// The neighbour whose request for this UAV's cell it serves.
@@ -119,11 +135,16 @@ impl Pibt {
             plan: Vec::new(),
             yielded: None,
             detour: Vec::new(),
+            making_way: None,
         }
     }
 
     fn swaps(&self) -> bool {
-        self.policy.kind == PolicyKind::PibtSwap
+        matches!(self.policy.kind, PolicyKind::PibtSwap | PolicyKind::PibtMakeWay)
+    }
+
+    fn makes_way(&self) -> bool {
+        self.policy.kind == PolicyKind::PibtMakeWay
     }
 
     fn own_priority(&self) -> Priority {
@@ -139,6 +160,19 @@ impl Pibt {
     fn refresh_field(&mut self, map: &LocalMap, cell: Cell) {
         let fresh = self.field.as_ref().is_some_and(|(_, count)| *count == map.known_count());
         if !fresh {
+            if let Some(m) = &self.making_way {
+                let clear = &m.clear;
+                let outside: Vec<Cell> = (0..self.room.cell_count())
+                    .map(|i| self.room.cell_at_index(i))
+                    .filter(|c| !map.is_known_obstacle(*c) && !clear.contains(c))
+                    .collect();
+                self.field = Some((
+                    DistanceField::to_nearest(self.room, &outside, |c| !map.is_known_obstacle(c)),
+                    map.known_count(),
+                ));
+                self.replan(cell);
+                return;
+            }
             let detour = &self.detour;
             let mut field =
                 DistanceField::new(self.room, self.goal, |c| !map.is_known_obstacle(c) && !detour.contains(&c));
@@ -176,12 +210,58 @@ impl Pibt {
         self.refresh_field(input.map, cell);
     }
 
+    /// `pibt_make_way`: settled on its goal, with a neighbour next to it that wants the goal
+    /// cell, and beyond the goal (seen from that neighbour) a dead end one cell wide: the
+    /// neighbour's goal lies in it, and it can get there only with this UAV out of the corridor.
+    /// Then it leaves for the nearest cell off the corridor (docs/coordination.md §14).
+    fn consider_making_way(&mut self, cell: Cell, input: &CoordInput) {
+        let others = || input.neighbours.iter().filter(|n| n.id != self.id);
+        let parked = |x: Cell| {
+            others().any(|n| n.intent.is_some_and(|i| i.mode == Mode::Arrived && i.occupied == x && i.target.is_none()))
+        };
+        let corridor = Corridor { room: self.room, map: input.map, parked: &parked };
+        let mut asking: Vec<(&NeighbourView, Intent)> = others()
+            .filter_map(|n| Some((n, n.intent?)))
+            .filter(|(n, i)| {
+                n.cell == Some(i.occupied)
+                    && i.target.is_none()
+                    && cell.neighbours6().contains(&i.occupied)
+                    && i.push.is_some_and(|p| p.wants == Some(cell) || p.request == Some(cell))
+            })
+            .collect();
+        asking.sort_by_key(|(n, i)| i.precedence(n.id));
+        for (n, i) in asking {
+            let Some(beyond) = corridor.dead_end_beyond(i.occupied, cell) else { continue };
+            let Some(lane) = corridor.lane_out(cell, i.occupied) else { continue };
+            let clear: Vec<Cell> = beyond.iter().copied().chain(std::iter::once(cell)).chain(lane).collect();
+            let until = input.time + self.policy.turn_time * (2 * clear.len() + 8) as f64;
+            self.making_way = Some(MakeWay { to: n.id, beyond, clear, until });
+            self.field = None;
+            self.refresh_field(input.map, cell);
+            return;
+        }
+    }
+
+    /// Ends making way once the neighbour is in the dead end, out of sight, or the time is up.
+    fn forget_making_way(&mut self, cell: Cell, input: &CoordInput) {
+        let Some(m) = &self.making_way else { return };
+        let passed = match input.neighbours.iter().find(|n| n.id == m.to).and_then(|n| n.intent) {
+            Some(i) => i.held_cells().any(|c| m.beyond.contains(&c)),
+            None => true,
+        };
+        if passed || input.time >= m.until {
+            self.making_way = None;
+            self.field = None;
+            self.refresh_field(input.map, cell);
+        }
+    }
+
     fn field(&self) -> &DistanceField {
         &self.field.as_ref().expect("the field is refreshed before each decision").0
     }
 
     fn replan(&mut self, cell: Cell) {
-        self.plan = if cell == self.goal { Vec::new() } else { self.field().descent(cell) };
+        self.plan = if cell == self.goal && self.making_way.is_none() { Vec::new() } else { self.field().descent(cell) };
     }
 
     fn step(&mut self, input: &CoordInput) -> CoordOutput {
@@ -192,11 +272,18 @@ impl Pibt {
             }
         }
         if let Phase::Settled { cell } = self.phase {
-            if cell == self.goal {
+            if self.makes_way() {
+                self.forget_making_way(cell, input);
+                if self.making_way.is_none() && cell == self.goal {
+                    self.consider_making_way(cell, input);
+                }
+            }
+            // Making way, it has given up its goal: its priority ages from the tick before.
+            if cell == self.goal && self.making_way.is_none() {
                 self.since = input.tick;
             }
             self.refresh_field(input.map, cell);
-            if self.swaps() {
+            if self.swaps() && self.making_way.is_none() {
                 self.route_round_parked(cell, input);
             }
             self.decide(cell, input, &mut events);
@@ -285,7 +372,7 @@ impl Pibt {
                 self.proposed_at = input.tick;
             }
         }
-        let mode = if cell == self.goal {
+        let mode = if cell == self.goal && self.making_way.is_none() {
             Mode::Arrived
         } else if self.field().steps(cell) == DistanceField::UNREACHABLE {
             Mode::Stuck(StuckReason::NoPath)
@@ -396,6 +483,7 @@ impl Pibt {
                     && !input.map.is_known_obstacle(x)
                     && !input.trail.contains(&x)
                     && self.yielded.is_none_or(|y| y.cell != x)
+                    && self.making_way.as_ref().is_none_or(|m| !m.beyond.contains(&x))
             })
             .map(|(_, x)| {
                 let key = (Some(x) == server_next, Some(x) == straight_on, holder(x).is_some());
@@ -404,7 +492,9 @@ impl Pibt {
             .filter(|&(d, ..)| d != DistanceField::UNREACHABLE)
             .collect();
         if server.is_none() {
-            candidates.push((field.steps(cell), false, false, false, tie_break(self.id, input.tick, cell), cell));
+            // Making way, any cell off the corridor will do: once off it, it stays put.
+            let draw = if self.making_way.is_some() { 0 } else { tie_break(self.id, input.tick, cell) };
+            candidates.push((field.steps(cell), false, false, false, draw, cell));
         }
         candidates.sort_unstable();
         let swap = match candidates.first() {

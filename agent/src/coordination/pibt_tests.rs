@@ -486,3 +486,122 @@ fn a_yield_lasts_while_the_neighbour_claims_the_cell_and_a_turn_while_it_only_wa
     let elsewhere = wanting(1, c(0, 1, 0), c(0, 1, 1));
     assert!(claims_back(b.step(&[elsewhere])));
 }
+
+fn making_way() -> PolicyParams {
+    PolicyParams { kind: PolicyKind::PibtMakeWay, ..PolicyParams::default() }
+}
+
+/// UAV 3 settled on its goal [1,1,0] in the dead end of `scenarios/dead_end.toml`, one cell
+/// from its end [0,1,0].
+fn parked_at_the_mouth_of_the_end(policy: PolicyParams) -> Bench {
+    parked_at_the_mouth_in(policy, 1)
+}
+
+/// The same, `layers` cells high (the walls only in the first layer).
+fn parked_at_the_mouth_in(policy: PolicyParams, layers: u32) -> Bench {
+    let room = Room { size: [6, 3, layers], cell: 1.0 };
+    let mut b = Bench::with(policy, 3, room, c(1, 1, 0), c(1, 1, 0));
+    let walls: Vec<Cell> = (0..4).flat_map(|x| [c(x, 0, 0), c(x, 2, 0)]).collect();
+    b.map.observe(&walls);
+    b
+}
+
+#[test]
+fn on_its_goal_before_a_dead_end_it_makes_way_for_a_neighbour_that_wants_its_cell() {
+    let coming = wanting(1, c(2, 1, 0), c(1, 1, 0));
+    // pibt_swap stays on its goal, arrived.
+    let mut swap = parked_at_the_mouth_of_the_end(swapping());
+    let out = swap.step(&[coming]);
+    assert_eq!((out.intent.mode, Bench::push(&out).wants), (Mode::Arrived, None));
+    // pibt_make_way gives the goal up: no longer arrived, it wants out, through the neighbour's
+    // cell, and its plan leads off the corridor to the first cell beside its mouth.
+    let mut b = parked_at_the_mouth_of_the_end(making_way());
+    let out = b.step(&[coming]);
+    let push = Bench::push(&out);
+    assert_eq!((out.intent.mode, push.request, push.wants), (Mode::Holding, Some(c(2, 1, 0)), Some(c(3, 1, 0))));
+    assert_eq!(b.coord.plan().first(), Some(&c(1, 1, 0)));
+    let end = *b.coord.plan().last().unwrap();
+    assert!(end.0[0] >= 4 && end != c(4, 1, 0), "{:?}", b.coord.plan());
+    // Its priority stops being refreshed on its goal: the tick before it decided to leave.
+    let since = Bench::push(&out).priority.since;
+    assert_eq!(since, 0, "never refreshed before");
+    assert_eq!(Bench::push(&b.step(&[coming])).priority.since, since);
+    // A neighbour that wants elsewhere, or asks for nothing, does not make it leave.
+    for other in [wanting(1, c(2, 1, 0), c(3, 1, 0)), settled(1, c(2, 1, 0), 5)] {
+        let mut b = parked_at_the_mouth_of_the_end(making_way());
+        assert_eq!(b.step(&[other]).intent.mode, Mode::Arrived);
+    }
+    // Asking for its cell counts as wanting it.
+    let mut b = parked_at_the_mouth_of_the_end(making_way());
+    let asking = claiming(settled(1, c(2, 1, 0), 5), c(1, 1, 0), true);
+    assert_eq!(b.step(&[asking]).intent.mode, Mode::Holding);
+}
+
+#[test]
+fn it_makes_way_only_before_a_dead_end_one_cell_wide_with_a_way_out_behind() {
+    let coming = wanting(1, c(2, 1, 0), c(1, 1, 0));
+    let mode = |walls: &[Cell]| {
+        let mut b = parked_at_the_mouth_of_the_end(making_way());
+        b.map.observe(walls);
+        b.step(&[coming]).intent.mode
+    };
+    assert_eq!(mode(&[]), Mode::Holding);
+    // Nothing beyond its goal: the neighbour's goal is not past it.
+    assert_eq!(mode(&[c(0, 1, 0)]), Mode::Arrived);
+    // The far end opens (a room above): the neighbour can be let past inside.
+    let mut b = parked_at_the_mouth_in(making_way(), 2);
+    let out = b.step(&[coming]);
+    assert_eq!(out.intent.mode, Mode::Arrived, "a corridor with cells above it is no dead end");
+    // The corridor behind the neighbour ends too (its mouth walled off): nowhere to make way to.
+    assert_eq!(mode(&[c(4, 0, 0), c(4, 2, 0), c(5, 1, 0)]), Mode::Arrived);
+}
+
+#[test]
+fn making_way_it_never_goes_deeper_and_comes_back_once_the_neighbour_is_in_the_end() {
+    let mut b = parked_at_the_mouth_of_the_end(making_way());
+    // The neighbour pushes: it would have to go deeper, which it will not: it refuses.
+    let pushing = claiming(wanting(1, c(2, 1, 0), c(1, 1, 0)), c(1, 1, 0), true);
+    let mut pushing_higher = pushing;
+    pushing_higher.intent.as_mut().unwrap().push.as_mut().unwrap().priority = Priority { since: 0, origin: 1 };
+    let out = b.step(&[pushing_higher]);
+    assert_eq!(out.intent.mode, Mode::Holding);
+    let out = b.step(&[pushing_higher]);
+    assert!(Bench::push(&out).refuses, "{out:?}");
+    assert_eq!(out.intent.proposal, None);
+    // The neighbour retreats: it follows out.
+    let retreated = wanting(1, c(3, 1, 0), c(2, 1, 0));
+    let out = b.step(&[retreated]);
+    assert_eq!(out.intent.proposal, Some(c(2, 1, 0)));
+    // Once the neighbour is in the end, the way is made: it heads for its goal again.
+    let mut b = parked_at_the_mouth_of_the_end(making_way());
+    b.step(&[wanting(1, c(2, 1, 0), c(1, 1, 0))]);
+    let mut into_the_end = settled(1, c(1, 1, 1), 5);
+    into_the_end.intent.as_mut().unwrap().target = Some(c(0, 1, 0));
+    into_the_end.intent.as_mut().unwrap().mode = Mode::Moving;
+    let out = b.step(&[into_the_end]);
+    assert_eq!(out.intent.mode, Mode::Arrived, "back to its goal");
+    // Out of sight ends it too.
+    let mut b = parked_at_the_mouth_of_the_end(making_way());
+    b.step(&[wanting(1, c(2, 1, 0), c(1, 1, 0))]);
+    assert_eq!(b.step(&[]).intent.mode, Mode::Arrived);
+}
+
+#[test]
+fn making_way_ends_when_its_time_is_up() {
+    // The dead end, its goal and the corridor out to [4,1,0]: five cells, so 2·5 + 8 = 18 turns
+    // after it decided to leave it heads for its goal again, the neighbour still in sight
+    // elsewhere.
+    let mut b = parked_at_the_mouth_of_the_end(making_way());
+    b.step(&[wanting(1, c(2, 1, 0), c(1, 1, 0))]);
+    let start = b.tick;
+    let elsewhere = wanting(1, c(5, 2, 0), c(5, 1, 0));
+    let mut out_of_the_corridor = false;
+    while b.coord.plan().last() != Some(&c(1, 1, 0)) {
+        b.step(&[elsewhere]);
+        out_of_the_corridor |= b.coord.setpoint().0[0] >= 4;
+        assert!(b.tick < 1000);
+    }
+    assert!(out_of_the_corridor, "it left the corridor meanwhile");
+    let t = (b.tick - start) as f64 * DT;
+    assert!((18.0..18.0 + 2.0 * DT).contains(&t), "{t} s");
+}

@@ -87,6 +87,41 @@ impl Corridor<'_> {
         }
         false
     }
+
+    /// `pibt_make_way`: the cells beyond `goal` as seen from the neighbour in `from`, when they
+    /// form a dead end one cell wide (the walk away from `from` never has two ways on and ends),
+    /// goal excluded, nearest first; `None` when the corridor widens or there is nothing beyond.
+    pub fn dead_end_beyond(&self, from: Cell, goal: Cell) -> Option<Vec<Cell>> {
+        let (mut behind, mut at) = (from, goal);
+        let mut cells = Vec::new();
+        for _ in 0..self.bound() {
+            match self.ways_on(at, behind) {
+                (0, _) => return (!cells.is_empty()).then_some(cells),
+                (1, Some(next)) => {
+                    cells.push(next);
+                    (behind, at) = (at, next);
+                }
+                _ => return None,
+            }
+        }
+        None
+    }
+
+    /// `pibt_make_way`: the corridor from `from` away from `goal` up to and including the first
+    /// cell with two ways on, where a UAV can step aside; `None` when it ends first.
+    pub fn lane_out(&self, goal: Cell, from: Cell) -> Option<Vec<Cell>> {
+        let (mut behind, mut at) = (goal, from);
+        let mut cells = Vec::new();
+        for _ in 0..self.bound() {
+            cells.push(at);
+            match self.ways_on(at, behind) {
+                (0, _) => return None,
+                (1, Some(next)) => (behind, at) = (at, next),
+                _ => return Some(cells),
+            }
+        }
+        None
+    }
 }
 
 #[cfg(test)]
@@ -164,5 +199,28 @@ mod tests {
         let parked_in_the_open = |x: Cell| x == c(3, 1, 0);
         let crowded = Corridor { room, map: &map, parked: &parked_in_the_open };
         assert_eq!(crowded.ways_on(c(2, 1, 0), c(1, 1, 0)).0, 2);
+    }
+
+    #[test]
+    fn the_dead_end_beyond_a_goal_and_the_lane_out_to_the_first_branch() {
+        let (room, map) = dead_end();
+        let nobody = |_: Cell| false;
+        let corridor = Corridor { room, map: &map, parked: &nobody };
+        // Seen from (3,1,0), beyond (2,1,0) lie (1,1,0) and the end (0,1,0).
+        assert_eq!(corridor.dead_end_beyond(c(3, 1, 0), c(2, 1, 0)), Some(vec![c(1, 1, 0), c(0, 1, 0)]));
+        assert_eq!(corridor.dead_end_beyond(c(1, 1, 0), c(0, 1, 0)), None, "nothing beyond the end");
+        assert_eq!(corridor.dead_end_beyond(c(1, 1, 0), c(2, 1, 0)), None, "that way the corridor opens");
+        // Out from (2,1,0) through (3,1,0): the lane ends at the mouth (4,1,0), with three ways on.
+        assert_eq!(corridor.lane_out(c(2, 1, 0), c(3, 1, 0)), Some(vec![c(3, 1, 0), c(4, 1, 0)]));
+        assert_eq!(corridor.lane_out(c(2, 1, 0), c(1, 1, 0)), None, "that way it ends");
+        // A UAV parked on its goal in a side pocket is a wall for both walks.
+        let (room, map) = dead_end_with(&[c(1, 2, 0)]);
+        let open = Corridor { room, map: &map, parked: &nobody };
+        assert_eq!(open.dead_end_beyond(c(3, 1, 0), c(2, 1, 0)), None, "the pocket widens it");
+        let parked = |x: Cell| x == c(1, 2, 0);
+        let walled = Corridor { room, map: &map, parked: &parked };
+        assert_eq!(walled.dead_end_beyond(c(3, 1, 0), c(2, 1, 0)), Some(vec![c(1, 1, 0), c(0, 1, 0)]));
+        assert_eq!(walled.lane_out(c(0, 1, 0), c(1, 1, 0)), Some(vec![c(1, 1, 0), c(2, 1, 0), c(3, 1, 0), c(4, 1, 0)]));
+        assert_eq!(open.lane_out(c(0, 1, 0), c(1, 1, 0)), Some(vec![c(1, 1, 0)]));
     }
 }

@@ -80,7 +80,7 @@ mod tests {
         let zero = "0000000000000000";
         let half = "000000000000e03f";
         let expected = [
-            "08", // envelope version
+            "09", // envelope version
             "00",
             "03",
             "01",
@@ -124,7 +124,7 @@ mod tests {
         };
         // envelope, rank 0, occupied [0,0,0], no target, no proposal, Stuck (3) of TemporaryGoalOutOfRoom (1),
         // no push, empty trail
-        assert_eq!(hex(&encode(&stuck)), ["08", "00", "000000", "00", "00", "03", "01", "00", "00"].concat());
+        assert_eq!(hex(&encode(&stuck)), ["09", "00", "000000", "00", "00", "03", "01", "00", "00"].concat());
         // A PIBT intent: pushed by UAV 2, it acts with UAV 2's priority (away from its goal since
         // tick 300) and asks for the cell [1,1,0] to be vacated.
         let pushed = Intent {
@@ -146,7 +146,7 @@ mod tests {
             }
         };
         let expected = [
-            "08", "00", "000000", "00", "00", "00", // envelope, rank 0, occupied, no target or proposal, Holding
+            "09", "00", "000000", "00", "00", "00", // envelope, rank 0, occupied, no target or proposal, Holding
             "01", "ac02", "02", // push: priority since 300, origin 2
             "01", "020200", // request [1,1,0]
             "01", "02", // serves UAV 2
@@ -157,6 +157,6 @@ mod tests {
         assert_eq!(hex(&encode(&pushed)), expected.concat());
         assert_eq!(decode::<Intent>(&encode(&pushed)), Ok(pushed));
         let leave = AgentToWorld::Leave { id: 1, reason: "bye".into() };
-        assert_eq!(hex(&encode(&leave)), "08010103627965");
+        assert_eq!(hex(&encode(&leave)), "09010103627965");
     }
 }
