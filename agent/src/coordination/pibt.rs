@@ -78,8 +78,15 @@ struct MakeWay {
     beyond: Vec<Cell>,
     /// The dead end, the goal and the corridor out to the first cell with two ways on.
     clear: Vec<Cell>,
-    /// It gives up and heads back for its goal at this time.
-    until: f64,
+    /// Where the two were when one of them last moved, and when that was.
+    seen: (Cell, Cell, f64),
+    /// Moves it may still make before it gives up.
+    moves_left: usize,
+}
+
+impl MakeWay {
+    /// Turns without a move by either UAV after which it gives up and heads back for its goal.
+    const PATIENCE_TURNS: f64 = 8.0;
 }
 
 /// The neighbour whose request for this UAV's cell it serves.
@@ -234,22 +241,31 @@ impl Pibt {
             let Some(beyond) = corridor.dead_end_beyond(i.occupied, cell) else { continue };
             let Some(lane) = corridor.lane_out(cell, i.occupied) else { continue };
             let clear: Vec<Cell> = beyond.iter().copied().chain(std::iter::once(cell)).chain(lane).collect();
-            let until = input.time + self.policy.turn_time * (2 * clear.len() + 8) as f64;
-            self.making_way = Some(MakeWay { to: n.id, beyond, clear, until });
+            let moves_left = 2 * clear.len() + 8;
+            self.making_way = Some(MakeWay { to: n.id, beyond, clear, seen: (cell, i.occupied, input.time), moves_left });
             self.field = None;
             self.refresh_field(input.map, cell);
             return;
         }
     }
 
-    /// Ends making way once the neighbour is in the dead end, out of sight, or the time is up.
+    /// Ends making way once the neighbour is in the dead end or out of sight, or when neither
+    /// of the two has moved for [`MakeWay::PATIENCE_TURNS`] turns, or this UAV has used up its
+    /// moves (twice the cells it keeps clear, and eight).
     fn forget_making_way(&mut self, cell: Cell, input: &CoordInput) {
-        let Some(m) = &self.making_way else { return };
+        let Some(m) = &mut self.making_way else { return };
         let passed = match input.neighbours.iter().find(|n| n.id == m.to).and_then(|n| n.intent) {
-            Some(i) => i.held_cells().any(|c| m.beyond.contains(&c)),
+            Some(i) => {
+                if (cell, i.occupied) != (m.seen.0, m.seen.1) {
+                    m.moves_left = m.moves_left.saturating_sub(usize::from(cell != m.seen.0));
+                    m.seen = (cell, i.occupied, input.time);
+                }
+                i.held_cells().any(|c| m.beyond.contains(&c))
+            }
             None => true,
         };
-        if passed || input.time >= m.until {
+        let patience = input.time >= m.seen.2 + MakeWay::PATIENCE_TURNS * self.policy.turn_time;
+        if passed || patience || m.moves_left == 0 {
             self.making_way = None;
             self.field = None;
             self.refresh_field(input.map, cell);

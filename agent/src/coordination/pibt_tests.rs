@@ -587,21 +587,32 @@ fn making_way_it_never_goes_deeper_and_comes_back_once_the_neighbour_is_in_the_e
 }
 
 #[test]
-fn making_way_ends_when_its_time_is_up() {
-    // The dead end, its goal and the corridor out to [4,1,0]: five cells, so 2·5 + 8 = 18 turns
-    // after it decided to leave it heads for its goal again, the neighbour still in sight
-    // elsewhere.
+fn making_way_ends_after_eight_turns_in_which_neither_moved() {
+    // It leaves the corridor; the neighbour, still in sight, stays where it is: eight turns after
+    // its own last move it heads for its goal again.
     let mut b = parked_at_the_mouth_of_the_end(making_way());
     b.step(&[wanting(1, c(2, 1, 0), c(1, 1, 0))]);
-    let start = b.tick;
     let elsewhere = wanting(1, c(5, 2, 0), c(5, 1, 0));
-    let mut out_of_the_corridor = false;
+    let mut last_move = b.tick;
+    let mut at = b.coord.setpoint();
     while b.coord.plan().last() != Some(&c(1, 1, 0)) {
         b.step(&[elsewhere]);
-        out_of_the_corridor |= b.coord.setpoint().0[0] >= 4;
+        if b.coord.setpoint() != at {
+            (at, last_move) = (b.coord.setpoint(), b.tick);
+        }
         assert!(b.tick < 1000);
     }
-    assert!(out_of_the_corridor, "it left the corridor meanwhile");
-    let t = (b.tick - start) as f64 * DT;
-    assert!((18.0..18.0 + 2.0 * DT).contains(&t), "{t} s");
+    assert!(at.0[0] >= 4, "it left the corridor meanwhile: {at:?}");
+    let t = (b.tick - last_move) as f64 * DT;
+    assert!((8.0..8.0 + 2.0 * DT).contains(&t), "{t} s");
+    // A neighbour that keeps moving keeps it waiting: sixteen turns of it moving about.
+    let mut b = parked_at_the_mouth_of_the_end(making_way());
+    b.step(&[wanting(1, c(2, 1, 0), c(1, 1, 0))]);
+    for k in 0..64 {
+        let around = wanting(1, if k % 8 < 4 { c(5, 2, 0) } else { c(4, 2, 0) }, c(5, 1, 0));
+        b.step(&[around]);
+        if b.tick > 30 {
+            assert_ne!(b.coord.plan().last(), Some(&c(1, 1, 0)), "tick {}", b.tick);
+        }
+    }
 }
