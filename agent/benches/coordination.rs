@@ -40,6 +40,7 @@ fn neighbours(pibt: bool) -> Vec<NeighbourView> {
                 serves: None,
                 refuses: false,
                 wants: None,
+                making_way: None,
             });
             let proposal = (k % 5 == 1).then(|| cell.step(1, 1));
             let intent = Intent {

@@ -79,7 +79,7 @@ fn main() {
     );
     println!("| policy | motion | calls | median [µs] | p99 [µs] | p99.9 [µs] | max [µs] | runs |");
     println!("|---|---|---:|---:|---:|---:|---:|---|");
-    for policy in ["pibt", "pibt_swap"] {
+    for policy in ["pibt", "pibt_swap", "pibt_make_way"] {
         for motion in ["stop", "continuous"] {
             let mut all = Vec::new();
             let mut endings = Vec::new();

@@ -277,13 +277,14 @@ fn late_intents_hold_a_commit_back_and_never_let_two_uavs_claim_one_cell() {
 
 /// Random rooms whose free cells are connected but need not be biconnected (the rooms PIBT
 /// promises nothing for), a quarter to half of them with a UAV, stop and continuous motion:
-/// under `pibt_swap` no tick breaks the invariants (no two UAVs hold one cell, none swap, none
-/// holds an obstacle, every sphere inside its held cells; checked by the simulator every tick),
-/// and on the same rooms it gets every UAV onto its goal at once at least as often as `pibt`.
+/// under `pibt_swap` and `pibt_make_way` no tick breaks the invariants (no two UAVs hold one
+/// cell, none swap, none holds an obstacle, every sphere inside its held cells; checked by the
+/// simulator every tick), and on the same rooms each gets every UAV onto its goal at once at
+/// least as often as the policy it extends.
 #[test]
-fn pibt_swap_keeps_the_invariants_in_crowded_rooms_with_cut_cells_and_finishes_no_fewer_than_pibt() {
+fn pibt_swap_and_make_way_keep_the_invariants_in_crowded_rooms_with_cut_cells_and_finish_no_fewer_than_pibt() {
     let mut rng = SplitMix(0x5a4b);
-    let (mut runs, mut plain, mut swapping) = (0_u32, 0_u32, 0_u32);
+    let (mut runs, mut plain, mut swapping, mut making_way) = (0_u32, 0_u32, 0_u32, 0_u32);
     while runs < 200 {
         let size = [2 + rng.below(4) as u32, 2 + rng.below(4) as u32, 1 + rng.below(2) as u32];
         let share = 0.25 + 0.25 * (rng.below(1000) as f64 / 1000.0);
@@ -304,11 +305,17 @@ fn pibt_swap_keeps_the_invariants_in_crowded_rooms_with_cut_cells_and_finishes_n
         };
         plain += run_random_for(sim(pibt()), bound).0 as u32;
         swapping += run_random_for(sim(pibt_swap()), bound).0 as u32;
+        making_way += run_random_for(sim(pibt_make_way()), bound).0 as u32;
     }
-    eprintln!("{runs} crowded rooms with cut cells: all on their goals at once under pibt in {plain}, under pibt_swap in {swapping}");
+    eprintln!(
+        "{runs} crowded rooms with cut cells: all on their goals at once under pibt in {plain}, under pibt_swap in \
+         {swapping}, under pibt_make_way in {making_way}"
+    );
     assert!(swapping >= plain, "pibt_swap {swapping} against pibt {plain}");
-    // Measured: 190 of 200 (pibt 188).
+    assert!(making_way >= swapping, "pibt_make_way {making_way} against pibt_swap {swapping}");
+    // Measured: pibt 191, pibt_swap 195, pibt_make_way 198 of 200.
     assert!(f64::from(swapping) >= 0.93 * f64::from(runs), "pibt_swap finished only {swapping} of {runs}");
+    assert!(f64::from(making_way) >= 0.97 * f64::from(runs), "pibt_make_way finished only {making_way} of {runs}");
 }
 
 fn pibt_make_way() -> PolicyParams {
@@ -342,5 +349,24 @@ fn stacked_goals_in_a_dead_end_are_filled_from_the_far_end_under_pibt_make_way()
         }
         let first = &sim.flyers[0].coord.stats().path;
         assert!(first.iter().any(|x| x.0[0] >= 4), "UAV 0 left the corridor: {first:?}");
+    }
+}
+
+/// Three goals one behind the other in the dead end, the two outer ones' UAVs there first (the
+/// outermost on its goal, the next on its own): each in turn makes way for the one whose goal
+/// lies deeper, and the end fills from the far cell.
+#[test]
+fn three_stacked_goals_in_a_dead_end_fill_from_the_far_end_under_pibt_make_way() {
+    let (room, obstacles) = dead_end_room();
+    let pairs = [(c(2, 1, 0), c(2, 1, 0)), (c(1, 1, 0), c(1, 1, 0)), (c(5, 0, 0), c(0, 1, 0))];
+    for ticks_per_cell in [4, 7] {
+        let specs = specs(&pairs, ticks_per_cell);
+        let mut swap = Sim::with_specs(room, &obstacles, &specs, pibt_swap());
+        assert!(swap.run_until(6000, Sim::all_arrived).is_none(), "pibt_swap solved three stacked goals");
+        let mut sim = Sim::with_specs(room, &obstacles, &specs, pibt_make_way());
+        if sim.run_until(6000, Sim::all_arrived).is_none() {
+            sim.report("three stacked");
+            panic!("pibt_make_way: not every UAV on its goal");
+        }
     }
 }

@@ -135,6 +135,9 @@ pub struct Push {
     /// path to its goal takes next, whoever holds it; `None` on its goal, while moving, and
     /// under the other policies. A neighbour learns from it that this UAV wants its cell.
     pub wants: Option<Cell>,
+    /// `pibt_make_way` only (docs/coordination.md §15): the neighbour it has left its goal for,
+    /// to let it into the dead end beyond. That neighbour backs out for it.
+    pub making_way: Option<UavId>,
 }
 
 /// The coarse state of a UAV's coordination, for its neighbours and for the world's

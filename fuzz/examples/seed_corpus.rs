@@ -157,6 +157,7 @@ fn main() {
                         serves: Some(2),
                         refuses: false,
                         wants: Some(Cell::new(2, 0, 0)),
+                        making_way: None,
                     }),
                     ..intent(Mode::Holding)
                 },

@@ -119,7 +119,7 @@ impl Pibt {
             target: None,
             proposal: None,
             mode,
-            push: Some(Push { priority, request: None, serves: None, refuses: false, wants: None }),
+            push: Some(Push { priority, request: None, serves: None, refuses: false, wants: None, making_way: None }),
             trail: Trail::EMPTY,
         };
         let stats = CoordStats { path: vec![start], arrival_time: arrived.then_some(0.0), ..CoordStats::default() };
@@ -168,15 +168,15 @@ impl Pibt {
         let fresh = self.field.as_ref().is_some_and(|(_, count)| *count == map.known_count());
         if !fresh {
             if let Some(m) = &self.making_way {
-                let clear = &m.clear;
+                // Through the free cells but the dead end, which it never enters again (nor
+                // what lies past it), to the nearest cell off the corridor.
+                let (clear, beyond) = (&m.clear, &m.beyond);
                 let outside: Vec<Cell> = (0..self.room.cell_count())
                     .map(|i| self.room.cell_at_index(i))
                     .filter(|c| !map.is_known_obstacle(*c) && !clear.contains(c))
                     .collect();
-                self.field = Some((
-                    DistanceField::to_nearest(self.room, &outside, |c| !map.is_known_obstacle(c)),
-                    map.known_count(),
-                ));
+                let free = |c: Cell| !map.is_known_obstacle(c) && !beyond.contains(&c);
+                self.field = Some((DistanceField::to_nearest(self.room, &outside, free), map.known_count()));
                 self.replan(cell);
                 return;
             }
@@ -408,7 +408,7 @@ impl Pibt {
             target: None,
             proposal,
             mode,
-            push: Some(Push { priority, request, serves, refuses, wants }),
+            push: Some(Push { priority, request, serves, refuses, wants, making_way: self.making_way.as_ref().map(|m| m.to) }),
             trail: Trail::EMPTY,
         };
         self.count_waits(cell, input.time, events);
@@ -467,6 +467,11 @@ impl Pibt {
         let parked = |x: Cell| {
             others().any(|n| n.intent.is_some_and(|i| i.mode == Mode::Arrived && i.occupied == x && i.target.is_none()))
         };
+        // Making way for this UAV (`pibt_make_way`), it has walked the corridor on its own map,
+        // which knows the dead end: back out for it.
+        if claims(j).is_some_and(|p| p.making_way == Some(self.id)) {
+            return Some(j.id);
+        }
         let corridor = Corridor { room: self.room, map: input.map, parked: &parked };
         (corridor.required(self.field(), cell, best) && corridor.possible(best, cell)).then_some(j.id)
     }
@@ -594,7 +599,7 @@ impl Pibt {
             target: Some(to),
             proposal: None,
             mode: Mode::Moving,
-            push: Some(Push { priority, request: None, serves, refuses: false, wants: None }),
+            push: Some(Push { priority, request: None, serves, refuses: false, wants: None, making_way: None }),
             trail: Trail::EMPTY,
         };
         // A retreat for a swap: keep the cell left clear for the neighbour it was for.

@@ -134,6 +134,7 @@ mod tests {
                 serves: Some(2),
                 refuses: false,
                 wants: Some(Cell::new(0, 1, 0)),
+                making_way: Some(2),
             }),
             ..Intent {
                 rank: 0,
@@ -152,6 +153,7 @@ mod tests {
             "01", "02", // serves UAV 2
             "00", // does not refuse
             "01", "000200", // wants [0,1,0]
+            "01", "02", // makes way for UAV 2
             "00",     // empty trail
         ];
         assert_eq!(hex(&encode(&pushed)), expected.concat());

@@ -170,3 +170,44 @@ fn the_dead_end_is_passed_with_pibt_swap_and_not_with_plain_pibt() -> Result<()>
     }
     Ok(())
 }
+
+/// scenarios/stacked_dead_end.toml as a user runs it: under `pibt_make_way` (the file's) the UAV
+/// parked on the outer of two goals in a dead end leaves it for the one heading for the inner goal
+/// and both arrive, over the bus and in process, in stop and continuous motion; under
+/// `pibt_swap` the same file ends as a livelock.
+#[test]
+fn stacked_goals_in_a_dead_end_are_filled_with_pibt_make_way_and_not_with_pibt_swap() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let file = scenario("stacked_dead_end.toml");
+    let text = std::fs::read_to_string(&file)?;
+    ensure!(text.contains("kind = \"pibt_make_way\""), "stacked_dead_end.toml flies pibt_make_way");
+    let swap = dir.path().join("swap.toml");
+    std::fs::write(&swap, text.replace("kind = \"pibt_make_way\"", "kind = \"pibt_swap\""))?;
+    let runs: [(&Path, &str, &[&str], u8); 4] = [
+        (&file, "bus", &[], 0),
+        (&file, "continuous", &["--engine", "inproc", "--motion", "continuous"], 0),
+        (&swap, "swap", &["--engine", "inproc"], 1),
+        (&swap, "swap-continuous", &["--engine", "inproc", "--motion", "continuous"], 1),
+    ];
+    for (file, name, extra, code) in runs {
+        let out = dir.path().join(name);
+        let run = run_id("stacked");
+        let mut args = vec!["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", &run];
+        args.extend(["--quiet", "--no-record"]);
+        args.extend(extra);
+        let output = launch(&args, TIMEOUT)?;
+        ensure!(output.status.code() == Some(i32::from(code)), "{name}: {}", String::from_utf8_lossy(&output.stderr));
+        let s = summary(&out)?;
+        ensure!(s.collisions.is_empty(), "{name}: {:?}", s.collisions);
+        if code == 0 {
+            ensure!(s.status == Status::Success, "{name}: {} ({})", s.status, s.reason);
+            // UAV 0 left its goal and the corridor (x ≥ 4) for UAV 1, and came back.
+            let first = &s.uavs[0];
+            ensure!(first.path.iter().any(|c| c.0[0] >= 4), "{name}: UAV 0 stayed in the corridor: {:?}", first.path);
+            ensure!(first.arrivals >= 2, "{name}: UAV 0 arrived {} times", first.arrivals);
+        } else {
+            ensure!(s.status == Status::Livelock, "{name}: {} ({})", s.status, s.reason);
+        }
+    }
+    Ok(())
+}

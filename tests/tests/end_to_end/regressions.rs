@@ -47,6 +47,16 @@ const PIBT_LOST_AT_80: [Lost; 6] = [
     lost(80, 113, "pibt: deadlock"),
 ];
 
+/// `pibt_swap` in stop motion, docs/batch/policies/dense-80-swap and dense-100: two goals one
+/// behind the other in a dead end, the UAV of the outer one there first; `pibt_make_way`
+/// passes them.
+const PIBT_SWAP_LOST: [Lost; 4] = [
+    lost(80, 52, "pibt_swap: livelock"),
+    lost(80, 124, "pibt_swap: livelock"),
+    lost(100, 10, "pibt_swap: livelock"),
+    lost(100, 28, "pibt_swap: livelock"),
+];
+
 /// Runs each room under `policy` in `motion`; each must succeed.
 fn run_all(policy: &str, motion: &str, rooms: &[Lost]) -> Result<()> {
     let dir = tempfile::tempdir()?;
@@ -103,4 +113,9 @@ fn dense_rooms_plain_pibt_lost_at_60_and_80_uavs_succeed_under_pibt_swap() -> Re
 #[test]
 fn dense_rooms_plain_pibt_lost_in_the_hundred_seeds_at_80_uavs_succeed_under_pibt_swap() -> Result<()> {
     run_all("pibt_swap", "stop", &PIBT_LOST_AT_80)
+}
+
+#[test]
+fn dense_rooms_pibt_swap_lost_at_80_and_100_uavs_succeed_under_pibt_make_way() -> Result<()> {
+    run_all("pibt_make_way", "stop", &PIBT_SWAP_LOST)
 }

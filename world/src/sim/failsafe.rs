@@ -297,6 +297,7 @@ mod tests {
                 serves: None,
                 refuses: false,
                 wants: None,
+                making_way: None,
             }),
             trail: Trail::from_cells(&[behind]).unwrap(),
         };
