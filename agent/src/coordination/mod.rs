@@ -65,7 +65,9 @@ impl Coordinator {
     pub fn new(id: UavId, rank: u32, room: Room, start: Cell, goal: Cell, policy: PolicyParams) -> Self {
         let policy: Box<dyn Policy> = match policy.kind {
             PolicyKind::Paper => Box::new(paper::Paper::new(id, rank, room, start, goal, policy)),
-            PolicyKind::Pibt | PolicyKind::PibtSwap | PolicyKind::PibtMakeWay => Box::new(pibt::Pibt::new(id, room, start, goal, policy)),
+            PolicyKind::Pibt | PolicyKind::PibtSwap | PolicyKind::PibtMakeWay => {
+                Box::new(pibt::Pibt::new(id, room, start, goal, policy))
+            }
         };
         Self { id, policy }
     }

@@ -242,7 +242,8 @@ impl Pibt {
             let Some(lane) = corridor.lane_out(cell, i.occupied) else { continue };
             let clear: Vec<Cell> = beyond.iter().copied().chain(std::iter::once(cell)).chain(lane).collect();
             let moves_left = 2 * clear.len() + 8;
-            self.making_way = Some(MakeWay { to: n.id, beyond, clear, seen: (cell, i.occupied, input.time), moves_left });
+            self.making_way =
+                Some(MakeWay { to: n.id, beyond, clear, seen: (cell, i.occupied, input.time), moves_left });
             self.field = None;
             self.refresh_field(input.map, cell);
             return;
@@ -277,7 +278,8 @@ impl Pibt {
     }
 
     fn replan(&mut self, cell: Cell) {
-        self.plan = if cell == self.goal && self.making_way.is_none() { Vec::new() } else { self.field().descent(cell) };
+        self.plan =
+            if cell == self.goal && self.making_way.is_none() { Vec::new() } else { self.field().descent(cell) };
     }
 
     fn step(&mut self, input: &CoordInput) -> CoordOutput {
@@ -408,7 +410,14 @@ impl Pibt {
             target: None,
             proposal,
             mode,
-            push: Some(Push { priority, request, serves, refuses, wants, making_way: self.making_way.as_ref().map(|m| m.to) }),
+            push: Some(Push {
+                priority,
+                request,
+                serves,
+                refuses,
+                wants,
+                making_way: self.making_way.as_ref().map(|m| m.to),
+            }),
             trail: Trail::EMPTY,
         };
         self.count_waits(cell, input.time, events);

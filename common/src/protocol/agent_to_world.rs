@@ -154,7 +154,7 @@ mod tests {
             "00", // does not refuse
             "01", "000200", // wants [0,1,0]
             "01", "02", // makes way for UAV 2
-            "00",     // empty trail
+            "00", // empty trail
         ];
         assert_eq!(hex(&encode(&pushed)), expected.concat());
         assert_eq!(decode::<Intent>(&encode(&pushed)), Ok(pushed));

@@ -62,7 +62,14 @@ fn varint_len(v: u64) -> u64 {
 
 fn largest_command(far: Cell, plan: Vec<Cell>) -> Command {
     let priority = Priority { since: u64::MAX, origin: UavId::MAX };
-    let push = Push { priority, request: Some(far), serves: Some(UavId::MAX), refuses: true, wants: Some(far), making_way: Some(UavId::MAX) };
+    let push = Push {
+        priority,
+        request: Some(far),
+        serves: Some(UavId::MAX),
+        refuses: true,
+        wants: Some(far),
+        making_way: Some(UavId::MAX),
+    };
     let intent = Intent {
         rank: u32::MAX,
         occupied: far,
