@@ -91,5 +91,84 @@ fn decision(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, decision);
+/// `pibt_make_way` (docs/coordination.md §15): the UAV is settled on its goal `ME`, walled in but
+/// for the cell below, where a neighbour wants `ME` next, and the dead end above (two cells one
+/// behind the other); 59 more neighbours on the free cells nearest to it. The decision finds
+/// the dead end and the way out, gives its goal up and builds its field to the nearest cell off
+/// the corridor over the whole room.
+fn making_way(c: &mut Criterion) {
+    let (below, end) = ([ME.step(2, -1)], [ME.step(2, 1), ME.step(2, 2)]);
+    let mut walls: Vec<Cell> = [ME, end[0], end[1]]
+        .iter()
+        .flat_map(|c| c.neighbours6())
+        .filter(|w| *w != ME && !below.contains(w) && !end.contains(w))
+        .collect();
+    walls.sort_unstable();
+    walls.dedup();
+    let mut map = LocalMap::new(ROOM);
+    map.observe(&walls);
+    let mut cells: Vec<Cell> = ROOM
+        .cells()
+        .filter(|&c| c != ME && !end.contains(&c) && !walls.contains(&c) && !below.contains(&c))
+        .filter(|&c| (ROOM.centre(c) - ROOM.centre(ME)).norm() <= 3.0)
+        .collect();
+    cells.sort_by_key(|&c| (c.manhattan(ME), c));
+    cells.truncate(59);
+    let view = |id: u32, cell: Cell, wants: Option<Cell>| {
+        let push = Push {
+            priority: Priority { since: id as u64, origin: id },
+            request: None,
+            serves: None,
+            refuses: false,
+            wants,
+            making_way: None,
+        };
+        let intent = Intent {
+            rank: id,
+            occupied: cell,
+            target: None,
+            proposal: None,
+            mode: Mode::Holding,
+            push: Some(push),
+            trail: Trail::EMPTY,
+        };
+        NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: 99 }
+    };
+    let others: Vec<NeighbourView> = cells.iter().enumerate().map(|(k, &c)| view(k as u32 + 2, c, None)).collect();
+    let waiting: Vec<NeighbourView> = std::iter::once(view(1, below[0], None)).chain(others.iter().copied()).collect();
+    let wanting: Vec<NeighbourView> = std::iter::once(view(1, below[0], Some(ME))).chain(others).collect();
+    let map: &'static LocalMap = Box::leak(Box::new(map));
+    let input = |tick: u64, neighbours: &'static [NeighbourView]| CoordInput {
+        tick,
+        time: tick as f64 * 0.01,
+        reached: Some(ME),
+        map,
+        neighbours,
+        predicted: &[],
+        trail: &[],
+    };
+    let (waiting, wanting): (&'static [NeighbourView], &'static [NeighbourView]) =
+        (Box::leak(waiting.into_boxed_slice()), Box::leak(wanting.into_boxed_slice()));
+    let policy = PolicyParams { kind: PolicyKind::PibtMakeWay, ..PolicyParams::default() };
+    let mut warm = Coordinator::new(0, 0, ROOM, ME, ME, policy);
+    warm.step(&input(99, waiting));
+    assert_eq!(warm.intent().mode, Mode::Arrived);
+    let mut check = warm.clone();
+    assert_eq!(check.step(&input(100, wanting)).intent.mode, Mode::Holding, "it makes way");
+    c.bench_function(
+        "pibt_make_way: the decision to make way, 60 neighbours in range (field to off the corridor)",
+        |b| {
+            b.iter_batched_ref(
+                || warm.clone(),
+                |coord| black_box(coord.step(&input(100, wanting))),
+                BatchSize::SmallInput,
+            )
+        },
+    );
+    c.bench_function("pibt_make_way: a decision on its goal, 60 neighbours in range, none wanting it", |b| {
+        b.iter_batched_ref(|| warm.clone(), |coord| black_box(coord.step(&input(100, waiting))), BatchSize::SmallInput)
+    });
+}
+
+criterion_group!(benches, decision, making_way);
 criterion_main!(benches);
