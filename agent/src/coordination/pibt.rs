@@ -608,7 +608,14 @@ impl Pibt {
             target: Some(to),
             proposal: None,
             mode: Mode::Moving,
-            push: Some(Push { priority, request: None, serves, refuses: false, wants: None, making_way: None }),
+            push: Some(Push {
+                priority,
+                request: None,
+                serves,
+                refuses: false,
+                wants: None,
+                making_way: self.making_way.as_ref().map(|m| m.to),
+            }),
             trail: Trail::EMPTY,
         };
         // A retreat for a swap: keep the cell left clear for the neighbour it was for.

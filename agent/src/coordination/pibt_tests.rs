@@ -623,3 +623,31 @@ fn making_way_ends_after_eight_turns_in_which_neither_moved() {
         }
     }
 }
+
+#[test]
+fn making_way_ends_once_it_has_used_up_its_moves() {
+    // Pushed on and on by a higher neighbour following it, it moves every turn: after 2·5 + 8 =
+    // 18 moves it heads for its goal again, though the UAV it made way for (still in sight,
+    // moving about) has not passed.
+    let mut b = parked_at_the_mouth_of_the_end(making_way());
+    b.step(&[wanting(1, c(2, 1, 0), c(1, 1, 0))]);
+    let mut moves = 0;
+    let (mut at, mut behind) = (b.coord.setpoint(), c(0, 1, 0));
+    for k in 0..400 {
+        if b.coord.plan().last() == Some(&c(1, 1, 0)) {
+            break;
+        }
+        // UAV 1 moves about in sight, out of the way (a bench: where does not matter, only that
+        // it moves); UAV 2, higher, asks for this UAV's cell from the cell it last left.
+        let wanderer = wanting(1, if k % 2 == 0 { c(0, 0, 1) } else { c(1, 0, 1) }, c(2, 0, 1));
+        let mut pusher = claiming(settled(2, behind, 0), at, true);
+        pusher.intent.as_mut().unwrap().push.as_mut().unwrap().priority = Priority { since: 0, origin: 2 };
+        b.step(&[wanderer, pusher]);
+        if b.coord.setpoint() != at {
+            moves += 1;
+            (behind, at) = (at, b.coord.setpoint());
+        }
+    }
+    assert_eq!(b.coord.plan().last(), Some(&c(1, 1, 0)), "it gave up after {moves} moves");
+    assert_eq!(moves, 18);
+}
