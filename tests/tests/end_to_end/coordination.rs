@@ -7,6 +7,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{ensure, Result};
+use swarm_common::params::PolicyKind;
 use swarm_common::summary::{Status, Summary};
 use swarm_tests::{launch, run_id, scenario, summary};
 
@@ -205,6 +206,8 @@ fn stacked_goals_in_a_dead_end_are_filled_with_pibt_make_way_and_not_with_pibt_s
             let first = &s.uavs[0];
             ensure!(first.path.iter().any(|c| c.0[0] >= 4), "{name}: UAV 0 stayed in the corridor: {:?}", first.path);
             ensure!(first.arrivals >= 2, "{name}: UAV 0 arrived {} times", first.arrivals);
+            ensure!(s.policy.kind == PolicyKind::PibtMakeWay, "{name}: {:?}", s.policy);
+            ensure!(s.policy.guarantee.is_none(), "{name}: pibt_make_way promises nothing: {:?}", s.policy);
         } else {
             ensure!(s.status == Status::Livelock, "{name}: {} ({})", s.status, s.reason);
         }
