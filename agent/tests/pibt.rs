@@ -370,3 +370,34 @@ fn three_stacked_goals_in_a_dead_end_fill_from_the_far_end_under_pibt_make_way()
         }
     }
 }
+
+/// Two UAVs whose goals are neighbouring cells, the pattern plain PIBT loses in dense rooms
+/// (each pushing the other off its goal). In the open every PIBT policy gets both on their goals;
+/// in a dead end (the outer goal's UAV there first) only `pibt_make_way` does. In a corridor one
+/// cell wide between two side pockets, the UAV coming in from the far end must get past the other,
+/// parked on its goal, to the goal beyond it: none does (docs/coordination.md §15 says so); the
+/// simulator checks the invariants on every tick all the same.
+#[test]
+fn two_uavs_with_neighbouring_goals_in_the_open_in_a_dead_end_and_in_a_corridor() {
+    let open = Room { size: [5, 5, 3], cell: 1.0 };
+    let corridor = Room { size: [7, 2, 1], cell: 1.0 };
+    let pockets: Vec<Cell> = [0, 2, 3, 4, 6].into_iter().map(|x| c(x, 1, 0)).collect();
+    let (dead_end, walls) = dead_end_room();
+    let all = [pibt(), pibt_swap(), pibt_make_way()];
+    let cases: [(&str, Room, &[Cell], [(Cell, Cell); 2], [bool; 3]); 4] = [
+        ("open", open, &[], [(c(0, 2, 1), c(2, 2, 1)), (c(4, 2, 1), c(3, 2, 1))], [true; 3]),
+        ("open, crossing", open, &[], [(c(1, 2, 1), c(3, 2, 1)), (c(4, 2, 1), c(2, 2, 1))], [true; 3]),
+        ("dead end", dead_end, &walls, [(c(2, 1, 0), c(1, 1, 0)), (c(5, 0, 0), c(0, 1, 0))], [false, false, true]),
+        ("corridor", corridor, &pockets, [(c(6, 0, 0), c(3, 0, 0)), (c(0, 0, 0), c(4, 0, 0))], [false; 3]),
+    ];
+    for (name, room, obstacles, pairs, expected) in cases {
+        for ticks_per_cell in [4, 7] {
+            let specs = specs(&pairs, ticks_per_cell);
+            let solved = all.clone().map(|policy| {
+                let mut sim = Sim::with_specs(room, obstacles, &specs, policy);
+                sim.run_until(4000, Sim::all_arrived).is_some()
+            });
+            assert_eq!(solved, expected, "{name}, {ticks_per_cell} ticks a cell: pibt, pibt_swap, pibt_make_way");
+        }
+    }
+}
