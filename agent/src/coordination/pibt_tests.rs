@@ -542,6 +542,14 @@ fn on_its_goal_before_a_dead_end_it_makes_way_for_a_neighbour_that_wants_its_cel
     let mut b = parked_at_the_mouth_of_the_end(making_way());
     let asking = claiming(settled(1, c(2, 1, 0), 5), c(1, 1, 0), true);
     assert_eq!(b.step(&[asking]).intent.mode, Mode::Holding);
+    // Only a settled neighbour next to it counts: not one flying elsewhere, not one further out.
+    let mut moving = wanting(1, c(2, 1, 0), c(1, 1, 0));
+    moving.intent.as_mut().unwrap().target = Some(c(3, 1, 0));
+    moving.intent.as_mut().unwrap().mode = Mode::Moving;
+    for other in [moving, wanting(1, c(3, 1, 0), c(1, 1, 0))] {
+        let mut b = parked_at_the_mouth_of_the_end(making_way());
+        assert_eq!(b.step(&[other]).intent.mode, Mode::Arrived, "{other:?}");
+    }
 }
 
 #[test]
