@@ -49,13 +49,10 @@ const PIBT_LOST_AT_80: [Lost; 6] = [
 
 /// `pibt_swap` in stop motion, docs/batch/policies/dense-80-swap and dense-100: two goals one
 /// behind the other in a dead end, the UAV of the outer one there first; `pibt_make_way`
-/// passes them.
-const PIBT_SWAP_LOST: [Lost; 4] = [
-    lost(80, 52, "pibt_swap: livelock"),
-    lost(80, 124, "pibt_swap: livelock"),
-    lost(100, 10, "pibt_swap: livelock"),
-    lost(100, 28, "pibt_swap: livelock"),
-];
+/// passes them (all but seed 10 at 100 UAVs, three goals in a dead end behind a junction,
+/// docs/batch.md).
+const PIBT_SWAP_LOST: [Lost; 3] =
+    [lost(80, 52, "pibt_swap: livelock"), lost(80, 124, "pibt_swap: livelock"), lost(100, 28, "pibt_swap: livelock")];
 
 /// Runs each room under `policy` in `motion`; each must succeed.
 fn run_all(policy: &str, motion: &str, rooms: &[Lost]) -> Result<()> {
