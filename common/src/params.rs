@@ -248,7 +248,7 @@ pub enum PolicyKind {
     PibtSwap,
     /// `pibt_swap`, and a UAV parked on its goal at the mouth of a dead end makes way for a
     /// neighbour whose goal lies deeper: it leaves the corridor until that neighbour has passed
-    /// (docs/coordination.md §14).
+    /// (docs/coordination.md §15).
     PibtMakeWay,
 }
 

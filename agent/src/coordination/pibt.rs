@@ -70,7 +70,7 @@ pub struct Pibt {
 }
 
 /// Off its goal for a neighbour whose goal lies deeper in a dead end (docs/coordination.md
-/// §14): its distance field leads to the nearest cell outside `clear`.
+/// §15): its distance field leads to the nearest cell outside `clear`.
 #[derive(Debug, Clone, PartialEq)]
 struct MakeWay {
     to: UavId,
@@ -220,12 +220,10 @@ impl Pibt {
     /// `pibt_make_way`: settled on its goal, with a neighbour next to it that wants the goal
     /// cell, and beyond the goal (seen from that neighbour) a dead end one cell wide: the
     /// neighbour's goal lies in it, and it can get there only with this UAV out of the corridor.
-    /// Then it leaves for the nearest cell off the corridor (docs/coordination.md §14).
+    /// Then it leaves for the nearest cell off the corridor (docs/coordination.md §15).
     fn consider_making_way(&mut self, cell: Cell, input: &CoordInput) {
         let others = || input.neighbours.iter().filter(|n| n.id != self.id);
-        let parked = |x: Cell| {
-            others().any(|n| n.intent.is_some_and(|i| i.mode == Mode::Arrived && i.occupied == x && i.target.is_none()))
-        };
+        let parked = |x: Cell| parked_on_goal(input.neighbours, self.id, x);
         let corridor = Corridor { room: self.room, map: input.map, parked: &parked };
         let mut asking: Vec<(&NeighbourView, Intent)> = others()
             .filter_map(|n| Some((n, n.intent?)))
@@ -473,14 +471,12 @@ impl Pibt {
                         })
                 })
         })?;
-        let parked = |x: Cell| {
-            others().any(|n| n.intent.is_some_and(|i| i.mode == Mode::Arrived && i.occupied == x && i.target.is_none()))
-        };
         // Making way for this UAV (`pibt_make_way`), it has walked the corridor on its own map,
         // which knows the dead end: back out for it.
         if claims(j).is_some_and(|p| p.making_way == Some(self.id)) {
             return Some(j.id);
         }
+        let parked = |x: Cell| parked_on_goal(input.neighbours, self.id, x);
         let corridor = Corridor { room: self.room, map: input.map, parked: &parked };
         (corridor.required(self.field(), cell, best) && corridor.possible(best, cell)).then_some(j.id)
     }
@@ -650,6 +646,15 @@ fn tie_break(id: UavId, tick: u64, cell: Cell) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
+}
+
+/// Whether a neighbour (other than `me`) sits settled in `x` on its own goal: a wall at a dead
+/// end for the corridor walks (docs/coordination.md §13).
+fn parked_on_goal(neighbours: &[NeighbourView], me: UavId, x: Cell) -> bool {
+    neighbours
+        .iter()
+        .filter(|n| n.id != me)
+        .any(|n| n.intent.is_some_and(|i| i.mode == Mode::Arrived && i.occupied == x && i.target.is_none()))
 }
 
 /// A neighbour's PIBT claims, if it makes any.
