@@ -41,6 +41,8 @@ fn neighbours(pibt: bool) -> Vec<NeighbourView> {
                 refuses: false,
                 wants: None,
                 making_way: None,
+                goal: None,
+                group: None,
             });
             let proposal = (k % 5 == 1).then(|| cell.step(1, 1));
             let intent = Intent {
@@ -122,6 +124,8 @@ fn making_way(c: &mut Criterion) {
             refuses: false,
             wants,
             making_way: None,
+            goal: None,
+            group: None,
         };
         let intent = Intent {
             rank: id,

@@ -131,7 +131,9 @@ impl Onboard {
                 CoordEvent::ArrivedAtGoal
                 | CoordEvent::TemporaryGoal { .. }
                 | CoordEvent::GoalRestored
-                | CoordEvent::Stuck(_) => info!(?event),
+                | CoordEvent::Stuck(_)
+                | CoordEvent::GroupSearch { .. }
+                | CoordEvent::GroupPlanEnded { .. } => info!(?event),
             }
         }
         let reference = match self.motion.as_mut() {

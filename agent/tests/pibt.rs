@@ -284,7 +284,7 @@ fn late_intents_hold_a_commit_back_and_never_let_two_uavs_claim_one_cell() {
 #[test]
 fn pibt_swap_and_make_way_keep_the_invariants_in_crowded_rooms_with_cut_cells_and_finish_no_fewer_than_pibt() {
     let mut rng = SplitMix(0x5a4b);
-    let (mut runs, mut plain, mut swapping, mut making_way) = (0_u32, 0_u32, 0_u32, 0_u32);
+    let (mut runs, mut plain, mut swapping, mut making_way, mut grouping) = (0_u32, 0_u32, 0_u32, 0_u32, 0_u32);
     while runs < 200 {
         let size = [2 + rng.below(4) as u32, 2 + rng.below(4) as u32, 1 + rng.below(2) as u32];
         let share = 0.25 + 0.25 * (rng.below(1000) as f64 / 1000.0);
@@ -306,10 +306,11 @@ fn pibt_swap_and_make_way_keep_the_invariants_in_crowded_rooms_with_cut_cells_an
         plain += run_random_for(sim(pibt()), bound).0 as u32;
         swapping += run_random_for(sim(pibt_swap()), bound).0 as u32;
         making_way += run_random_for(sim(pibt_make_way()), bound).0 as u32;
+        grouping += run_random_for(sim(pibt_group()), bound).0 as u32;
     }
     eprintln!(
         "{runs} crowded rooms with cut cells: all on their goals at once under pibt in {plain}, under pibt_swap in \
-         {swapping}, under pibt_make_way in {making_way}"
+         {swapping}, under pibt_make_way in {making_way}, under pibt_group in {grouping}"
     );
     assert!(swapping >= plain, "pibt_swap {swapping} against pibt {plain}");
     assert!(making_way >= swapping, "pibt_make_way {making_way} against pibt_swap {swapping}");
@@ -320,6 +321,10 @@ fn pibt_swap_and_make_way_keep_the_invariants_in_crowded_rooms_with_cut_cells_an
 
 fn pibt_make_way() -> PolicyParams {
     PolicyParams { kind: PolicyKind::PibtMakeWay, ..PolicyParams::default() }
+}
+
+fn pibt_group() -> PolicyParams {
+    PolicyParams { kind: PolicyKind::PibtGroup, ..PolicyParams::default() }
 }
 
 /// The room of `scenarios/dead_end.toml`: a dead-end corridor along y = 1 from x = 0 to 3,
@@ -383,12 +388,24 @@ fn two_uavs_with_neighbouring_goals_in_the_open_in_a_dead_end_and_in_a_corridor(
     let corridor = Room { size: [7, 2, 1], cell: 1.0 };
     let pockets: Vec<Cell> = [0, 2, 3, 4, 6].into_iter().map(|x| c(x, 1, 0)).collect();
     let (dead_end, walls) = dead_end_room();
-    let all = [pibt(), pibt_swap(), pibt_make_way()];
-    let cases: [(&str, Room, &[Cell], [(Cell, Cell); 2], [bool; 3]); 4] = [
-        ("open", open, &[], [(c(0, 2, 1), c(2, 2, 1)), (c(4, 2, 1), c(3, 2, 1))], [true; 3]),
-        ("open, crossing", open, &[], [(c(1, 2, 1), c(3, 2, 1)), (c(4, 2, 1), c(2, 2, 1))], [true; 3]),
-        ("dead end", dead_end, &walls, [(c(2, 1, 0), c(1, 1, 0)), (c(5, 0, 0), c(0, 1, 0))], [false, false, true]),
-        ("corridor", corridor, &pockets, [(c(6, 0, 0), c(3, 0, 0)), (c(0, 0, 0), c(4, 0, 0))], [false; 3]),
+    let all = [pibt(), pibt_swap(), pibt_make_way(), pibt_group()];
+    let cases: [(&str, Room, &[Cell], [(Cell, Cell); 2], [bool; 4]); 4] = [
+        ("open", open, &[], [(c(0, 2, 1), c(2, 2, 1)), (c(4, 2, 1), c(3, 2, 1))], [true; 4]),
+        ("open, crossing", open, &[], [(c(1, 2, 1), c(3, 2, 1)), (c(4, 2, 1), c(2, 2, 1))], [true; 4]),
+        (
+            "dead end",
+            dead_end,
+            &walls,
+            [(c(2, 1, 0), c(1, 1, 0)), (c(5, 0, 0), c(0, 1, 0))],
+            [false, false, true, true],
+        ),
+        (
+            "corridor",
+            corridor,
+            &pockets,
+            [(c(6, 0, 0), c(3, 0, 0)), (c(0, 0, 0), c(4, 0, 0))],
+            [false, false, false, true],
+        ),
     ];
     for (name, room, obstacles, pairs, expected) in cases {
         for ticks_per_cell in [4, 7] {
@@ -397,7 +414,10 @@ fn two_uavs_with_neighbouring_goals_in_the_open_in_a_dead_end_and_in_a_corridor(
                 let mut sim = Sim::with_specs(room, obstacles, &specs, policy);
                 sim.run_until(4000, Sim::all_arrived).is_some()
             });
-            assert_eq!(solved, expected, "{name}, {ticks_per_cell} ticks a cell: pibt, pibt_swap, pibt_make_way");
+            assert_eq!(
+                solved, expected,
+                "{name}, {ticks_per_cell} ticks a cell: pibt, pibt_swap, pibt_make_way, pibt_group"
+            );
         }
     }
 }

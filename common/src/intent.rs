@@ -138,6 +138,92 @@ pub struct Push {
     /// `pibt_make_way` only (docs/coordination.md §15): the neighbour it has left its goal for,
     /// to let it into the dead end beyond. That neighbour backs out for it.
     pub making_way: Option<UavId>,
+    /// `pibt_group` only (docs/coordination.md §16): its goal, which a neighbour leading a
+    /// group search plans for.
+    pub goal: Option<Cell>,
+    /// `pibt_group` only: the step of a joint plan this UAV searched for its group and hands out
+    /// to the members.
+    pub group: Option<Directive>,
+}
+
+/// One step of a group's joint plan (docs/coordination.md §16): the cell each member is to be
+/// in once the step is done. Its leader hands it out in its intent; a member that finds itself
+/// listed flies to its cell (or stays in it) instead of deciding by PIBT.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Directive {
+    /// The step of the plan, from 1 (its first move).
+    pub step: u16,
+    pub moves: Moves,
+}
+
+impl Directive {
+    /// The cell handed to `id`, if it is a member.
+    pub fn cell_of(&self, id: UavId) -> Option<Cell> {
+        self.moves.as_slice().iter().find(|(m, _)| *m == id).map(|&(_, c)| c)
+    }
+}
+
+/// The members of a [`Directive`] and their cells: at most [`Moves::CAPACITY`].
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct Moves {
+    len: u8,
+    moves: [(UavId, Cell); Moves::CAPACITY],
+}
+
+impl Moves {
+    /// The most UAVs a group search plans for.
+    pub const CAPACITY: usize = 6;
+
+    /// The moves of `moves`, or `None` when there are more than [`Moves::CAPACITY`].
+    pub fn from_slice(moves: &[(UavId, Cell)]) -> Option<Moves> {
+        if moves.len() > Self::CAPACITY {
+            return None;
+        }
+        let mut m = Moves { len: 0, moves: [(0, Cell::new(0, 0, 0)); Moves::CAPACITY] };
+        m.moves[..moves.len()].copy_from_slice(moves);
+        m.len = moves.len() as u8;
+        Some(m)
+    }
+
+    pub fn as_slice(&self) -> &[(UavId, Cell)] {
+        &self.moves[..self.len as usize]
+    }
+}
+
+impl std::fmt::Debug for Moves {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.as_slice()).finish()
+    }
+}
+
+impl Serialize for Moves {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(self.as_slice())
+    }
+}
+
+impl<'de> Deserialize<'de> for Moves {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Pairs;
+        impl<'de> serde::de::Visitor<'de> for Pairs {
+            type Value = Moves;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "at most {} moves", Moves::CAPACITY)
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Moves, A::Error> {
+                let mut m = Moves::from_slice(&[]).expect("empty");
+                while let Some(pair) = seq.next_element::<(UavId, Cell)>()? {
+                    if m.len as usize == Moves::CAPACITY {
+                        return Err(serde::de::Error::invalid_length(Moves::CAPACITY + 1, &self));
+                    }
+                    m.moves[m.len as usize] = pair;
+                    m.len += 1;
+                }
+                Ok(m)
+            }
+        }
+        deserializer.deserialize_seq(Pairs)
+    }
 }
 
 /// The coarse state of a UAV's coordination, for its neighbours and for the world's
@@ -226,5 +312,22 @@ mod tests {
         assert!(postcard::from_bytes::<Trail>(&too_long).is_err());
         assert_eq!(postcard::to_stdvec(&Trail::EMPTY).unwrap(), [0]);
         assert_eq!(format!("{:?}", Trail::from_cells(&cells[..1]).unwrap()), "[Cell([0, 0, 0])]");
+    }
+
+    #[test]
+    fn moves_hold_at_most_their_capacity_and_round_trip_on_the_wire() {
+        let moves: Vec<(UavId, Cell)> = (0..7).map(|i| (i, Cell::new(i as i32, 1, 0))).collect();
+        assert!(Moves::from_slice(&moves).is_none());
+        let full = Moves::from_slice(&moves[..Moves::CAPACITY]).unwrap();
+        assert_eq!(full.as_slice(), &moves[..Moves::CAPACITY]);
+        let bytes = postcard::to_stdvec(&full).unwrap();
+        assert_eq!(postcard::from_bytes::<Moves>(&bytes).unwrap(), full);
+        // Seven moves on the wire are refused, not truncated.
+        let too_long = postcard::to_stdvec(&moves).unwrap();
+        assert!(postcard::from_bytes::<Moves>(&too_long).is_err());
+        let d = Directive { step: 3, moves: Moves::from_slice(&moves[2..4]).unwrap() };
+        assert_eq!(d.cell_of(3), Some(Cell::new(3, 1, 0)));
+        assert_eq!(d.cell_of(4), None, "not a member");
+        assert_eq!(d.cell_of(1), None, "not a member");
     }
 }

@@ -250,6 +250,9 @@ pub enum PolicyKind {
     /// neighbour whose goal lies deeper: it leaves the corridor until that neighbour has passed
     /// (docs/coordination.md §15).
     PibtMakeWay,
+    /// `pibt_make_way`, and UAVs that find themselves cycling search a joint plan for the group
+    /// they can see and fly it (docs/coordination.md §16).
+    PibtGroup,
 }
 
 impl PolicyKind {
@@ -260,6 +263,7 @@ impl PolicyKind {
             PolicyKind::Pibt => "pibt",
             PolicyKind::PibtSwap => "pibt_swap",
             PolicyKind::PibtMakeWay => "pibt_make_way",
+            PolicyKind::PibtGroup => "pibt_group",
         }
     }
 }
@@ -499,14 +503,17 @@ mod tests {
 
     #[test]
     fn a_policy_kind_is_named_as_the_scenario_file_writes_it() {
-        for kind in [PolicyKind::Paper, PolicyKind::Pibt, PolicyKind::PibtSwap, PolicyKind::PibtMakeWay] {
+        for kind in
+            [PolicyKind::Paper, PolicyKind::Pibt, PolicyKind::PibtSwap, PolicyKind::PibtMakeWay, PolicyKind::PibtGroup]
+        {
             assert_eq!(toml::Value::try_from(kind), Ok(toml::Value::String(kind.as_str().to_owned())));
         }
     }
 
     #[test]
     fn a_policy_kind_travels_as_its_variant_index() {
-        let kinds = [PolicyKind::Paper, PolicyKind::Pibt, PolicyKind::PibtSwap, PolicyKind::PibtMakeWay];
+        let kinds =
+            [PolicyKind::Paper, PolicyKind::Pibt, PolicyKind::PibtSwap, PolicyKind::PibtMakeWay, PolicyKind::PibtGroup];
         for (index, kind) in kinds.into_iter().enumerate() {
             assert_eq!(postcard::to_stdvec(&kind).unwrap(), vec![index as u8], "{kind:?}");
         }

@@ -157,7 +157,7 @@ fn main() {
                         serves: Some(2),
                         refuses: false,
                         wants: Some(Cell::new(2, 0, 0)),
-                        making_way: None,
+                        making_way: None, goal: None, group: None,
                     }),
                     ..intent(Mode::Holding)
                 },

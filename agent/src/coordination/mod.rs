@@ -19,6 +19,7 @@ use swarm_common::params::{PolicyKind, PolicyParams};
 
 use crate::local_map::LocalMap;
 
+pub mod group;
 pub mod paper;
 pub mod pibt;
 pub mod swap;
@@ -65,7 +66,7 @@ impl Coordinator {
     pub fn new(id: UavId, rank: u32, room: Room, start: Cell, goal: Cell, policy: PolicyParams) -> Self {
         let policy: Box<dyn Policy> = match policy.kind {
             PolicyKind::Paper => Box::new(paper::Paper::new(id, rank, room, start, goal, policy)),
-            PolicyKind::Pibt | PolicyKind::PibtSwap | PolicyKind::PibtMakeWay => {
+            PolicyKind::Pibt | PolicyKind::PibtSwap | PolicyKind::PibtMakeWay | PolicyKind::PibtGroup => {
                 Box::new(pibt::Pibt::new(id, room, start, goal, policy))
             }
         };
@@ -192,6 +193,21 @@ pub enum CoordEvent {
     Stuck(StuckReason),
     /// Committed to fly to this cell.
     Committed(Cell),
+    /// `pibt_group`: it found itself cycling and searched a joint plan for `members` UAVs.
+    GroupSearch { members: u32, outcome: GroupSearched },
+    /// `pibt_group`: the plan it led is done (`completed`) or given up.
+    GroupPlanEnded { completed: bool },
+}
+
+/// What a group search found (docs/coordination.md §16).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GroupSearched {
+    /// A plan of this many steps (none: everybody with a goal in the region is on it).
+    Plan { steps: u32 },
+    /// None inside the region: PIBT goes on.
+    NoPlan,
+    /// None within the budget of expansions: PIBT goes on.
+    OverBudget,
 }
 
 /// Counters for the run summary (docs/files.md §3).

@@ -67,6 +67,12 @@ pub struct Pibt {
     /// `pibt_make_way`: the neighbour it has left its goal for, and the cells it keeps out of
     /// until that neighbour has passed.
     making_way: Option<MakeWay>,
+    /// `pibt_group`: what it has seen since it last came closer to its goal.
+    watch: group_lead::Watch,
+    /// `pibt_group`: the group plan it leads.
+    lead: Option<group_lead::Lead>,
+    /// `pibt_group`: the cell a group plan hands it this tick.
+    directed: Option<Cell>,
 }
 
 /// Off its goal for a neighbour whose goal lies deeper in a dead end (docs/coordination.md
@@ -119,7 +125,16 @@ impl Pibt {
             target: None,
             proposal: None,
             mode,
-            push: Some(Push { priority, request: None, serves: None, refuses: false, wants: None, making_way: None }),
+            push: Some(Push {
+                priority,
+                request: None,
+                serves: None,
+                refuses: false,
+                wants: None,
+                making_way: None,
+                goal: (policy.kind == PolicyKind::PibtGroup).then_some(goal),
+                group: None,
+            }),
             trail: Trail::EMPTY,
         };
         let stats = CoordStats { path: vec![start], arrival_time: arrived.then_some(0.0), ..CoordStats::default() };
@@ -143,15 +158,18 @@ impl Pibt {
             yielded: None,
             detour: Vec::new(),
             making_way: None,
+            watch: group_lead::Watch::default(),
+            lead: None,
+            directed: None,
         }
     }
 
     fn swaps(&self) -> bool {
-        matches!(self.policy.kind, PolicyKind::PibtSwap | PolicyKind::PibtMakeWay)
+        matches!(self.policy.kind, PolicyKind::PibtSwap | PolicyKind::PibtMakeWay | PolicyKind::PibtGroup)
     }
 
     fn makes_way(&self) -> bool {
-        self.policy.kind == PolicyKind::PibtMakeWay
+        matches!(self.policy.kind, PolicyKind::PibtMakeWay | PolicyKind::PibtGroup)
     }
 
     fn own_priority(&self) -> Priority {
@@ -294,12 +312,20 @@ impl Pibt {
                     self.consider_making_way(cell, input);
                 }
             }
-            // Making way, it has given up its goal: its priority ages from the tick before.
-            if cell == self.goal && self.making_way.is_none() {
+            // Making way, it has given up its goal: its priority ages from the tick before; so
+            // it does from the tick a group plan first directed it.
+            if cell == self.goal && self.making_way.is_none() && self.directed.is_none() {
                 self.since = input.tick;
             }
             self.refresh_field(input.map, cell);
-            if self.swaps() && self.making_way.is_none() {
+            self.directed = if self.groups() { self.group_step(cell, input, &mut events) } else { None };
+            if self.directed.is_some() && self.making_way.is_some() {
+                // A group plan takes over from making way.
+                self.making_way = None;
+                self.field = None;
+                self.refresh_field(input.map, cell);
+            }
+            if self.swaps() && self.making_way.is_none() && self.directed.is_none() {
                 self.route_round_parked(cell, input);
             }
             self.decide(cell, input, &mut events);
@@ -333,8 +359,10 @@ impl Pibt {
     fn decide(&mut self, cell: Cell, input: &CoordInput, events: &mut Vec<CoordEvent>) {
         let others = || input.neighbours.iter().filter(|n| n.id != self.id);
         let own = self.own_priority();
-        // 1. The highest neighbour asking for this cell, if it outranks the UAV's own priority.
+        // 1. The highest neighbour asking for this cell, if it outranks the UAV's own priority
+        //    (none while a group plan directs it).
         let server = others()
+            .filter(|_| self.directed.is_none())
             .filter_map(|n| Some((n, claims(n)?)))
             .filter(|(n, p)| {
                 p.request == Some(cell) && p.priority < own && n.intent.is_some_and(|i| i.occupied != cell)
@@ -366,7 +394,11 @@ impl Pibt {
         }
         let me_key = (priority.since, priority.origin, self.id);
         self.forget_yield(input);
-        let (choice, retreat_for) = self.choose(cell, priority, me_key, server, input);
+        let (choice, retreat_for) = match self.directed {
+            Some(x) if x == cell => (Choice::Stay, None),
+            Some(x) => (Choice::Propose(x), None),
+            None => self.choose(cell, priority, me_key, server, input),
+        };
 
         // 3. Publish, and commit a proposal that was published unchanged the tick before.
         let published = self.intent;
@@ -415,6 +447,8 @@ impl Pibt {
                 refuses,
                 wants,
                 making_way: self.making_way.as_ref().map(|m| m.to),
+                goal: self.published_goal(),
+                group: self.directive(),
             }),
             trail: Trail::EMPTY,
         };
@@ -611,6 +645,8 @@ impl Pibt {
                 refuses: false,
                 wants: None,
                 making_way: self.making_way.as_ref().map(|m| m.to),
+                goal: self.published_goal(),
+                group: self.directive(),
             }),
             trail: Trail::EMPTY,
         };
@@ -698,6 +734,9 @@ impl Policy for Pibt {
         Box::new(self.clone())
     }
 }
+
+#[path = "pibt_group.rs"]
+mod group_lead;
 
 #[cfg(test)]
 #[path = "pibt_tests.rs"]

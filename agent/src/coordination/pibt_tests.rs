@@ -28,7 +28,16 @@ fn settled(id: UavId, cell: Cell, since: u64) -> NeighbourView {
         target: None,
         proposal: None,
         mode: Mode::Holding,
-        push: Some(Push { priority, request: None, serves: None, refuses: false, wants: None, making_way: None }),
+        push: Some(Push {
+            priority,
+            request: None,
+            serves: None,
+            refuses: false,
+            wants: None,
+            making_way: None,
+            goal: None,
+            group: None,
+        }),
         trail: Trail::EMPTY,
     };
     NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: 0 }
@@ -37,8 +46,16 @@ fn settled(id: UavId, cell: Cell, since: u64) -> NeighbourView {
 /// The same neighbour serving `serves` (with that UAV's priority `inherited`), refusing or not.
 fn serving(mut view: NeighbourView, serves: UavId, inherited: Priority, refuses: bool) -> NeighbourView {
     let intent = view.intent.as_mut().unwrap();
-    intent.push =
-        Some(Push { priority: inherited, request: None, serves: Some(serves), refuses, wants: None, making_way: None });
+    intent.push = Some(Push {
+        priority: inherited,
+        request: None,
+        serves: Some(serves),
+        refuses,
+        wants: None,
+        making_way: None,
+        goal: None,
+        group: None,
+    });
     view
 }
 
@@ -191,6 +208,8 @@ fn a_new_priority_forgets_the_refusals() {
         refuses: false,
         wants: None,
         making_way: None,
+        goal: None,
+        group: None,
     });
     let out = b.step(&[holder, pusher]);
     assert_eq!(b.tick as f64 * DT, 0.75, "within the turn");

@@ -50,7 +50,7 @@ impl Command {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::intent::{Mode, Priority, Push, StuckReason, Trail};
+    use crate::intent::{Directive, Mode, Moves, Priority, Push, StuckReason, Trail};
     use crate::protocol::{decode, encode, golden::hex};
 
     #[test]
@@ -80,7 +80,7 @@ mod tests {
         let zero = "0000000000000000";
         let half = "000000000000e03f";
         let expected = [
-            "09", // envelope version
+            "0a", // envelope version
             "00",
             "03",
             "01",
@@ -124,7 +124,7 @@ mod tests {
         };
         // envelope, rank 0, occupied [0,0,0], no target, no proposal, Stuck (3) of TemporaryGoalOutOfRoom (1),
         // no push, empty trail
-        assert_eq!(hex(&encode(&stuck)), ["09", "00", "000000", "00", "00", "03", "01", "00", "00"].concat());
+        assert_eq!(hex(&encode(&stuck)), ["0a", "00", "000000", "00", "00", "03", "01", "00", "00"].concat());
         // A PIBT intent: pushed by UAV 2, it acts with UAV 2's priority (away from its goal since
         // tick 300) and asks for the cell [1,1,0] to be vacated.
         let pushed = Intent {
@@ -135,6 +135,8 @@ mod tests {
                 refuses: false,
                 wants: Some(Cell::new(0, 1, 0)),
                 making_way: Some(2),
+                goal: Some(Cell::new(2, 1, 0)),
+                group: Some(Directive { step: 1, moves: Moves::from_slice(&[(2, Cell::new(1, 1, 0))]).unwrap() }),
             }),
             ..Intent {
                 rank: 0,
@@ -147,18 +149,20 @@ mod tests {
             }
         };
         let expected = [
-            "09", "00", "000000", "00", "00", "00", // envelope, rank 0, occupied, no target or proposal, Holding
+            "0a", "00", "000000", "00", "00", "00", // envelope, rank 0, occupied, no target or proposal, Holding
             "01", "ac02", "02", // push: priority since 300, origin 2
             "01", "020200", // request [1,1,0]
             "01", "02", // serves UAV 2
             "00", // does not refuse
             "01", "000200", // wants [0,1,0]
             "01", "02", // makes way for UAV 2
-            "00", // empty trail
+            "01", "040200", // goal [2,1,0]
+            "01", "01", "01", "02", "020200", // leads a group: step 1, one move: UAV 2 to [1,1,0]
+            "00",     // empty trail
         ];
         assert_eq!(hex(&encode(&pushed)), expected.concat());
         assert_eq!(decode::<Intent>(&encode(&pushed)), Ok(pushed));
         let leave = AgentToWorld::Leave { id: 1, reason: "bye".into() };
-        assert_eq!(hex(&encode(&leave)), "09010103627965");
+        assert_eq!(hex(&encode(&leave)), "0a010103627965");
     }
 }

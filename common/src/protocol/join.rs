@@ -85,11 +85,11 @@ mod tests {
         let bytes = encode(&Hello { protocol: 1, requested: Some(3) });
         assert_eq!(
             hex(&bytes),
-            "0901" /* envelope v9, protocol 1 */
+            "0a01" /* envelope v10, protocol 1 */
                 .to_owned()
                 + "0103"
         );
-        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "090100");
+        assert_eq!(hex(&encode(&Hello { protocol: 1, requested: None })), "0a0100");
     }
 
     #[test]
@@ -115,7 +115,7 @@ mod tests {
         assert_eq!(
             hex(&bytes),
             concat!(
-                "09", // envelope version
+                "0a", // envelope version
                 "00", // Welcome
                 "02",
                 "02",               // id, rank
@@ -165,6 +165,6 @@ mod tests {
             )
         );
         let refused = JoinReply::Refused { reason: "no".into() };
-        assert_eq!(hex(&encode(&refused)), "0901026e6f");
+        assert_eq!(hex(&encode(&refused)), "0a01026e6f");
     }
 }

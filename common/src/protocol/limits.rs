@@ -8,7 +8,7 @@
 //! room exceeds it.
 
 use crate::grid::Cell;
-use crate::intent::{Intent, Mode, Priority, Push, StuckReason, Trail, UavId};
+use crate::intent::{Directive, Intent, Mode, Moves, Priority, Push, StuckReason, Trail, UavId};
 use crate::protocol::{encode, AgentToWorld, Command, Hello, MAX_MESSAGE_BYTES};
 
 /// The longest reason an agent gives when it leaves [bytes]; longer ones are cut
@@ -69,6 +69,11 @@ fn largest_command(far: Cell, plan: Vec<Cell>) -> Command {
         refuses: true,
         wants: Some(far),
         making_way: Some(UavId::MAX),
+        goal: Some(far),
+        group: Some(Directive {
+            step: u16::MAX,
+            moves: Moves::from_slice(&[(UavId::MAX, far); Moves::CAPACITY]).expect("a full group"),
+        }),
     };
     let intent = Intent {
         rank: u32::MAX,
@@ -194,6 +199,8 @@ mod tests {
                     refuses: stuck,
                     wants: Some(e),
                     making_way: Some(waits),
+                    goal: Some(d),
+                    group: Some(Directive { step: waits as u16, moves: Moves::from_slice(&[(waits, a), (waits, e)]).unwrap() }),
                 }),
                 trail: Trail::from_cells(&[a, b, c, d, e]).unwrap(),
             };

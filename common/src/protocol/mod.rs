@@ -25,7 +25,7 @@ pub use join::{AgentConfig, Hello, JoinReply};
 pub use world_to_agent::{Neighbour, Observation, RunEnd, WorldToAgent};
 
 /// Version of the wire protocol. Bump it with every change of a message's encoding.
-pub const PROTOCOL_VERSION: u16 = 9;
+pub const PROTOCOL_VERSION: u16 = 10;
 
 /// The largest message either side accepts [bytes]. An observation of a UAV that senses
 /// the whole default sphere (≈ 120 cells) and a dozen neighbours is about 1 KiB.
@@ -140,8 +140,8 @@ mod tests {
     #[test]
     fn decode_refuses_foreign_versions_truncation_trailing_and_oversize() {
         let mut bytes = encode(&300u32);
-        bytes[0] = 10;
-        assert_eq!(decode::<u32>(&bytes), Err(DecodeError::Version { got: 10, expected: PROTOCOL_VERSION }));
+        bytes[0] = 11;
+        assert_eq!(decode::<u32>(&bytes), Err(DecodeError::Version { got: 11, expected: PROTOCOL_VERSION }));
         let bytes = encode(&300u32);
         assert_eq!(decode::<u32>(&bytes[..2]), Err(DecodeError::Truncated));
         assert!(matches!(decode::<bool>(&encode(&7u8)), Err(DecodeError::Malformed(_))));

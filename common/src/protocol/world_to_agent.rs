@@ -133,7 +133,7 @@ mod tests {
         let one = "000000000000f03f";
         let zero = "0000000000000000";
         let expected = [
-            "09",               // envelope version
+            "0a",               // envelope version
             "00",               // Observation
             "01",               // id
             "ac02",             // tick 300
@@ -182,9 +182,9 @@ mod tests {
         .concat();
         assert_eq!(hex(&bytes), expected);
         let end = WorldToAgent::End(RunEnd { tick: 5, status: Status::Success });
-        assert_eq!(hex(&encode(&end)), "09010500" /* End, tick 5, Success is variant 0 */);
+        assert_eq!(hex(&encode(&end)), "0a010500" /* End, tick 5, Success is variant 0 */);
         let end = WorldToAgent::End(RunEnd { tick: 300, status: Status::Aborted });
-        assert_eq!(hex(&encode(&end)), "0901ac0204" /* End, tick 300, Aborted is variant 4 */);
+        assert_eq!(hex(&encode(&end)), "0a01ac0204" /* End, tick 300, Aborted is variant 4 */);
         assert_eq!(decode::<WorldToAgent>(&encode(&end)), Ok(end));
     }
 }

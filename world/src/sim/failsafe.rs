@@ -298,6 +298,8 @@ mod tests {
                 refuses: false,
                 wants: None,
                 making_way: None,
+                goal: None,
+                group: None,
             }),
             trail: Trail::from_cells(&[behind]).unwrap(),
         };

@@ -19,7 +19,9 @@ pub fn report(scenario: &Scenario) -> PolicyReport {
         PolicyKind::Pibt => PolicyReport { kind, temporary_goal: None, guarantee: Some(pibt(scenario)) },
         // A retreat moves even the highest-ranked UAV away from its goal, which PIBT's argument
         // does not allow for: nothing is proven (docs/coordination.md §13).
-        PolicyKind::PibtSwap | PolicyKind::PibtMakeWay => PolicyReport { kind, temporary_goal: None, guarantee: None },
+        PolicyKind::PibtSwap | PolicyKind::PibtMakeWay | PolicyKind::PibtGroup => {
+            PolicyReport { kind, temporary_goal: None, guarantee: None }
+        }
     }
 }
 

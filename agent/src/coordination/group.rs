@@ -1,0 +1,284 @@
+//! The group search of `pibt_group` (docs/coordination.md §16): a joint plan for the few UAVs
+//! one UAV can see, inside the cells it can see, found by A* over joint configurations with
+//! operator decomposition (Standley 2010: one member moves per expansion, so a node has at most
+//! seven children however large the group). Bounded twice: by the region and by a budget of
+//! expansions, so it always returns, with a plan or with the reason there is none.
+//!
+//! A plan only moves a member into a cell that no member held at the start of the step, so
+//! every step can be flown at once under the commit check: nobody follows anybody, nobody
+//! swaps, and no two members meet in a cell.
+
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashSet};
+
+use swarm_common::graph::DistanceField;
+use swarm_common::grid::{Cell, Room};
+use swarm_common::intent::UavId;
+
+/// One UAV of the group.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Member {
+    pub id: UavId,
+    pub start: Cell,
+    /// Where the plan must leave it: its goal when the goal lies in the region; `None` when
+    /// any cell of the region will do.
+    pub goal: Option<Cell>,
+}
+
+/// What a search found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// The configurations from the start (first) to the one with every member with a goal on
+    /// it (last), each one step after the one before, in the members' order.
+    Plan(Vec<Vec<Cell>>),
+    /// Every configuration the region allows was tried (or a member's goal cannot be reached
+    /// inside it): there is no plan in this region.
+    NoPlan,
+    /// The budget of expansions ran out first.
+    OverBudget,
+}
+
+/// The bounds of one search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// Node expansions before it gives up.
+    pub expansions: usize,
+    /// The longest plan, in steps.
+    pub steps: u32,
+}
+
+impl Bounds {
+    /// What `pibt_group` searches with: a few hundred microseconds in a crowd
+    /// (agent/benches/coordination.rs).
+    pub const DEFAULT: Bounds = Bounds { expansions: 4000, steps: 32 };
+}
+
+#[derive(Debug, Clone)]
+struct Node {
+    cells: Vec<Cell>,
+    /// The member that moves next (0: a new step begins).
+    next: usize,
+    /// The node at which the current step began.
+    base: usize,
+    parent: usize,
+    cost: u32,
+    steps: u32,
+}
+
+/// Searches a plan for `members` through the cells `region` admits (which must already leave
+/// out obstacles and the UAVs that are not members).
+pub fn search(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member], bounds: Bounds) -> Outcome {
+    search_counted(room, region, members, bounds).0
+}
+
+/// Searches with the first `smallest` of `members` (the others stay where they are, in the
+/// way), then with one more at a time until there is a plan, all of them have been tried, or
+/// the budget, shared by the searches, is spent. Small groups are searched in microseconds; the
+/// UAVs that must move are usually few. Returns the outcome and how many members it planned for.
+pub fn search_growing(
+    room: Room,
+    region: &dyn Fn(Cell) -> bool,
+    members: &[Member],
+    smallest: usize,
+    bounds: Bounds,
+) -> (Outcome, usize) {
+    let mut left = bounds.expansions;
+    let mut over = false;
+    for k in smallest.clamp(1, members.len().max(1))..=members.len() {
+        let (group, rest) = members.split_at(k);
+        let region_k = |c: Cell| region(c) && !rest.iter().any(|m| m.start == c);
+        let (outcome, used) = search_counted(room, &region_k, group, Bounds { expansions: left, ..bounds });
+        left -= used;
+        match outcome {
+            Outcome::Plan(_) => return (outcome, k),
+            Outcome::OverBudget => over = true,
+            Outcome::NoPlan => {}
+        }
+        if left == 0 {
+            break;
+        }
+    }
+    (if over { Outcome::OverBudget } else { Outcome::NoPlan }, members.len())
+}
+
+/// [`search`], and how many expansions it made.
+fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member], bounds: Bounds) -> (Outcome, usize) {
+    let fields: Vec<Option<DistanceField>> =
+        members.iter().map(|m| m.goal.map(|g| DistanceField::new(room, g, |c| region(c)))).collect();
+    let distance = |k: usize, c: Cell| fields[k].as_ref().map_or(0, |f| f.steps(c));
+    if members.iter().enumerate().any(|(k, m)| distance(k, m.start) == DistanceField::UNREACHABLE) {
+        return (Outcome::NoPlan, 0);
+    }
+    let heuristic = |cells: &[Cell]| cells.iter().enumerate().map(|(k, &c)| distance(k, c)).sum::<u32>();
+    let done = |cells: &[Cell]| members.iter().zip(cells).all(|(m, &c)| m.goal.is_none_or(|g| g == c));
+
+    let start: Vec<Cell> = members.iter().map(|m| m.start).collect();
+    let mut nodes = vec![Node { cells: start.clone(), next: 0, base: 0, parent: 0, cost: 0, steps: 0 }];
+    let mut open = BinaryHeap::new();
+    // (f, h, insertion order) smallest first: deterministic on every platform.
+    open.push(Reverse((heuristic(&start), heuristic(&start), 0usize)));
+    let mut seen: HashSet<(Vec<Cell>, usize, Vec<Cell>)> = HashSet::new();
+    seen.insert((start, 0, Vec::new()));
+    let mut expansions = 0;
+    while let Some(Reverse((_, _, at))) = open.pop() {
+        let node = nodes[at].clone();
+        if node.next == 0 && done(&node.cells) {
+            return (Outcome::Plan(unwind(&nodes, at)), expansions);
+        }
+        if expansions == bounds.expansions {
+            return (Outcome::OverBudget, expansions);
+        }
+        expansions += 1;
+        if node.next == 0 && node.steps == bounds.steps {
+            continue;
+        }
+        let k = node.next;
+        let base = if k == 0 { at } else { node.base };
+        let held = nodes[base].cells.clone();
+        let here = node.cells[k];
+        let stays_free = members[k].goal.is_none_or(|g| g == here);
+        let options = std::iter::once(here).chain(
+            here.neighbours6()
+                .into_iter()
+                .filter(|&c| room.contains(c) && region(c) && !held.contains(&c) && !node.cells.contains(&c)),
+        );
+        for to in options {
+            let mut cells = node.cells.clone();
+            cells[k] = to;
+            let next = (k + 1) % members.len();
+            let cost = node.cost + u32::from(to != here || !stays_free);
+            let steps = node.steps + u32::from(next == 0);
+            let base_cells = if next == 0 { Vec::new() } else { held.clone() };
+            if !seen.insert((cells.clone(), next, base_cells)) {
+                continue;
+            }
+            let h = heuristic(&cells);
+            let index = nodes.len();
+            nodes.push(Node { cells, next, base, parent: at, cost, steps });
+            open.push(Reverse((cost + 2 * h, h, index)));
+        }
+    }
+    (Outcome::NoPlan, expansions)
+}
+
+/// The configurations at the step boundaries from the root to `at`.
+fn unwind(nodes: &[Node], mut at: usize) -> Vec<Vec<Cell>> {
+    let mut plan = vec![nodes[at].cells.clone()];
+    while at != 0 {
+        at = nodes[at].parent;
+        if nodes[at].next == 0 {
+            plan.push(nodes[at].cells.clone());
+        }
+    }
+    plan.reverse();
+    plan
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A corridor of `length` cells along x, with side pockets at y = 1 over the x in `pockets`.
+    fn corridor(length: i32, pockets: &[i32]) -> (Room, impl Fn(Cell) -> bool + '_) {
+        let room = Room { size: [length as u32, 2, 1], cell: 1.0 };
+        let free = move |c: Cell| c.0[1] == 0 || pockets.contains(&c.0[0]);
+        (room, free)
+    }
+
+    fn member(id: UavId, start: Cell, goal: Option<Cell>) -> Member {
+        Member { id, start, goal }
+    }
+
+    /// Every step moves each member at most one face, into a cell no member held before the step.
+    fn check(plan: &[Vec<Cell>], members: &[Member], region: &dyn Fn(Cell) -> bool) {
+        assert_eq!(plan[0], members.iter().map(|m| m.start).collect::<Vec<_>>());
+        for m in 0..members.len() {
+            if let Some(g) = members[m].goal {
+                assert_eq!(plan.last().unwrap()[m], g, "member {m} ends on its goal");
+            }
+        }
+        for w in plan.windows(2) {
+            for (k, (&a, &b)) in w[0].iter().zip(&w[1]).enumerate() {
+                assert!(a == b || a.neighbours6().contains(&b), "member {k} jumps {a:?} → {b:?}");
+                assert!(region(b), "member {k} leaves the region at {b:?}");
+                assert!(a == b || !w[0].contains(&b), "member {k} follows into {b:?}");
+            }
+            let mut after = w[1].clone();
+            after.sort();
+            after.dedup();
+            assert_eq!(after.len(), w[1].len(), "two members in one cell: {:?}", w[1]);
+        }
+    }
+
+    #[test]
+    fn two_uavs_pass_each_other_through_a_side_pocket() {
+        // The corridor case no PIBT rule solves (agent/tests/pibt.rs): A from x = 6 to 3, B from
+        // 0 to 4, pockets off x = 1 and 5.
+        let (room, region) = corridor(7, &[1, 5]);
+        let members = [
+            member(0, Cell::new(4, 0, 0), Some(Cell::new(3, 0, 0))),
+            member(1, Cell::new(3, 0, 0), Some(Cell::new(4, 0, 0))),
+        ];
+        let Outcome::Plan(plan) = search(room, &region, &members, Bounds::DEFAULT) else { panic!("no plan") };
+        check(&plan, &members, &region);
+        assert!(plan.len() <= 12, "{} steps", plan.len() - 1);
+    }
+
+    #[test]
+    fn a_member_without_a_goal_in_the_region_only_has_to_make_room() {
+        let (room, region) = corridor(5, &[1]);
+        let members = [member(0, Cell::new(0, 0, 0), Some(Cell::new(4, 0, 0))), member(1, Cell::new(2, 0, 0), None)];
+        let Outcome::Plan(plan) = search(room, &region, &members, Bounds::DEFAULT) else { panic!("no plan") };
+        check(&plan, &members, &region);
+        assert_eq!(plan.last().unwrap()[1], Cell::new(1, 1, 0), "the other waits in the pocket");
+    }
+
+    #[test]
+    fn already_there_is_a_plan_of_no_steps() {
+        let (room, region) = corridor(3, &[]);
+        let members = [member(0, Cell::new(1, 0, 0), Some(Cell::new(1, 0, 0)))];
+        assert_eq!(search(room, &region, &members, Bounds::DEFAULT), Outcome::Plan(vec![vec![Cell::new(1, 0, 0)]]));
+    }
+
+    #[test]
+    fn a_region_too_small_to_pass_in_says_there_is_no_plan() {
+        // No pocket: the two can never pass each other in a corridor one cell wide.
+        let (room, region) = corridor(6, &[]);
+        let members = [
+            member(0, Cell::new(4, 0, 0), Some(Cell::new(1, 0, 0))),
+            member(1, Cell::new(1, 0, 0), Some(Cell::new(4, 0, 0))),
+        ];
+        assert_eq!(search(room, &region, &members, Bounds::DEFAULT), Outcome::NoPlan);
+        // A goal outside the cells the region admits: no plan, at once.
+        let members = [member(0, Cell::new(0, 0, 0), Some(Cell::new(2, 1, 0)))];
+        assert_eq!(search(room, &region, &members, Bounds::DEFAULT), Outcome::NoPlan);
+    }
+
+    #[test]
+    fn a_search_that_needs_more_than_its_budget_gives_up() {
+        let (room, region) = corridor(7, &[1, 5]);
+        let members = [
+            member(0, Cell::new(6, 0, 0), Some(Cell::new(3, 0, 0))),
+            member(1, Cell::new(0, 0, 0), Some(Cell::new(4, 0, 0))),
+        ];
+        let tight = Bounds { expansions: 5, ..Bounds::DEFAULT };
+        assert_eq!(search(room, &region, &members, tight), Outcome::OverBudget);
+        let short = Bounds { steps: 3, ..Bounds::DEFAULT };
+        assert_eq!(search(room, &region, &members, short), Outcome::NoPlan, "no plan of three steps");
+        let Outcome::Plan(plan) = search(room, &region, &members, Bounds::DEFAULT) else { panic!("no plan") };
+        check(&plan, &members, &region);
+    }
+
+    #[test]
+    fn three_stacked_goals_in_a_dead_end_are_filled_deepest_first() {
+        // Dead end x = 0..=2 of a corridor; the UAV for the mouth sits on its goal.
+        let (room, region) = corridor(7, &[4, 5]);
+        let members = [
+            member(0, Cell::new(2, 0, 0), Some(Cell::new(2, 0, 0))),
+            member(1, Cell::new(3, 0, 0), Some(Cell::new(0, 0, 0))),
+            member(2, Cell::new(4, 0, 0), Some(Cell::new(1, 0, 0))),
+        ];
+        let Outcome::Plan(plan) = search(room, &region, &members, Bounds::DEFAULT) else { panic!("no plan") };
+        check(&plan, &members, &region);
+    }
+}
