@@ -277,12 +277,12 @@ fn late_intents_hold_a_commit_back_and_never_let_two_uavs_claim_one_cell() {
 
 /// Random rooms whose free cells are connected but need not be biconnected (the rooms PIBT
 /// promises nothing for), a quarter to half of them with a UAV, stop and continuous motion:
-/// under `pibt_swap` and `pibt_make_way` no tick breaks the invariants (no two UAVs hold one
+/// under `pibt_swap`, `pibt_make_way` and `pibt_group` no tick breaks the invariants (no two UAVs hold one
 /// cell, none swap, none holds an obstacle, every sphere inside its held cells; checked by the
 /// simulator every tick), and on the same rooms each gets every UAV onto its goal at once at
 /// least as often as the policy it extends.
 #[test]
-fn pibt_swap_and_make_way_keep_the_invariants_in_crowded_rooms_with_cut_cells_and_finish_no_fewer_than_pibt() {
+fn pibt_swap_make_way_and_group_keep_the_invariants_in_crowded_rooms_with_cut_cells_and_finish_no_fewer_than_pibt() {
     let mut rng = SplitMix(0x5a4b);
     let (mut runs, mut plain, mut swapping, mut making_way, mut grouping) = (0_u32, 0_u32, 0_u32, 0_u32, 0_u32);
     while runs < 200 {
@@ -314,7 +314,8 @@ fn pibt_swap_and_make_way_keep_the_invariants_in_crowded_rooms_with_cut_cells_an
     );
     assert!(swapping >= plain, "pibt_swap {swapping} against pibt {plain}");
     assert!(making_way >= swapping, "pibt_make_way {making_way} against pibt_swap {swapping}");
-    // Measured: pibt 191, pibt_swap 195, pibt_make_way 198 of 200.
+    assert!(grouping >= making_way, "pibt_group {grouping} against pibt_make_way {making_way}");
+    // Measured: pibt 191, pibt_swap 195, pibt_make_way 198, pibt_group 199 of 200.
     assert!(f64::from(swapping) >= 0.93 * f64::from(runs), "pibt_swap finished only {swapping} of {runs}");
     assert!(f64::from(making_way) >= 0.97 * f64::from(runs), "pibt_make_way finished only {making_way} of {runs}");
 }

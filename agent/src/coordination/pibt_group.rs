@@ -42,7 +42,8 @@ pub(super) struct Lead {
 const REGION_RADIUS_SQUARED: i32 = 6;
 /// Configurations remembered.
 const HISTORY: usize = 64;
-/// Turns without a step done after which the leader gives the plan up.
+/// Turns with every member settled and the step not done after which the leader gives the plan
+/// up (a move in stop motion takes several turns: flying counts as progress).
 const STALL_TURNS: f64 = 4.0;
 /// Turns after a search or a plan before the next search.
 const QUIET_TURNS: f64 = 4.0;
@@ -150,7 +151,9 @@ impl Pibt {
             .filter_map(|n| {
                 let i = n.intent?;
                 let goal = i.push?.goal?;
-                let settled = i.target.is_none() && n.cell == Some(i.occupied) && i.trail.is_empty();
+                // Not flying to a cell (in continuous motion it may still be leaving the cells of its
+                // trail: the commit check waits for them).
+                let settled = i.target.is_none();
                 let d: i32 = cell.delta(i.occupied).iter().map(|v| v.abs()).sum();
                 let rank = match on_path(i.occupied) {
                     Some(at) => (false, at, d),
@@ -203,22 +206,27 @@ impl Pibt {
     /// after the last, and gives it up when a member is out of sight or a step stalls.
     fn lead_step(&mut self, cell: Cell, input: &CoordInput, events: &mut Vec<CoordEvent>) -> Option<Cell> {
         let lead = self.lead.as_mut().expect("leading");
+        // Where each member is settled (`None` while it flies), or `None` when out of sight.
         let at = |id: UavId| -> Option<Option<Cell>> {
             if id == self.id {
                 return Some(Some(cell));
             }
             let n = input.neighbours.iter().find(|n| n.id == id)?;
             let i = n.intent?;
-            let settled = i.target.is_none() && n.cell == Some(i.occupied) && i.trail.is_empty();
+            let settled = i.target.is_none();
             Some(settled.then_some(i.occupied))
         };
-        let mut lost = false;
-        let mut arrived = true;
+        let (mut lost, mut arrived, mut flying) = (false, true, false);
         for (k, &id) in lead.ids.iter().enumerate() {
             match at(id) {
                 None => lost = true,
-                Some(c) => arrived &= c == Some(lead.plan[lead.step][k]),
+                Some(None) => (arrived, flying) = (false, true),
+                Some(Some(c)) => arrived &= c == lead.plan[lead.step][k],
             }
+        }
+        // A member on its way is progress: a step stalls only while all are settled.
+        if flying {
+            lead.since = input.time;
         }
         if arrived {
             lead.step += 1;

@@ -4,8 +4,9 @@
 use super::*;
 use swarm_common::params::PolicyKind;
 
-use crate::coordination::{CoordInput, Coordinator, NeighbourView};
+use crate::coordination::{CoordInput, Coordinator, GroupSearched, NeighbourView};
 use crate::local_map::LocalMap;
+use swarm_common::intent::Directive;
 
 /// Tick period [s]: a quarter of the default one-second turn.
 const DT: f64 = 0.25;
@@ -677,4 +678,142 @@ fn making_way_ends_once_it_has_used_up_its_moves() {
     }
     assert_eq!(b.coord.plan().last(), Some(&c(1, 1, 0)), "it gave up after {moves} moves");
     assert_eq!(moves, 18);
+}
+
+fn grouping() -> PolicyParams {
+    PolicyParams { kind: PolicyKind::PibtGroup, ..PolicyParams::default() }
+}
+
+/// A settled `pibt_group` neighbour in `cell` that publishes its `goal`.
+fn with_goal(id: UavId, cell: Cell, goal: Cell) -> NeighbourView {
+    let mut view = settled(id, cell, 5);
+    view.intent.as_mut().unwrap().push.as_mut().unwrap().goal = Some(goal);
+    view
+}
+
+/// The same neighbour handing out `moves` as step `step` of a plan it leads.
+fn leading(mut view: NeighbourView, step: u16, moves: &[(UavId, Cell)]) -> NeighbourView {
+    let push = view.intent.as_mut().unwrap().push.as_mut().unwrap();
+    push.group = Some(Directive { step, moves: swarm_common::intent::Moves::from_slice(moves).unwrap() });
+    view
+}
+
+fn group_events(out: &CoordOutput) -> Vec<CoordEvent> {
+    out.events
+        .iter()
+        .copied()
+        .filter(|e| matches!(e, CoordEvent::GroupSearch { .. } | CoordEvent::GroupPlanEnded { .. }))
+        .collect()
+}
+
+#[test]
+fn listed_in_a_neighbours_plan_it_flies_to_its_cell_instead_of_deciding() {
+    let room = Room { size: [5, 2, 1], cell: 1.0 };
+    let bench = || Bench::with(grouping(), 0, room, c(1, 0, 0), c(3, 0, 0));
+    // It publishes its goal (only under pibt_group).
+    assert_eq!(Bench::push(&bench().step(&[])).goal, Some(c(3, 0, 0)));
+    let plain = Bench::with(making_way(), 0, room, c(1, 0, 0), c(3, 0, 0)).step(&[]);
+    assert_eq!(Bench::push(&plain).goal, None);
+    // In its way, a neighbour asks nothing: PIBT pushes it.
+    let ahead = with_goal(1, c(2, 0, 0), c(2, 0, 0));
+    let out = bench().step(&[ahead]);
+    assert_eq!((out.intent.proposal, Bench::push(&out).request), (None, Some(c(2, 0, 0))));
+    // The same neighbour handing it [1,1,0], off its way: it proposes that cell, then commits.
+    let plan = leading(ahead, 1, &[(1, c(2, 0, 0)), (0, c(1, 1, 0))]);
+    let mut b = bench();
+    let out = b.step(&[plan]);
+    assert_eq!((out.intent.proposal, Bench::push(&out).request), (Some(c(1, 1, 0)), None));
+    assert_eq!(b.step(&[plan]).intent.target, Some(c(1, 1, 0)));
+    // Handed the cell it is in, it stays, and serves no push meanwhile.
+    let stay = leading(ahead, 1, &[(1, c(2, 0, 0)), (0, c(1, 0, 0))]);
+    let asking = claiming(settled(2, c(0, 0, 0), 0), c(1, 0, 0), true);
+    let out = bench().step(&[stay, asking]);
+    assert_eq!((out.intent.proposal, Bench::push(&out).request, Bench::push(&out).serves), (None, None, None));
+    // A plan for others, or one handing it a cell it cannot fly to in one step, is ignored.
+    for other in [leading(ahead, 1, &[(1, c(2, 1, 0))]), leading(ahead, 1, &[(0, c(3, 1, 0))])] {
+        let out = bench().step(&[other]);
+        assert_eq!(Bench::push(&out).request, Some(c(2, 0, 0)), "{other:?}");
+    }
+    // Listed by two, it follows the higher-ranked leader (the one away from its goal longer).
+    let mut older = with_goal(3, c(1, 1, 0), c(4, 1, 0));
+    older.intent.as_mut().unwrap().push.as_mut().unwrap().priority.since = 1;
+    let older = leading(older, 1, &[(3, c(1, 1, 0)), (0, c(0, 0, 0))]);
+    let out = bench().step(&[plan, older]);
+    assert_eq!(out.intent.proposal, Some(c(0, 0, 0)));
+}
+
+/// UAV 5 in the corridor of the two-UAV test in agent/tests/pibt.rs, on the cell of the other's
+/// goal [4,0,0] with its own goal [3,0,0] next to it, held by UAV 1, whose goal is [4,0,0]. The
+/// side pocket off [5,0,0] (when `pocket`) is the only way past.
+fn corridor_pair(pocket: bool) -> Bench {
+    let room = Room { size: [7, 2, 1], cell: 1.0 };
+    let mut b = Bench::with(grouping(), 5, room, c(4, 0, 0), c(3, 0, 0));
+    let walls: Vec<Cell> = (0..7).filter(|&x| x != 1 && (x != 5 || !pocket)).map(|x| c(x, 1, 0)).collect();
+    b.map.observe(&walls);
+    b
+}
+
+#[test]
+fn seeing_the_same_configuration_come_back_it_searches_a_plan_and_hands_it_out() {
+    let mut b = corridor_pair(true);
+    let (here, there) = (with_goal(1, c(3, 0, 0), c(4, 0, 0)), with_goal(1, c(2, 0, 0), c(4, 0, 0)));
+    assert!(group_events(&b.step(&[here])).is_empty());
+    assert!(group_events(&b.step(&[there])).is_empty(), "a new configuration");
+    // The first again: it is cycling with UAV 1.
+    let out = b.step(&[here]);
+    let searched = group_events(&out);
+    assert!(
+        matches!(searched[..], [CoordEvent::GroupSearch { members: 2, outcome: GroupSearched::Plan { steps } }] if steps >= 5),
+        "{searched:?}"
+    );
+    let d = Bench::push(&out).group.expect("it leads");
+    assert_eq!(d.step, 1);
+    assert_eq!(d.moves.as_slice().iter().map(|m| m.0).collect::<Vec<_>>(), [5, 1], "itself first");
+    // Nobody follows another into its cell in a step, nor swaps.
+    let (mine, theirs) = (d.cell_of(5).unwrap(), d.cell_of(1).unwrap());
+    assert!(mine != c(3, 0, 0) && theirs != c(4, 0, 0), "nobody follows: {d:?}");
+    assert_eq!(out.intent.proposal, (mine != c(4, 0, 0)).then_some(mine));
+    // UAV 1 never follows: after four turns without the step done, the plan is given up and
+    // PIBT decides again.
+    let stalled = (0..64).map(|_| b.step(&[here])).find(|out| !group_events(out).is_empty()).expect("given up");
+    assert_eq!(group_events(&stalled), [CoordEvent::GroupPlanEnded { completed: false }]);
+    assert_eq!(Bench::push(&stalled).group, None);
+}
+
+#[test]
+fn with_no_way_past_inside_its_region_it_says_so_and_pibt_goes_on() {
+    let mut b = corridor_pair(false);
+    let (here, there) = (with_goal(1, c(3, 0, 0), c(4, 0, 0)), with_goal(1, c(2, 0, 0), c(4, 0, 0)));
+    b.step(&[here]);
+    b.step(&[there]);
+    let out = b.step(&[here]);
+    assert_eq!(group_events(&out), [CoordEvent::GroupSearch { members: 2, outcome: GroupSearched::NoPlan }]);
+    assert_eq!(Bench::push(&out).group, None);
+    // PIBT as before: it asks UAV 1 for its goal cell.
+    assert_eq!(Bench::push(&out).request, Some(c(3, 0, 0)));
+    // And it does not search again for four turns, however often the configuration comes back;
+    // then it does.
+    let again = (0..40)
+        .map(|tick| (tick, group_events(&b.step(&[if tick % 2 == 0 { there } else { here }]))))
+        .find(|(_, events)| !events.is_empty())
+        .expect("it searches again");
+    assert_eq!(again.1, [CoordEvent::GroupSearch { members: 2, outcome: GroupSearched::NoPlan }]);
+    assert!(again.0 >= 15, "searched again after {} ticks", again.0 + 1);
+}
+
+#[test]
+fn a_leader_gives_its_plan_up_to_a_higher_ranked_one_planning_for_its_members() {
+    let mut b = corridor_pair(true);
+    let (here, there) = (with_goal(1, c(3, 0, 0), c(4, 0, 0)), with_goal(1, c(2, 0, 0), c(4, 0, 0)));
+    b.step(&[here]);
+    b.step(&[there]);
+    assert!(Bench::push(&b.step(&[here])).group.is_some());
+    // UAV 2, away from its goal since tick 0 as UAV 5 is, outranks it (the lower id) and plans
+    // for UAV 1.
+    let mut senior = with_goal(2, c(6, 0, 0), c(0, 0, 0));
+    senior.intent.as_mut().unwrap().push.as_mut().unwrap().priority.since = 0;
+    let senior = leading(senior, 1, &[(2, c(6, 0, 0)), (1, c(2, 0, 0))]);
+    let out = b.step(&[here, senior]);
+    assert_eq!(group_events(&out), [CoordEvent::GroupPlanEnded { completed: false }]);
+    assert_eq!(Bench::push(&out).group, None);
 }
