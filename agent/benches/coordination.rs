@@ -174,5 +174,69 @@ fn making_way(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, decision, making_way);
+/// The group search of `pibt_group` (docs/coordination.md §16) on a region of a dense room (the
+/// 27 free cells round a junction in front of a dead end three cells long, 10 × 10 × 4 room,
+/// 100 UAVs, seed 10): six members, the leader's goal at the far end of the dead end and a
+/// member parked on the cell before it. Searched as the policy does (the two in the way first):
+/// a plan of nine steps. Searched with all six at once: over budget, the most a search costs.
+fn group_search(c: &mut Criterion) {
+    use swarm_agent::coordination::group::{search, search_growing, Bounds, Member, Outcome};
+    let room = Room { size: [10, 10, 4], cell: 1.0 };
+    let free: Vec<Cell> = [
+        [7, 7, 1],
+        [8, 7, 1],
+        [9, 7, 1],
+        [7, 9, 1],
+        [9, 9, 1],
+        [7, 6, 2],
+        [8, 6, 2],
+        [9, 6, 2],
+        [7, 7, 2],
+        [8, 7, 2],
+        [9, 7, 2],
+        [7, 8, 2],
+        [8, 8, 2],
+        [9, 8, 2],
+        [6, 9, 2],
+        [7, 9, 2],
+        [7, 6, 3],
+        [8, 6, 3],
+        [9, 6, 3],
+        [6, 7, 3],
+        [7, 7, 3],
+        [9, 7, 3],
+        [6, 8, 3],
+        [8, 8, 3],
+        [6, 9, 3],
+        [8, 9, 3],
+        [9, 9, 3],
+    ]
+    .into_iter()
+    .map(Cell)
+    .collect();
+    let members: Vec<Member> = [
+        ([8, 8, 3], [9, 9, 3]),
+        ([8, 9, 3], [8, 9, 3]),
+        ([7, 7, 3], [7, 7, 3]),
+        ([8, 7, 2], [8, 8, 2]),
+        ([8, 6, 3], [8, 6, 3]),
+        ([8, 6, 2], [8, 6, 2]),
+    ]
+    .into_iter()
+    .enumerate()
+    .map(|(id, (start, goal))| Member { id: id as u32, start: Cell(start), goal: Some(Cell(goal)) })
+    .collect();
+    let region = |c: Cell| free.contains(&c);
+    let (grown, planned) = search_growing(room, &region, &members, 2, Bounds::DEFAULT);
+    assert!(matches!(grown, Outcome::Plan(ref p) if p.len() == 10) && planned == 2, "{grown:?}");
+    assert_eq!(search(room, &region, &members, Bounds::DEFAULT), Outcome::OverBudget);
+    c.bench_function("pibt_group: group search, the two in the way of six (a plan of 9 steps)", |b| {
+        b.iter(|| black_box(search_growing(room, &region, black_box(&members), 2, Bounds::DEFAULT)))
+    });
+    c.bench_function("pibt_group: group search, all six at once (over budget: 4,000 expansions)", |b| {
+        b.iter(|| black_box(search(room, &region, black_box(&members), Bounds::DEFAULT)))
+    });
+}
+
+criterion_group!(benches, decision, making_way, group_search);
 criterion_main!(benches);

@@ -3,7 +3,7 @@
 //! reports each for what it is, well before `sim.max_time` (a livelock by the rule that applies to
 //! how long it has had), and PIBT solves both.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{ensure, Result};
@@ -212,5 +212,59 @@ fn stacked_goals_in_a_dead_end_are_filled_with_pibt_make_way_and_not_with_pibt_s
             ensure!(s.status == Status::Livelock, "{name}: {} ({})", s.status, s.reason);
         }
     }
+    Ok(())
+}
+
+/// scenarios/side_pockets.toml as a user runs it: two UAVs that must pass each other in a
+/// corridor one cell wide with two side pockets. Under `pibt_group` (the file's) one of them
+/// leads a joint plan for both and both arrive, over the bus and in process with the same
+/// trajectory, in stop and continuous motion; under every other PIBT policy the same file ends
+/// as a livelock.
+#[test]
+fn two_uavs_pass_each_other_through_a_side_pocket_with_pibt_group_and_with_no_other_policy() -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    let file = scenario("side_pockets.toml");
+    let text = std::fs::read_to_string(&file)?;
+    ensure!(text.contains("kind = \"pibt_group\""), "side_pockets.toml flies pibt_group");
+    let mut runs: Vec<(PathBuf, String, Vec<&str>, u8)> = vec![
+        (file.clone(), "bus".into(), vec![], 0),
+        (file.clone(), "inproc".into(), vec!["--engine", "inproc"], 0),
+        (file.clone(), "continuous".into(), vec!["--engine", "inproc", "--motion", "continuous"], 0),
+    ];
+    for other in ["pibt", "pibt_swap", "pibt_make_way"] {
+        let path = dir.path().join(format!("{other}.toml"));
+        std::fs::write(&path, text.replace("kind = \"pibt_group\"", &format!("kind = \"{other}\"")))?;
+        runs.push((path, other.into(), vec!["--engine", "inproc"], 1));
+    }
+    for (file, name, extra, code) in &runs {
+        let out = dir.path().join(name);
+        let run = run_id("pockets");
+        let mut args = vec!["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--run-id", &run];
+        args.extend(["--quiet", "--no-record"]);
+        args.extend(extra);
+        let output = launch(&args, TIMEOUT)?;
+        ensure!(output.status.code() == Some(i32::from(*code)), "{name}: {}", String::from_utf8_lossy(&output.stderr));
+        let s = summary(&out)?;
+        ensure!(s.collisions.is_empty(), "{name}: {:?}", s.collisions);
+        ensure!(s.containment.violations == 0, "{name}: {:?}", s.containment);
+        if *code == 0 {
+            ensure!(s.status == Status::Success, "{name}: {} ({})", s.status, s.reason);
+            // One of them waited in a pocket (y = 1) while the other went by.
+            ensure!(
+                s.uavs.iter().any(|u| u.path.iter().any(|c| c.0[1] == 1)),
+                "{name}: nobody used a pocket: {:?}",
+                s.uavs.iter().map(|u| &u.path).collect::<Vec<_>>()
+            );
+            ensure!(s.policy.kind == PolicyKind::PibtGroup, "{name}: {:?}", s.policy);
+            ensure!(s.policy.guarantee.is_none(), "{name}: pibt_group promises nothing: {:?}", s.policy);
+        } else {
+            ensure!(s.status == Status::Livelock, "{name}: {} ({})", s.status, s.reason);
+        }
+    }
+    let bus = std::fs::read(dir.path().join("bus").join("trajectory.csv"))?;
+    ensure!(
+        bus == std::fs::read(dir.path().join("inproc").join("trajectory.csv"))?,
+        "bus and in-process trajectories differ"
+    );
     Ok(())
 }

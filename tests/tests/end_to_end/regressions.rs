@@ -116,3 +116,12 @@ fn dense_rooms_plain_pibt_lost_in_the_hundred_seeds_at_80_uavs_succeed_under_pib
 fn dense_rooms_pibt_swap_lost_at_80_and_100_uavs_succeed_under_pibt_make_way() -> Result<()> {
     run_all("pibt_make_way", "stop", &PIBT_SWAP_LOST)
 }
+
+/// `pibt_make_way` in stop motion, docs/batch/policies/dense-100-make-way: three goals in a dead
+/// end behind a junction, the UAV of the deepest one outside; `pibt_group` passes it.
+const PIBT_MAKE_WAY_LOST: [Lost; 1] = [lost(100, 10, "pibt_make_way: livelock")];
+
+#[test]
+fn dense_rooms_pibt_make_way_lost_at_100_uavs_succeed_under_pibt_group() -> Result<()> {
+    run_all("pibt_group", "stop", &PIBT_MAKE_WAY_LOST)
+}
