@@ -34,16 +34,8 @@ fn neighbours(pibt: bool) -> Vec<NeighbourView> {
                 k if k % 3 == 0 => Some(cell.step(0, 1)),
                 _ => None,
             };
-            let push = pibt.then_some(Push {
-                priority: Priority { since: if k == 0 { 0 } else { 50 + k as u64 }, origin: id },
-                request,
-                serves: None,
-                refuses: false,
-                wants: None,
-                making_way: None,
-                goal: None,
-                group: None,
-            });
+            let priority = Priority { since: if k == 0 { 0 } else { 50 + k as u64 }, origin: id };
+            let push = pibt.then_some(Push { request, ..Push::with_priority(priority) });
             let proposal = (k % 5 == 1).then(|| cell.step(1, 1));
             let intent = Intent {
                 rank: id,

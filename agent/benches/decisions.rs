@@ -6,8 +6,9 @@
 //! engine. Prints the median, p99, p99.9 and the largest time of one call over all the calls of
 //! all the runs of a row, and how each run ended.
 //!
-//! `cargo bench -p swarm-agent --bench decisions -- [UAVS [SEEDS]]` (default 100 UAVs, seeds
-//! 0..3). Timings depend on the machine and what else it runs: compare rows measured together.
+//! `cargo bench -p swarm-agent --bench decisions -- [UAVS [SEEDS]] [POLICY…]` (default 100 UAVs,
+//! seeds 0..3, every PIBT policy). Timings depend on the machine and what else it runs: compare
+//! rows measured together.
 
 use std::time::Instant;
 
@@ -59,14 +60,19 @@ fn percentile(sorted: &[u64], p: f64) -> f64 {
 }
 
 fn main() {
-    // `cargo bench` passes `--bench`; the numbers after `--` are ours.
-    let numbers: Vec<u64> = std::env::args()
-        .skip(1)
-        .filter(|a| a != "--bench")
-        .map(|a| {
-            a.parse().unwrap_or_else(|_| panic!("decisions: expected `-- [UAVS [SEEDS]]`, whole numbers; got {a:?}"))
-        })
-        .collect();
+    // `cargo bench` passes `--bench`; the numbers and policy names after `--` are ours.
+    const POLICIES: [&str; 4] = ["pibt", "pibt_swap", "pibt_make_way", "pibt_group"];
+    let (mut numbers, mut policies): (Vec<u64>, Vec<&str>) = (Vec::new(), Vec::new());
+    for a in std::env::args().skip(1).filter(|a| a != "--bench") {
+        match (a.parse(), POLICIES.iter().find(|p| **p == a)) {
+            (Ok(n), _) if policies.is_empty() => numbers.push(n),
+            (_, Some(p)) => policies.push(p),
+            _ => panic!("decisions: expected `-- [UAVS [SEEDS]] [POLICY…]`, a policy one of {POLICIES:?}; got {a:?}"),
+        }
+    }
+    if policies.is_empty() {
+        policies = POLICIES.to_vec();
+    }
     let uavs = numbers.first().copied().unwrap_or(100) as u32;
     let seeds = numbers.get(1).copied().unwrap_or(3);
     assert!(uavs >= 1 && seeds >= 1, "decisions: at least one UAV and one seed, got {uavs} UAVs and {seeds} seeds");
@@ -79,7 +85,7 @@ fn main() {
     );
     println!("| policy | motion | calls | median [µs] | p99 [µs] | p99.9 [µs] | max [µs] | runs |");
     println!("|---|---|---:|---:|---:|---:|---:|---|");
-    for policy in ["pibt", "pibt_swap", "pibt_make_way"] {
+    for policy in policies {
         for motion in ["stop", "continuous"] {
             let mut all = Vec::new();
             let mut endings = Vec::new();

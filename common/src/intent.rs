@@ -146,6 +146,22 @@ pub struct Push {
     pub group: Option<Directive>,
 }
 
+impl Push {
+    /// Acting with `priority`, asking nothing of anybody.
+    pub const fn with_priority(priority: Priority) -> Push {
+        Push {
+            priority,
+            request: None,
+            serves: None,
+            refuses: false,
+            wants: None,
+            making_way: None,
+            goal: None,
+            group: None,
+        }
+    }
+}
+
 /// One step of a group's joint plan (docs/coordination.md §16): the cell each member is to be
 /// in once the step is done. Its leader hands it out in its intent; a member that finds itself
 /// listed flies to its cell (or stays in it) instead of deciding by PIBT.

@@ -157,7 +157,9 @@ fn main() {
                         serves: Some(2),
                         refuses: false,
                         wants: Some(Cell::new(2, 0, 0)),
-                        making_way: None, goal: None, group: None,
+                        making_way: None,
+                        goal: None,
+                        group: None,
                     }),
                     ..intent(Mode::Holding)
                 },
@@ -315,9 +317,15 @@ const INVALID: &[(&str, &str)] = &[
     ("no-uavs", "name = \"nobody\"\n"),
     ("too-many-random", "[room]\nsize = [2, 2, 1]\n[random]\nuavs = 3\n"),
     ("reflection", "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nattitude = [[1, 0, 0], [0, 1, 0], [0, 0, -1]]\n"),
-    ("attitude-off-so3", "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nattitude = [[1, 0, 0], [0, 0.99, 0], [0, 0, 1]]\n"),
+    (
+        "attitude-off-so3",
+        "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nattitude = [[1, 0, 0], [0, 0.99, 0], [0, 0, 1]]\n",
+    ),
     ("quaternion-norm", "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nattitude = { quaternion = [1, 0, 0, 0.1] }\n"),
-    ("attitude-two-forms", "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nattitude = { rpy_deg = [0, 0, 0], quaternion = [1, 0, 0, 0] }\n"),
+    (
+        "attitude-two-forms",
+        "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nattitude = { rpy_deg = [0, 0, 0], quaternion = [1, 0, 0, 0] }\n",
+    ),
     ("radius-below-arm", "[vehicle]\nradius = 0.3\n[random]\nuavs = 1\n"),
     ("inf-velocity", "[[uav]]\nstart = [0, 0, 0]\ngoal = [1, 1, 1]\nvelocity = [inf, 0, 0]\n"),
     ("control-rate", "[sim]\ncontrol_hz = 300\n[random]\nuavs = 1\n"),

@@ -126,14 +126,8 @@ impl Pibt {
             proposal: None,
             mode,
             push: Some(Push {
-                priority,
-                request: None,
-                serves: None,
-                refuses: false,
-                wants: None,
-                making_way: None,
                 goal: (policy.kind == PolicyKind::PibtGroup).then_some(goal),
-                group: None,
+                ..Push::with_priority(priority)
             }),
             trail: Trail::EMPTY,
         };

@@ -29,16 +29,7 @@ fn settled(id: UavId, cell: Cell, since: u64) -> NeighbourView {
         target: None,
         proposal: None,
         mode: Mode::Holding,
-        push: Some(Push {
-            priority,
-            request: None,
-            serves: None,
-            refuses: false,
-            wants: None,
-            making_way: None,
-            goal: None,
-            group: None,
-        }),
+        push: Some(Push::with_priority(priority)),
         trail: Trail::EMPTY,
     };
     NeighbourView { id, cell: Some(cell), intent: Some(intent), intent_tick: 0 }
@@ -47,16 +38,7 @@ fn settled(id: UavId, cell: Cell, since: u64) -> NeighbourView {
 /// The same neighbour serving `serves` (with that UAV's priority `inherited`), refusing or not.
 fn serving(mut view: NeighbourView, serves: UavId, inherited: Priority, refuses: bool) -> NeighbourView {
     let intent = view.intent.as_mut().unwrap();
-    intent.push = Some(Push {
-        priority: inherited,
-        request: None,
-        serves: Some(serves),
-        refuses,
-        wants: None,
-        making_way: None,
-        goal: None,
-        group: None,
-    });
+    intent.push = Some(Push { serves: Some(serves), refuses, ..Push::with_priority(inherited) });
     view
 }
 
@@ -202,16 +184,7 @@ fn a_new_priority_forgets_the_refusals() {
     // refusal it got under its own does not hold for that one.
     let mut pusher = settled(1, c(0, 0, 0), 0);
     let inherited = Priority { since: 0, origin: 1 };
-    pusher.intent.as_mut().unwrap().push = Some(Push {
-        priority: inherited,
-        request: Some(c(1, 0, 0)),
-        serves: None,
-        refuses: false,
-        wants: None,
-        making_way: None,
-        goal: None,
-        group: None,
-    });
+    pusher.intent.as_mut().unwrap().push = Some(Push { request: Some(c(1, 0, 0)), ..Push::with_priority(inherited) });
     let out = b.step(&[holder, pusher]);
     assert_eq!(b.tick as f64 * DT, 0.75, "within the turn");
     let push = Bench::push(&out);

@@ -292,14 +292,8 @@ mod tests {
             proposal: Some(Cell::new(1, 3, 2)),
             mode: Mode::Moving,
             push: Some(Push {
-                priority: Priority { since: 3, origin: 9 },
                 request: Some(Cell::new(1, 3, 2)),
-                serves: None,
-                refuses: false,
-                wants: None,
-                making_way: None,
-                goal: None,
-                group: None,
+                ..Push::with_priority(Priority { since: 3, origin: 9 })
             }),
             trail: Trail::from_cells(&[behind]).unwrap(),
         };
