@@ -13,7 +13,7 @@ use std::collections::{BinaryHeap, HashSet};
 
 use swarm_common::graph::DistanceField;
 use swarm_common::grid::{Cell, Room};
-use swarm_common::intent::UavId;
+use swarm_common::intent::{Moves, UavId};
 
 /// One UAV of the group.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,14 +53,21 @@ impl Bounds {
     pub const DEFAULT: Bounds = Bounds { expansions: 4000, steps: 32 };
 }
 
-#[derive(Debug, Clone)]
+/// The most members a search plans for.
+pub const MAX_MEMBERS: usize = Moves::CAPACITY;
+
+/// The members' cells, as indices into the search's own list of cells (unused slots `NONE`).
+type Config = [u32; MAX_MEMBERS];
+const NONE: u32 = u32::MAX;
+
+#[derive(Debug, Clone, Copy)]
 struct Node {
-    cells: Vec<Cell>,
+    cells: Config,
     /// The member that moves next (0: a new step begins).
-    next: usize,
+    next: u8,
     /// The node at which the current step began.
-    base: usize,
-    parent: usize,
+    base: u32,
+    parent: u32,
     cost: u32,
     steps: u32,
 }
@@ -103,27 +110,67 @@ pub fn search_growing(
 
 /// [`search`], and how many expansions it made.
 fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member], bounds: Bounds) -> (Outcome, usize) {
-    let fields: Vec<Option<DistanceField>> =
-        members.iter().map(|m| m.goal.map(|g| DistanceField::new(room, g, |c| region(c)))).collect();
-    let distance = |k: usize, c: Cell| fields[k].as_ref().map_or(0, |f| f.steps(c));
-    if members.iter().enumerate().any(|(k, m)| distance(k, m.start) == DistanceField::UNREACHABLE) {
+    let n = members.len();
+    assert!((1..=MAX_MEMBERS).contains(&n), "a group search plans for 1 to {MAX_MEMBERS} members, not {n}");
+    // The cells the members can reach through the region (their starts among them), numbered in
+    // the order a flood from the starts finds them, each with its region neighbours in
+    // `neighbours6` order.
+    let mut cells: Vec<Cell> = Vec::new();
+    let mut number = vec![NONE; room.cell_count()];
+    let mut intern = |c: Cell, cells: &mut Vec<Cell>| -> Option<u32> {
+        let i = room.index(c)?;
+        if number[i] == NONE {
+            number[i] = cells.len() as u32;
+            cells.push(c);
+        }
+        Some(number[i])
+    };
+    let mut start = [NONE; MAX_MEMBERS];
+    for (k, m) in members.iter().enumerate() {
+        let Some(i) = intern(m.start, &mut cells) else { return (Outcome::NoPlan, 0) };
+        start[k] = i;
+    }
+    let mut adjacent: Vec<Vec<u32>> = Vec::new();
+    while adjacent.len() < cells.len() {
+        let here = cells[adjacent.len()];
+        let next: Vec<u32> = here
+            .neighbours6()
+            .into_iter()
+            .filter(|&c| room.contains(c) && region(c))
+            .filter_map(|c| intern(c, &mut cells))
+            .collect();
+        adjacent.push(next);
+    }
+    let distance: Vec<Vec<u32>> = members
+        .iter()
+        .map(|m| match m.goal {
+            Some(g) => {
+                let field = DistanceField::new(room, g, |c| region(c));
+                cells.iter().map(|&c| field.steps(c)).collect()
+            }
+            None => vec![0; cells.len()],
+        })
+        .collect();
+    if (0..n).any(|k| distance[k][start[k] as usize] == DistanceField::UNREACHABLE) {
         return (Outcome::NoPlan, 0);
     }
-    let heuristic = |cells: &[Cell]| cells.iter().enumerate().map(|(k, &c)| distance(k, c)).sum::<u32>();
-    let done = |cells: &[Cell]| members.iter().zip(cells).all(|(m, &c)| m.goal.is_none_or(|g| g == c));
+    // A goal the flood did not reach is never entered: the search then ends without a plan.
+    let goal: Vec<Option<u32>> =
+        members.iter().map(|m| m.goal.map(|g| room.index(g).map_or(NONE, |i| number[i]))).collect();
+    let heuristic = |c: &Config| (0..n).map(|k| distance[k][c[k] as usize]).sum::<u32>();
+    let done = |c: &Config| (0..n).all(|k| goal[k].is_none_or(|g| g == c[k]));
 
-    let start: Vec<Cell> = members.iter().map(|m| m.start).collect();
-    let mut nodes = vec![Node { cells: start.clone(), next: 0, base: 0, parent: 0, cost: 0, steps: 0 }];
+    let mut nodes = vec![Node { cells: start, next: 0, base: 0, parent: 0, cost: 0, steps: 0 }];
     let mut open = BinaryHeap::new();
     // (f, h, insertion order) smallest first: deterministic on every platform.
     open.push(Reverse((heuristic(&start), heuristic(&start), 0usize)));
-    let mut seen: HashSet<(Vec<Cell>, usize, Vec<Cell>)> = HashSet::new();
-    seen.insert((start, 0, Vec::new()));
+    let mut seen: HashSet<(Config, u8, Config)> = HashSet::new();
+    seen.insert((start, 0, [NONE; MAX_MEMBERS]));
     let mut expansions = 0;
     while let Some(Reverse((_, _, at))) = open.pop() {
-        let node = nodes[at].clone();
+        let node = nodes[at];
         if node.next == 0 && done(&node.cells) {
-            return (Outcome::Plan(unwind(&nodes, at)), expansions);
+            return (Outcome::Plan(unwind(&nodes, at, n, &cells)), expansions);
         }
         if expansions == bounds.expansions {
             return (Outcome::OverBudget, expansions);
@@ -132,29 +179,27 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
         if node.next == 0 && node.steps == bounds.steps {
             continue;
         }
-        let k = node.next;
-        let base = if k == 0 { at } else { node.base };
-        let held = nodes[base].cells.clone();
+        let k = usize::from(node.next);
+        let base = if k == 0 { at as u32 } else { node.base };
+        let held = nodes[base as usize].cells;
         let here = node.cells[k];
-        let stays_free = members[k].goal.is_none_or(|g| g == here);
+        let stays_free = goal[k].is_none_or(|g| g == here);
         let options = std::iter::once(here).chain(
-            here.neighbours6()
-                .into_iter()
-                .filter(|&c| room.contains(c) && region(c) && !held.contains(&c) && !node.cells.contains(&c)),
+            adjacent[here as usize].iter().copied().filter(|c| !held[..n].contains(c) && !node.cells[..n].contains(c)),
         );
         for to in options {
-            let mut cells = node.cells.clone();
+            let mut cells = node.cells;
             cells[k] = to;
-            let next = (k + 1) % members.len();
+            let next = ((k + 1) % n) as u8;
             let cost = node.cost + u32::from(to != here || !stays_free);
             let steps = node.steps + u32::from(next == 0);
-            let base_cells = if next == 0 { Vec::new() } else { held.clone() };
-            if !seen.insert((cells.clone(), next, base_cells)) {
+            let base_cells = if next == 0 { [NONE; MAX_MEMBERS] } else { held };
+            if !seen.insert((cells, next, base_cells)) {
                 continue;
             }
             let h = heuristic(&cells);
             let index = nodes.len();
-            nodes.push(Node { cells, next, base, parent: at, cost, steps });
+            nodes.push(Node { cells, next, base, parent: at as u32, cost, steps });
             open.push(Reverse((cost + 2 * h, h, index)));
         }
     }
@@ -162,12 +207,13 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
 }
 
 /// The configurations at the step boundaries from the root to `at`.
-fn unwind(nodes: &[Node], mut at: usize) -> Vec<Vec<Cell>> {
-    let mut plan = vec![nodes[at].cells.clone()];
+fn unwind(nodes: &[Node], mut at: usize, n: usize, cells: &[Cell]) -> Vec<Vec<Cell>> {
+    let config = |node: &Node| node.cells[..n].iter().map(|&i| cells[i as usize]).collect::<Vec<Cell>>();
+    let mut plan = vec![config(&nodes[at])];
     while at != 0 {
-        at = nodes[at].parent;
+        at = nodes[at].parent as usize;
         if nodes[at].next == 0 {
-            plan.push(nodes[at].cells.clone());
+            plan.push(config(&nodes[at]));
         }
     }
     plan.reverse();
