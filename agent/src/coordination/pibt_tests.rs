@@ -790,3 +790,34 @@ fn a_leader_gives_its_plan_up_to_a_higher_ranked_one_planning_for_its_members() 
     assert_eq!(group_events(&out), [CoordEvent::GroupPlanEnded { completed: false }]);
     assert_eq!(Bench::push(&out).group, None);
 }
+
+#[test]
+fn a_member_flying_to_its_cell_is_progress_however_long_the_flight() {
+    let mut b = corridor_pair(true);
+    let (here, there) = (with_goal(1, c(3, 0, 0), c(4, 0, 0)), with_goal(1, c(2, 0, 0), c(4, 0, 0)));
+    b.step(&[here]);
+    b.step(&[there]);
+    let d = Bench::push(&b.step(&[here])).group.expect("it leads");
+    // Wherever the plan sends UAV 1 first (its own cell if it stays), it is seen flying there
+    // (from [3,0,0]) for six turns: the plan holds.
+    let mut flying = here;
+    let to = d.cell_of(1).unwrap();
+    let intent = flying.intent.as_mut().unwrap();
+    (intent.target, intent.mode) = (Some(if to == c(3, 0, 0) { c(2, 0, 0) } else { to }), Mode::Moving);
+    for tick in 0..24 {
+        let out = b.step(&[flying]);
+        assert!(group_events(&out).is_empty() && Bench::push(&out).group.is_some(), "tick {tick}: {out:?}");
+    }
+}
+
+#[test]
+fn a_member_out_of_sight_ends_the_plan_at_once() {
+    let mut b = corridor_pair(true);
+    let (here, there) = (with_goal(1, c(3, 0, 0), c(4, 0, 0)), with_goal(1, c(2, 0, 0), c(4, 0, 0)));
+    b.step(&[here]);
+    b.step(&[there]);
+    assert!(Bench::push(&b.step(&[here])).group.is_some(), "it leads");
+    let out = b.step(&[]);
+    assert_eq!(group_events(&out), [CoordEvent::GroupPlanEnded { completed: false }]);
+    assert_eq!(Bench::push(&out).group, None);
+}
