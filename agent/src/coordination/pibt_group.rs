@@ -79,7 +79,7 @@ impl Pibt {
         let me = self.own_priority();
         let me_key = (me.since, me.origin, self.id);
         let others = || input.neighbours.iter().filter(|n| n.id != self.id);
-        // The directives of the neighbours that outrank this UAV, and the cell each hands it.
+        // The steps the neighbours hand out, each with its leader's precedence.
         let handed: Vec<((u64, UavId, UavId), Directive)> = others()
             .filter_map(|n| {
                 let i = n.intent?;
@@ -164,12 +164,10 @@ impl Pibt {
             .collect();
         candidates.sort_unstable();
         candidates.truncate(Moves::CAPACITY - 1);
-        let mut members = vec![Member { id: self.id, start: cell, goal: None }];
-        members.extend(candidates.iter().map(|&(_, id, start, _)| Member { id, start, goal: None }));
-        let goals = std::iter::once(self.goal).chain(candidates.iter().map(|c| c.3));
-        for (m, g) in members.iter_mut().zip(goals) {
-            m.goal = in_region(cell, g).then_some(g);
-        }
+        // A goal outside the region: the member may end anywhere in it.
+        let member = |id, start, goal: Cell| Member { id, start, goal: in_region(cell, goal).then_some(goal) };
+        let mut members = vec![member(self.id, cell, self.goal)];
+        members.extend(candidates.iter().map(|&(_, id, start, goal)| member(id, start, goal)));
         // Everybody else, and whatever it holds, is in the way.
         let blocked: Vec<Cell> = others()
             .filter(|n| !members.iter().any(|m| m.id == n.id))
