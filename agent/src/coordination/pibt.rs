@@ -277,10 +277,15 @@ impl Pibt {
         };
         let patience = input.time >= m.seen.2 + MakeWay::PATIENCE_TURNS * self.policy.turn_time;
         if passed || patience || m.moves_left == 0 {
-            self.making_way = None;
-            self.field = None;
-            self.refresh_field(input.map, cell);
+            self.stop_making_way(input.map, cell);
         }
+    }
+
+    /// Back from making way to the field to its goal.
+    fn stop_making_way(&mut self, map: &LocalMap, cell: Cell) {
+        self.making_way = None;
+        self.field = None;
+        self.refresh_field(map, cell);
     }
 
     fn field(&self) -> &DistanceField {
@@ -315,9 +320,7 @@ impl Pibt {
             self.directed = if self.groups() { self.group_step(cell, input, &mut events) } else { None };
             if self.directed.is_some() && self.making_way.is_some() {
                 // A group plan takes over from making way.
-                self.making_way = None;
-                self.field = None;
-                self.refresh_field(input.map, cell);
+                self.stop_making_way(input.map, cell);
             }
             if self.swaps() && self.making_way.is_none() && self.directed.is_none() {
                 self.route_round_parked(cell, input);

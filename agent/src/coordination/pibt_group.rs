@@ -193,7 +193,6 @@ impl Pibt {
             Outcome::Plan(plan) if plan.len() > 1 => {
                 let ids = members.iter().map(|m| m.id).collect();
                 self.lead = Some(Lead { ids, plan, step: 1, since: input.time });
-                self.making_way = None;
                 self.lead_step(cell, input, events)
             }
             _ => None,

@@ -821,3 +821,37 @@ fn a_member_out_of_sight_ends_the_plan_at_once() {
     assert_eq!(group_events(&out), [CoordEvent::GroupPlanEnded { completed: false }]);
     assert_eq!(Bench::push(&out).group, None);
 }
+
+#[test]
+fn making_way_when_it_starts_to_lead_it_leaves_the_making_way_field_for_its_goal() {
+    // The UAV of `corridor_pair(true)`, driven as a `Pibt` to see its fields.
+    let bench = corridor_pair(true);
+    let (room, map) = (Room { size: [7, 2, 1], cell: 1.0 }, bench.map);
+    let mut uav = Pibt::new(5, room, c(4, 0, 0), c(3, 0, 0), grouping());
+    let mut step = |uav: &mut Pibt, tick: u64, neighbour: NeighbourView| {
+        let neighbours = [NeighbourView { intent_tick: tick - 1, ..neighbour }];
+        let input = CoordInput {
+            tick,
+            time: tick as f64 * DT,
+            reached: Some(uav.setpoint()),
+            trail: &[],
+            map: &map,
+            neighbours: &neighbours,
+            predicted: &[],
+        };
+        uav.step(&input)
+    };
+    let (here, there) = (with_goal(1, c(3, 0, 0), c(4, 0, 0)), with_goal(1, c(2, 0, 0), c(4, 0, 0)));
+    step(&mut uav, 1, here);
+    step(&mut uav, 2, there);
+    // Making way out of the whole corridor for UAV 1, as if its goal lay past a dead end.
+    let corridor: Vec<Cell> = (0..7).map(|x| c(x, 0, 0)).collect();
+    let seen = (c(4, 0, 0), c(3, 0, 0), 3.0 * DT);
+    uav.making_way = Some(MakeWay { to: 1, beyond: vec![c(0, 0, 0)], clear: corridor, seen, moves_left: 20 });
+    uav.field = None;
+    // The configuration comes back: it searches, leads, and the plan takes over from making way.
+    let out = step(&mut uav, 3, here);
+    assert!(Bench::push(&out).group.is_some(), "it leads: {out:?}");
+    assert_eq!(uav.making_way, None);
+    assert_eq!(uav.field().steps(c(3, 0, 0)), 0, "its field leads to its goal again");
+}
