@@ -11,6 +11,8 @@
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashSet};
 
+use foldhash::fast::FixedState;
+
 use swarm_common::graph::DistanceField;
 use swarm_common::grid::{Cell, Room};
 use swarm_common::intent::{Moves, UavId};
@@ -164,7 +166,8 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
     let mut open = BinaryHeap::new();
     // (f, h, insertion order) smallest first: deterministic on every platform.
     open.push(Reverse((heuristic(&start), heuristic(&start), 0usize)));
-    let mut seen: HashSet<(Config, u8, Config)> = HashSet::new();
+    // Only inserted into, never iterated: the hasher cannot change the search.
+    let mut seen: HashSet<(Config, u8, Config), FixedState> = HashSet::with_hasher(FixedState::default());
     seen.insert((start, 0, [NONE; MAX_MEMBERS]));
     let mut expansions = 0;
     while let Some(Reverse((_, _, at))) = open.pop() {
