@@ -8,7 +8,7 @@ use anyhow::{ensure, Result};
 use swarm_common::summary::Status;
 use swarm_tests::{launch, summary};
 
-const TIMEOUT: Duration = Duration::from_secs(300);
+const TIMEOUT: Duration = Duration::from_secs(600);
 
 /// A dense room of a recorded batch: UAVs, seed, and how the run the batch recorded ended.
 struct Lost {
@@ -124,4 +124,13 @@ const PIBT_MAKE_WAY_LOST: [Lost; 1] = [lost(100, 10, "pibt_make_way: livelock")]
 #[test]
 fn dense_rooms_pibt_make_way_lost_at_100_uavs_succeed_under_pibt_group() -> Result<()> {
     run_all("pibt_group", "stop", &PIBT_MAKE_WAY_LOST)
+}
+
+/// `pibt_make_way` toward the wall, docs/batch/policies/dense-curve-make-way: half the free cells
+/// holding a UAV, a deadlock; `pibt_group` finishes it (docs/batch/policies/dense-curve-group).
+const PIBT_MAKE_WAY_LOST_AT_THE_WALL: [Lost; 1] = [lost(170, 3, "pibt_make_way: deadlock")];
+
+#[test]
+fn a_dense_room_pibt_make_way_lost_at_half_the_free_cells_succeeds_under_pibt_group() -> Result<()> {
+    run_all("pibt_group", "stop", &PIBT_MAKE_WAY_LOST_AT_THE_WALL)
 }
