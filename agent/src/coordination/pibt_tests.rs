@@ -828,7 +828,7 @@ fn making_way_when_it_starts_to_lead_it_leaves_the_making_way_field_for_its_goal
     let bench = corridor_pair(true);
     let (room, map) = (Room { size: [7, 2, 1], cell: 1.0 }, bench.map);
     let mut uav = Pibt::new(5, room, c(4, 0, 0), c(3, 0, 0), grouping());
-    let mut step = |uav: &mut Pibt, tick: u64, neighbour: NeighbourView| {
+    let step = |uav: &mut Pibt, tick: u64, neighbour: NeighbourView| {
         let neighbours = [NeighbourView { intent_tick: tick - 1, ..neighbour }];
         let input = CoordInput {
             tick,

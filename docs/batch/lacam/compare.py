@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Run LaCAM* (lacam3, built with 3-D grid support) on every run folder under RUNS_ROOT and
-compare its makespan with our runs'.
+compare its makespan with the swarm's runs'.
 
 For each run folder under RUNS_ROOT (any folder holding scenario.toml and summary.json,
 symlinks followed), named <run> by its path below RUNS_ROOT (e.g. 80u-seed30):
@@ -18,7 +18,7 @@ With --first-seeds A..B, also: LaCAM's first solution for each solver seed in A.
 (--no-star: the search stops at its first solution, which is found the same way as in
 LaCAM*), each checked, -> OUT/first_solution_seeds.csv (and inst/<run>/first_seed<k>.txt).
 
-Our run's makespan_s comes from summary.json, else from the batch's batch.csv (see export.py:
+The swarm's makespan_s comes from summary.json, else from the batch's batch.csv (see export.py:
 --batch-csv, else the batch.csv found above each run folder).
 
 Usage: compare.py RUNS_ROOT --solver PATH --out DIR [--time-limit 10] [--seed 0]
@@ -38,7 +38,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import check  # noqa: E402
 import export  # noqa: E402
 
-# Time of one move (one cell) of a lone UAV in stop motion, in seconds, to turn our makespan_s
+# Time of one move (one cell) of a lone UAV in stop motion, in seconds, to turn the swarm's makespan_s
 # into moves: a 9-cell straight flight arrives at 42.23 s, a 1-cell one at 4.63 s, so
 # (42.23 - 4.63) / 8 = 4.70 s per cell.
 MOVE_S = 4.70
@@ -57,13 +57,14 @@ def fields(time_limit):
 
 
 def add_ours(row):
-    """ours_moves = makespan_s / MOVE_S (1 decimal); ours_over_first = ours_moves /
-    lacam_first_makespan (2 decimals). Empty where an input is empty."""
+    """ours_moves = makespan_s / MOVE_S (1 decimal); ours_over_first = makespan_s / MOVE_S /
+    lacam_first_makespan (2 decimals, from the unrounded moves). Empty where an input is empty."""
     row["ours_moves"] = row["ours_over_first"] = ""
     if row.get("makespan_s", "") not in ("", None):
         row["ours_moves"] = round(float(row["makespan_s"]) / MOVE_S, 1)
         if row.get("lacam_first_makespan", "") not in ("", None):
-            row["ours_over_first"] = round(row["ours_moves"] / int(row["lacam_first_makespan"]), 2)
+            moves = float(row["makespan_s"]) / MOVE_S
+            row["ours_over_first"] = round(moves / int(row["lacam_first_makespan"]), 2)
     return row
 
 

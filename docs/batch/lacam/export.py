@@ -15,7 +15,7 @@ batch's runs/<run>/scenario.toml has them written out).
 lower_bound is the makespan lower bound in moves: the largest, over the UAVs, BFS distance from
 start to goal on the 6-connected grid of free cells.
 
-makespan_s (our run's makespan, seconds) is taken from summary.json's makespan_s if present,
+makespan_s (the swarm's makespan, seconds) is taken from summary.json's makespan_s if present,
 else from the batch's batch.csv (the row whose `folder` is this run; the batch.csv given with
 --batch-csv, else the first one found in the folders above RUN_DIR, following symlinks), else
 the time the last UAV arrived when every UAV reached its goal.

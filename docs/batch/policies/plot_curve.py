@@ -24,6 +24,8 @@ folder, title = sys.argv[1], sys.argv[2]
 free = {int(r["seed"]): int(r["free_cells"]) for r in csv.DictReader(open(os.path.join(folder, "free_cells.csv")))}
 runs = defaultdict(list)
 for r in csv.DictReader(open(os.path.join(folder, "batch.csv"))):
+    if r["status"] == "interrupted":
+        continue  # stopped before it ended: neither a success nor a failure
     runs[(r["policy"], int(r["uavs"]))].append(r)
 unknown = {p for p, _ in runs} - STYLES.keys()
 if unknown:
