@@ -27,9 +27,8 @@ import csv
 import json
 import os
 import tomllib
-from collections import deque
 
-NEIGH = [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]
+from check import lower_bound
 
 
 def obstacle_cells(scn):
@@ -48,19 +47,6 @@ def obstacle_cells(scn):
                 for z in range(lo[2], hi[2]):
                     obs.add((x, y, z))
     return (X, Y, Z), obs
-
-
-def bfs(free, src):
-    dist = {src: 0}
-    q = deque([src])
-    while q:
-        c = q.popleft()
-        for d in NEIGH:
-            n = (c[0] + d[0], c[1] + d[1], c[2] + d[2])
-            if n in free and n not in dist:
-                dist[n] = dist[c] + 1
-                q.append(n)
-    return dist
 
 
 def _row_in(batch_csv, run_dir):
@@ -123,11 +109,8 @@ def export(run_dir, out_dir, batch_csvs=()):
         assert [tuple(u["start"]) for u in scn["uav"]] == starts
         assert [tuple(u["goal"]) for u in scn["uav"]] == goals
 
-    lb = 0
-    for s, g in zip(starts, goals):
-        d = bfs(free, g)
-        assert s in d, f"start {s} cannot reach goal {g}"
-        lb = max(lb, d[s])
+    lb = lower_bound(free, starts, goals)
+    assert lb is not None, "a start cannot reach its goal"
 
     outcome = summ.get("outcome", summ.get("status"))
     makespan_s, src = None, None
