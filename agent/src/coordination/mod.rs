@@ -193,10 +193,20 @@ pub enum CoordEvent {
     Stuck(StuckReason),
     /// Committed to fly to this cell.
     Committed(Cell),
-    /// `pibt_group`: it found itself cycling and searched a joint plan for `members` UAVs.
-    GroupSearch { members: u32, outcome: GroupSearched },
+    /// `pibt_group`: it found itself cycling, or standing still off its goal, and searched a
+    /// joint plan for `members` UAVs.
+    GroupSearch { cause: SearchCause, members: u32, outcome: GroupSearched },
     /// `pibt_group`: the plan it led is done (`completed`) or given up.
     GroupPlanEnded { completed: bool },
+}
+
+/// Why a UAV searched a group plan (docs/coordination.md §16).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SearchCause {
+    /// A configuration of its region came back without it coming closer to its goal.
+    Cycle,
+    /// Off its goal, it saw nothing in its region move for a while.
+    Still,
 }
 
 /// What a group search found (docs/coordination.md §16).

@@ -1,6 +1,7 @@
 //! `pibt_group` (docs/coordination.md §16): a UAV that sees the same configuration of itself
 //! and its neighbours come back, without having come closer to its goal in between, is cycling
-//! with them. It searches a joint plan for the UAVs it can see inside the cells round it
+//! with them; one that, off its goal, sees nothing in its region move for 20 turns is stuck
+//! with them. Either searches a joint plan for the UAVs it can see inside the cells round it
 //! ([`super::super::group::search`]) and hands it out one step at a time in its intent; a UAV
 //! listed in a neighbour's step flies to its cell instead of deciding by PIBT. When there is
 //! no plan, or the plan stalls, PIBT goes on as before.
@@ -10,7 +11,7 @@ use swarm_common::intent::{Directive, Moves, UavId};
 use swarm_common::params::PolicyKind;
 
 use super::super::group::{search_growing, Bounds, Member, Outcome};
-use super::super::{CoordEvent, CoordInput, GroupSearched};
+use super::super::{CoordEvent, CoordInput, GroupSearched, SearchCause};
 use super::Pibt;
 
 /// What a UAV has seen since it last came closer to its goal.
@@ -21,6 +22,8 @@ pub(super) struct Watch {
     /// The configurations of the UAVs in its region, oldest first, each different from the one
     /// before.
     seen: Vec<Vec<(UavId, Cell)>>,
+    /// When the last of them was first seen [s].
+    since: f64,
     /// No search before this time [s].
     quiet_until: f64,
 }
@@ -47,6 +50,9 @@ const HISTORY: usize = 64;
 const STALL_TURNS: f64 = 4.0;
 /// Turns after a search or a plan before the next search.
 const QUIET_TURNS: f64 = 4.0;
+/// Turns off its goal with nothing in its region moving after which a UAV searches as if it
+/// were cycling (a move in stop motion takes about five turns).
+const STILL_TURNS: f64 = 20.0;
 
 fn in_region(centre: Cell, c: Cell) -> bool {
     let d = centre.delta(c);
@@ -105,15 +111,18 @@ impl Pibt {
                 return Some(c);
             }
         }
-        if self.cycling(cell, input) {
-            return self.start_lead(cell, input, events);
+        if let Some(cause) = self.stalled(cell, input) {
+            return self.start_lead(cell, input, cause, events);
         }
         None
     }
 
-    /// Remembers the configuration of its region; true when one seen before comes back.
-    fn cycling(&mut self, cell: Cell, input: &CoordInput) -> bool {
+    /// Remembers the configuration of its region; whether to search: when one seen before
+    /// comes back, or when off its goal it has seen the same one for [`STILL_TURNS`].
+    fn stalled(&mut self, cell: Cell, input: &CoordInput) -> Option<SearchCause> {
         let steps = self.field().steps(cell);
+        let still_for = STILL_TURNS * self.policy.turn_time;
+        let off_goal = cell != self.goal;
         let watch = &mut self.watch;
         if watch.best.is_none_or(|b| steps < b) {
             watch.best = Some(steps);
@@ -128,20 +137,29 @@ impl Pibt {
             .chain(std::iter::once((self.id, cell)))
             .collect();
         config.sort_unstable();
+        let quiet = input.time < watch.quiet_until;
         if watch.seen.last() == Some(&config) {
-            return false;
+            let still = off_goal && input.time >= watch.since + still_for;
+            return (still && !quiet).then_some(SearchCause::Still);
         }
         let again = watch.seen.contains(&config);
         if watch.seen.len() == HISTORY {
             watch.seen.remove(0);
         }
         watch.seen.push(config);
-        again && input.time >= watch.quiet_until
+        watch.since = input.time;
+        (again && !quiet).then_some(SearchCause::Cycle)
     }
 
     /// Searches a plan for the settled UAVs of its region and, if there is one that moves
     /// anybody, leads it.
-    fn start_lead(&mut self, cell: Cell, input: &CoordInput, events: &mut Vec<CoordEvent>) -> Option<Cell> {
+    fn start_lead(
+        &mut self,
+        cell: Cell,
+        input: &CoordInput,
+        cause: SearchCause,
+        events: &mut Vec<CoordEvent>,
+    ) -> Option<Cell> {
         let room = self.room;
         let others = || input.neighbours.iter().filter(|n| n.id != self.id);
         // Members: this UAV, the settled `pibt_group` neighbours on its own shortest path in
@@ -188,7 +206,7 @@ impl Pibt {
             Outcome::NoPlan => GroupSearched::NoPlan,
             Outcome::OverBudget => GroupSearched::OverBudget,
         };
-        events.push(CoordEvent::GroupSearch { members: planned as u32, outcome: searched });
+        events.push(CoordEvent::GroupSearch { cause, members: planned as u32, outcome: searched });
         match outcome {
             Outcome::Plan(plan) if plan.len() > 1 => {
                 let ids = members.iter().map(|m| m.id).collect();

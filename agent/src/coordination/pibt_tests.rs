@@ -4,7 +4,7 @@
 use super::*;
 use swarm_common::params::PolicyKind;
 
-use crate::coordination::{CoordInput, Coordinator, GroupSearched, NeighbourView};
+use crate::coordination::{CoordInput, Coordinator, GroupSearched, NeighbourView, SearchCause};
 use crate::local_map::LocalMap;
 use swarm_common::intent::Directive;
 
@@ -736,7 +736,7 @@ fn seeing_the_same_configuration_come_back_it_searches_a_plan_and_hands_it_out()
     let out = b.step(&[here]);
     let searched = group_events(&out);
     assert!(
-        matches!(searched[..], [CoordEvent::GroupSearch { members: 2, outcome: GroupSearched::Plan { steps } }] if steps >= 5),
+        matches!(searched[..], [CoordEvent::GroupSearch { cause: SearchCause::Cycle, members: 2, outcome: GroupSearched::Plan { steps } }] if steps >= 5),
         "{searched:?}"
     );
     let d = Bench::push(&out).group.expect("it leads");
@@ -760,7 +760,10 @@ fn with_no_way_past_inside_its_region_it_says_so_and_pibt_goes_on() {
     b.step(&[here]);
     b.step(&[there]);
     let out = b.step(&[here]);
-    assert_eq!(group_events(&out), [CoordEvent::GroupSearch { members: 2, outcome: GroupSearched::NoPlan }]);
+    assert_eq!(
+        group_events(&out),
+        [CoordEvent::GroupSearch { cause: SearchCause::Cycle, members: 2, outcome: GroupSearched::NoPlan }]
+    );
     assert_eq!(Bench::push(&out).group, None);
     // PIBT as before: it asks UAV 1 for its goal cell.
     assert_eq!(Bench::push(&out).request, Some(c(3, 0, 0)));
@@ -770,8 +773,35 @@ fn with_no_way_past_inside_its_region_it_says_so_and_pibt_goes_on() {
         .map(|tick| (tick, group_events(&b.step(&[if tick % 2 == 0 { there } else { here }]))))
         .find(|(_, events)| !events.is_empty())
         .expect("it searches again");
-    assert_eq!(again.1, [CoordEvent::GroupSearch { members: 2, outcome: GroupSearched::NoPlan }]);
+    assert_eq!(
+        again.1,
+        [CoordEvent::GroupSearch { cause: SearchCause::Cycle, members: 2, outcome: GroupSearched::NoPlan }]
+    );
     assert!(again.0 >= 15, "searched again after {} ticks", again.0 + 1);
+}
+
+#[test]
+fn off_its_goal_with_nothing_moving_round_it_for_twenty_turns_it_searches() {
+    // UAV 1 never moves: no configuration comes back, so nothing is cycling; standing still
+    // off its goal is the cause.
+    let mut b = corridor_pair(true);
+    let here = with_goal(1, c(3, 0, 0), c(4, 0, 0));
+    let (tick, searched) = (1..400u64)
+        .map(|tick| (tick, group_events(&b.step(&[here]))))
+        .find(|(_, events)| !events.is_empty())
+        .expect("it searches");
+    assert!(
+        matches!(
+            searched[..],
+            [CoordEvent::GroupSearch { cause: SearchCause::Still, members: 2, outcome: GroupSearched::Plan { .. } }]
+        ),
+        "{searched:?}"
+    );
+    let turns = tick as f64 * DT / PolicyParams::default().turn_time;
+    assert!((20.0..21.0).contains(&turns), "searched after {turns} turns");
+    // On its goal, it never does.
+    let mut settled_on_goal = Bench::with(grouping(), 5, Room { size: [7, 2, 1], cell: 1.0 }, c(4, 0, 0), c(4, 0, 0));
+    assert!((0..400).all(|_| group_events(&settled_on_goal.step(&[here])).is_empty()));
 }
 
 #[test]
