@@ -134,3 +134,13 @@ const PIBT_MAKE_WAY_LOST_AT_THE_WALL: [Lost; 1] = [lost(170, 3, "pibt_make_way: 
 fn a_dense_room_pibt_make_way_lost_at_half_the_free_cells_succeeds_under_pibt_group() -> Result<()> {
     run_all("pibt_group", "stop", &PIBT_MAKE_WAY_LOST_AT_THE_WALL)
 }
+
+/// `pibt_group`'s own loss at the wall, docs/batch/policies/dense-curve-group: twelve UAVs in a
+/// jam where nobody moved, so no configuration came back and nobody searched; standing still
+/// off its goal now starts a search.
+const PIBT_GROUP_LOST_AT_THE_WALL: [Lost; 1] = [lost(170, 7, "pibt_group: deadlock")];
+
+#[test]
+fn a_dense_room_pibt_group_lost_to_a_jam_where_nobody_moved_succeeds() -> Result<()> {
+    run_all("pibt_group", "stop", &PIBT_GROUP_LOST_AT_THE_WALL)
+}
