@@ -719,8 +719,12 @@ fn listed_in_a_neighbours_plan_it_flies_to_its_cell_instead_of_deciding() {
 /// goal [4,0,0] with its own goal [3,0,0] next to it, held by UAV 1, whose goal is [4,0,0]. The
 /// side pocket off [5,0,0] (when `pocket`) is the only way past.
 fn corridor_pair(pocket: bool) -> Bench {
+    corridor_pair_with(grouping(), pocket)
+}
+
+fn corridor_pair_with(policy: PolicyParams, pocket: bool) -> Bench {
     let room = Room { size: [7, 2, 1], cell: 1.0 };
-    let mut b = Bench::with(grouping(), 5, room, c(4, 0, 0), c(3, 0, 0));
+    let mut b = Bench::with(policy, 5, room, c(4, 0, 0), c(3, 0, 0));
     let walls: Vec<Cell> = (0..7).filter(|&x| x != 1 && (x != 5 || !pocket)).map(|x| c(x, 1, 0)).collect();
     b.map.observe(&walls);
     b
@@ -777,14 +781,17 @@ fn with_no_way_past_inside_its_region_it_says_so_and_pibt_goes_on() {
         again.1,
         [CoordEvent::GroupSearch { cause: SearchCause::Cycle, members: 2, outcome: GroupSearched::NoPlan }]
     );
-    assert!(again.0 >= 15, "searched again after {} ticks", again.0 + 1);
+    // Searched at 0.75 s, quiet until 4.75 s: the 19th tick, the 15th of this loop.
+    assert_eq!(again.0, 15, "searched again after {} ticks", again.0 + 1);
 }
 
 #[test]
 fn off_its_goal_with_nothing_moving_round_it_for_twenty_turns_it_searches() {
     // UAV 1 never moves: no configuration comes back, so nothing is cycling; standing still
     // off its goal is the cause.
-    let mut b = corridor_pair(true);
+    // Turns of half a second: twenty of them are 10 s.
+    let policy = PolicyParams { turn_time: 0.5, ..grouping() };
+    let mut b = corridor_pair_with(policy, true);
     let here = with_goal(1, c(3, 0, 0), c(4, 0, 0));
     let (tick, searched) = (1..400u64)
         .map(|tick| (tick, group_events(&b.step(&[here]))))
@@ -797,7 +804,7 @@ fn off_its_goal_with_nothing_moving_round_it_for_twenty_turns_it_searches() {
         ),
         "{searched:?}"
     );
-    let turns = tick as f64 * DT / PolicyParams::default().turn_time;
+    let turns = tick as f64 * DT / 0.5;
     assert!((20.0..21.0).contains(&turns), "searched after {turns} turns");
     // On its goal, it never does.
     let mut settled_on_goal = Bench::with(grouping(), 5, Room { size: [7, 2, 1], cell: 1.0 }, c(4, 0, 0), c(4, 0, 0));
