@@ -127,7 +127,7 @@ fn dense_rooms_pibt_make_way_lost_at_100_uavs_succeed_under_pibt_group() -> Resu
 }
 
 /// `pibt_make_way` toward the wall, docs/batch/policies/dense-curve-make-way: half the free cells
-/// holding a UAV, a deadlock; `pibt_group` finishes it (docs/batch/policies/dense-curve-group).
+/// holding a UAV, a deadlock; `pibt_group` finishes it (docs/batch/policies/dense-curve-group-170).
 const PIBT_MAKE_WAY_LOST_AT_THE_WALL: [Lost; 1] = [lost(170, 3, "pibt_make_way: deadlock")];
 
 #[test]
@@ -135,9 +135,10 @@ fn a_dense_room_pibt_make_way_lost_at_half_the_free_cells_succeeds_under_pibt_gr
     run_all("pibt_group", "stop", &PIBT_MAKE_WAY_LOST_AT_THE_WALL)
 }
 
-/// `pibt_group`'s own loss at the wall, docs/batch/policies/dense-curve-group: twelve UAVs in a
-/// jam where nobody moved, so no configuration came back and nobody searched; standing still
-/// off its goal now starts a search.
+/// Half the free cells holding a UAV again: twelve UAVs in a jam where nobody moves, so no
+/// configuration comes back and nobody is cycling; only a UAV standing still off its goal
+/// searches (docs/coordination.md §16), and `pibt_group` finishes it
+/// (docs/batch/policies/dense-curve-group-170).
 const PIBT_GROUP_LOST_AT_THE_WALL: [Lost; 1] = [lost(170, 7, "pibt_group: deadlock")];
 
 #[test]
