@@ -788,9 +788,9 @@ fn with_no_way_past_inside_its_region_it_says_so_and_pibt_goes_on() {
 #[test]
 fn off_its_goal_with_nothing_moving_round_it_for_twenty_turns_it_searches() {
     // UAV 1 never moves: no configuration comes back, so nothing is cycling; standing still
-    // off its goal is the cause.
-    // Turns of half a second: twenty of them are 10 s.
-    let policy = PolicyParams { turn_time: 0.5, ..grouping() };
+    // off its goal is the cause. Turns of half a second: twenty of them are 10 s.
+    let turn_time = 0.5;
+    let policy = PolicyParams { turn_time, ..grouping() };
     let mut b = corridor_pair_with(policy, true);
     let here = with_goal(1, c(3, 0, 0), c(4, 0, 0));
     let (tick, searched) = (1..400u64)
@@ -804,7 +804,7 @@ fn off_its_goal_with_nothing_moving_round_it_for_twenty_turns_it_searches() {
         ),
         "{searched:?}"
     );
-    let turns = tick as f64 * DT / 0.5;
+    let turns = tick as f64 * DT / turn_time;
     assert!((20.0..21.0).contains(&turns), "searched after {turns} turns");
     // On its goal, it never does.
     let mut settled_on_goal = Bench::with(grouping(), 5, Room { size: [7, 2, 1], cell: 1.0 }, c(4, 0, 0), c(4, 0, 0));
