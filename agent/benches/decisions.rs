@@ -4,7 +4,8 @@
 //! `launch batch --room 10,10,4 --density 0.15` generates for the same seeds, under each PIBT
 //! policy in both motions. The world's tick runs in this process, untimed, as in the in-process
 //! engine. Prints the median, p99, p99.9 and the largest time of one call over all the calls of
-//! all the runs of a row, and how each run ended.
+//! all the runs of a row, and how each run ended; then the same for only the calls in which a
+//! `pibt_group` UAV searched a group plan (docs/coordination.md §16), with what the searches found.
 //!
 //! `cargo bench -p swarm-agent --bench decisions -- [UAVS [SEEDS]] [POLICY…]` (default 100 UAVs,
 //! seeds 0..3, every PIBT policy). Timings depend on the machine and what else it runs: compare
@@ -12,7 +13,7 @@
 
 use std::time::Instant;
 
-use swarm_agent::onboard::Onboard;
+use swarm_agent::onboard::{GroupSearches, Onboard};
 use swarm_common::protocol::AgentConfig;
 use swarm_common::scenario::random::random_obstacles;
 use swarm_common::scenario::Scenario;
@@ -35,23 +36,42 @@ fn scenario(uavs: u32, seed: u64, policy: &str, motion: &str) -> Scenario {
     Scenario::from_toml_str(&text).expect("a generated scenario is valid")
 }
 
-/// Runs the scenario to its end; returns how it ended and the time of every onboard call [ns].
-fn timed_run(scenario: &Scenario) -> (String, Vec<u64>) {
+/// One row's calls: the time of every onboard call [ns], and of those in which a UAV searched a
+/// group plan, with what the searches found.
+#[derive(Default)]
+struct Timed {
+    all: Vec<u64>,
+    searching: Vec<u64>,
+    searches: GroupSearches,
+}
+
+/// Runs the scenario to its end, adding its calls to `timed`; returns how it ended.
+fn timed_run(scenario: &Scenario, timed: &mut Timed) -> String {
     let mut sim = WorldSim::new(scenario);
     let mut agents: Vec<Onboard> =
         scenario.uavs.iter().map(|u| Onboard::new(AgentConfig::for_uav(scenario, u.id, u.start))).collect();
-    let mut times = Vec::new();
     while sim.ending().is_none() {
         for (agent, obs) in agents.iter_mut().zip(&sim.observations()) {
+            let searched_before = agent.group_searches();
             let started = Instant::now();
             let command = std::hint::black_box(agent.on_observation(obs));
-            times.push(started.elapsed().as_nanos() as u64);
+            let ns = started.elapsed().as_nanos() as u64;
+            timed.all.push(ns);
+            if agent.group_searches() != searched_before {
+                timed.searching.push(ns);
+            }
             sim.set_command(command).expect("an onboard command is valid");
         }
         sim.advance();
     }
+    for agent in &agents {
+        let s = agent.group_searches();
+        timed.searches.plans += s.plans;
+        timed.searches.no_plans += s.no_plans;
+        timed.searches.over_budget += s.over_budget;
+    }
     let ending = sim.ending().expect("the loop ran to the end");
-    (format!("{} at {:.1} s", ending.status.as_str(), sim.time()), times)
+    format!("{} at {:.1} s", ending.status.as_str(), sim.time())
 }
 
 fn percentile(sorted: &[u64], p: f64) -> f64 {
@@ -85,25 +105,44 @@ fn main() {
     );
     println!("| policy | motion | calls | median [µs] | p99 [µs] | p99.9 [µs] | max [µs] | runs |");
     println!("|---|---|---:|---:|---:|---:|---:|---|");
+    let mut rows = Vec::new();
     for policy in policies {
         for motion in ["stop", "continuous"] {
-            let mut all = Vec::new();
+            let mut timed = Timed::default();
             let mut endings = Vec::new();
             for seed in 0..seeds {
-                let (ending, times) = timed_run(&scenario(uavs, seed, policy, motion));
+                let ending = timed_run(&scenario(uavs, seed, policy, motion), &mut timed);
                 endings.push(format!("{seed}: {ending}"));
-                all.extend(times);
             }
-            all.sort_unstable();
+            timed.all.sort_unstable();
+            let all = &timed.all;
             println!(
                 "| {policy} | {motion} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {} |",
                 all.len(),
-                percentile(&all, 0.5),
-                percentile(&all, 0.99),
-                percentile(&all, 0.999),
-                percentile(&all, 1.0),
+                percentile(all, 0.5),
+                percentile(all, 0.99),
+                percentile(all, 0.999),
+                percentile(all, 1.0),
                 endings.join("; ")
             );
+            rows.push((policy, motion, timed));
         }
+    }
+    println!("\nOnly the calls in which a UAV searched a group plan:\n");
+    println!("| policy | motion | calls | plans / no plan / over budget | median [µs] | p99 [µs] | max [µs] |");
+    println!("|---|---|---:|---|---:|---:|---:|");
+    for (policy, motion, mut timed) in rows.into_iter().filter(|(_, _, t)| !t.searching.is_empty()) {
+        timed.searching.sort_unstable();
+        let (s, calls) = (timed.searches, &timed.searching);
+        println!(
+            "| {policy} | {motion} | {} | {} / {} / {} | {:.1} | {:.1} | {:.1} |",
+            calls.len(),
+            s.plans,
+            s.no_plans,
+            s.over_budget,
+            percentile(calls, 0.5),
+            percentile(calls, 0.99),
+            percentile(calls, 1.0)
+        );
     }
 }

@@ -9,7 +9,7 @@ use swarm_common::state::RigidBodyState;
 use tracing::{debug, info, info_span};
 
 use crate::controller::{limit_yaw, Controller, Integral, Setpoint};
-use crate::coordination::{CoordEvent, CoordInput, Coordinator, NeighbourView};
+use crate::coordination::{CoordEvent, CoordInput, Coordinator, GroupSearched, NeighbourView};
 use crate::local_map::LocalMap;
 use crate::motion::{Limits, Motion};
 use crate::prediction::NeighbourTracker;
@@ -40,6 +40,29 @@ pub struct Onboard {
     /// Continuous motion's held chain and reference; `None` in stop motion.
     motion: Option<Motion>,
     last: Option<Command>,
+    searches: GroupSearches,
+}
+
+/// How many group searches (`pibt_group`, docs/coordination.md §16) a UAV has made, by what
+/// they found: for measuring what a decision that searches costs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GroupSearches {
+    /// Searches that found a plan (of no steps, too: everybody already on their goals).
+    pub plans: u64,
+    /// Searches that found none inside the region.
+    pub no_plans: u64,
+    /// Searches that spent their whole budget of expansions.
+    pub over_budget: u64,
+}
+
+impl GroupSearches {
+    fn count(&mut self, outcome: GroupSearched) {
+        match outcome {
+            GroupSearched::Plan { .. } => self.plans += 1,
+            GroupSearched::NoPlan => self.no_plans += 1,
+            GroupSearched::OverBudget => self.over_budget += 1,
+        }
+    }
 }
 
 impl Onboard {
@@ -79,11 +102,17 @@ impl Onboard {
             coordinator,
             config,
             last: None,
+            searches: GroupSearches::default(),
         }
     }
 
     pub fn config(&self) -> &AgentConfig {
         &self.config
+    }
+
+    /// The group searches this UAV has made so far.
+    pub fn group_searches(&self) -> GroupSearches {
+        self.searches
     }
 
     /// The command answering `obs`. A repeated observation (the world re-sends one whose
@@ -126,6 +155,9 @@ impl Onboard {
             trail: &barred,
         });
         for event in &out.events {
+            if let CoordEvent::GroupSearch { outcome, .. } = event {
+                self.searches.count(*outcome);
+            }
             match event {
                 CoordEvent::Entered(_) | CoordEvent::Committed(_) | CoordEvent::Waited { .. } => debug!(?event),
                 CoordEvent::ArrivedAtGoal
@@ -166,5 +198,20 @@ impl Onboard {
         };
         self.last = Some(command.clone());
         command
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_outcome_of_a_group_search_is_counted_under_its_own_name() {
+        let mut searches = GroupSearches::default();
+        for outcome in [GroupSearched::OverBudget, GroupSearched::NoPlan, GroupSearched::OverBudget] {
+            searches.count(outcome);
+        }
+        searches.count(GroupSearched::Plan { steps: 0 });
+        assert_eq!(searches, GroupSearches { plans: 1, no_plans: 1, over_budget: 2 });
     }
 }
