@@ -10,6 +10,7 @@
 
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashSet};
+use std::hash::{Hash, Hasher};
 
 use foldhash::fast::FixedState;
 
@@ -61,6 +62,29 @@ pub const MAX_MEMBERS: usize = Moves::CAPACITY;
 /// The members' cells, as indices into the search's own list of cells (unused slots `NONE`).
 type Config = [u32; MAX_MEMBERS];
 const NONE: u32 = u32::MAX;
+
+/// A state of the search as the set of states seen holds it: the members' cells, the member
+/// that moves next, and the cells held at the start of the step (all `NONE` when a step
+/// begins). Hashed as whole words, not as a slice of bytes: the set is the search's main cost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Seen {
+    cells: Config,
+    next: u8,
+    base: Config,
+}
+
+impl Hash for Seen {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        for config in [&self.cells, &self.base] {
+            for pair in config.chunks(2) {
+                let low = u64::from(pair[0]);
+                let high = pair.get(1).map_or(0, |&c| u64::from(c) << 32);
+                state.write_u64(low | high);
+            }
+        }
+        state.write_u8(self.next);
+    }
+}
 
 #[derive(Debug, Clone, Copy)]
 struct Node {
@@ -162,13 +186,16 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
     let heuristic = |c: &Config| (0..n).map(|k| distance[k][c[k] as usize]).sum::<u32>();
     let done = |c: &Config| (0..n).all(|k| goal[k].is_none_or(|g| g == c[k]));
 
-    let mut nodes = vec![Node { cells: start, next: 0, base: 0, parent: 0, cost: 0, steps: 0 }];
-    let mut open = BinaryHeap::new();
+    // Room for the children of the first expansions: most searches end within them.
+    let room_for = bounds.expansions.min(512) * 4;
+    let mut nodes = Vec::with_capacity(room_for);
+    nodes.push(Node { cells: start, next: 0, base: 0, parent: 0, cost: 0, steps: 0 });
+    let mut open = BinaryHeap::with_capacity(room_for);
     // (f, h, insertion order) smallest first: deterministic on every platform.
     open.push(Reverse((heuristic(&start), heuristic(&start), 0usize)));
     // Only inserted into, never iterated: the hasher cannot change the search.
-    let mut seen: HashSet<(Config, u8, Config), FixedState> = HashSet::with_hasher(FixedState::default());
-    seen.insert((start, 0, [NONE; MAX_MEMBERS]));
+    let mut seen: HashSet<Seen, FixedState> = HashSet::with_capacity_and_hasher(room_for, FixedState::default());
+    seen.insert(Seen { cells: start, next: 0, base: [NONE; MAX_MEMBERS] });
     let mut expansions = 0;
     while let Some(Reverse((_, _, at))) = open.pop() {
         let node = nodes[at];
@@ -197,7 +224,7 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
             let cost = node.cost + u32::from(to != here || !stays_free);
             let steps = node.steps + u32::from(next == 0);
             let base_cells = if next == 0 { [NONE; MAX_MEMBERS] } else { held };
-            if !seen.insert((cells, next, base_cells)) {
+            if !seen.insert(Seen { cells, next, base: base_cells }) {
                 continue;
             }
             let h = heuristic(&cells);
@@ -260,6 +287,28 @@ mod tests {
     }
 
     #[test]
+    fn a_state_of_the_search_hashes_every_member_cell_and_whose_turn_it_is() {
+        // The set of states seen stays fast only if states that differ anywhere hash apart.
+        use std::hash::BuildHasher;
+        let hash = |s: &Seen| FixedState::default().hash_one(s);
+        let state = Seen { cells: [1, 2, 3, 4, 5, 6], next: 2, base: [7, 8, 9, 10, 11, 12] };
+        let mut hashes = vec![hash(&state)];
+        for k in 0..MAX_MEMBERS {
+            let mut cells = state.cells;
+            cells[k] += 100;
+            hashes.push(hash(&Seen { cells, ..state }));
+            let mut base = state.base;
+            base[k] += 100;
+            hashes.push(hash(&Seen { base, ..state }));
+        }
+        hashes.push(hash(&Seen { next: 3, ..state }));
+        let mut distinct = hashes.clone();
+        distinct.sort_unstable();
+        distinct.dedup();
+        assert_eq!(distinct.len(), hashes.len(), "{hashes:x?}");
+    }
+
+    #[test]
     fn two_uavs_pass_each_other_through_a_side_pocket() {
         // The corridor case no PIBT rule solves (agent/tests/pibt.rs): A from x = 6 to 3, B from
         // 0 to 4, pockets off x = 1 and 5.
@@ -316,6 +365,35 @@ mod tests {
         assert_eq!(search(room, &region, &members, short), Outcome::NoPlan, "no plan of three steps");
         let Outcome::Plan(plan) = search(room, &region, &members, Bounds::DEFAULT) else { panic!("no plan") };
         check(&plan, &members, &region);
+    }
+
+    #[test]
+    fn a_search_expands_as_many_states_as_the_one_the_batches_were_measured_with() {
+        // What the search merges and the order it expands in decide which plan it finds and
+        // how much of its budget it spends; a change to either shows here, and the batches of
+        // docs/batch.md need running again.
+        let expansions = |room, region: &dyn Fn(Cell) -> bool, members: &[Member]| {
+            search_counted(room, region, members, Bounds::DEFAULT).1
+        };
+        let (room, region) = corridor(7, &[1, 5]);
+        let pass = [
+            member(0, Cell::new(6, 0, 0), Some(Cell::new(3, 0, 0))),
+            member(1, Cell::new(0, 0, 0), Some(Cell::new(4, 0, 0))),
+        ];
+        assert_eq!(expansions(room, &region, &pass), 122);
+        let (room, region) = corridor(7, &[4, 5]);
+        let stacked = [
+            member(0, Cell::new(2, 0, 0), Some(Cell::new(2, 0, 0))),
+            member(1, Cell::new(3, 0, 0), Some(Cell::new(0, 0, 0))),
+            member(2, Cell::new(4, 0, 0), Some(Cell::new(1, 0, 0))),
+        ];
+        assert_eq!(expansions(room, &region, &stacked), 1752);
+        let (room, region) = corridor(6, &[]);
+        let stuck = [
+            member(0, Cell::new(4, 0, 0), Some(Cell::new(1, 0, 0))),
+            member(1, Cell::new(1, 0, 0), Some(Cell::new(4, 0, 0))),
+        ];
+        assert_eq!(expansions(room, &region, &stuck), 50, "every state of the region, then no plan");
     }
 
     #[test]
