@@ -60,9 +60,13 @@ impl Bounds {
 /// The most members a search plans for.
 pub const MAX_MEMBERS: usize = Moves::CAPACITY;
 
-/// The members' cells, as indices into the search's own list of cells (unused slots `NONE`).
-type Config = [u32; MAX_MEMBERS];
-const NONE: u32 = u32::MAX;
+/// The members' cells, as indices into the search's own list of cells (unused slots `NONE`):
+/// two bytes a cell keep the states small, and the search fast.
+type Config = [u16; MAX_MEMBERS];
+const NONE: u16 = u16::MAX;
+/// The most cells of the region a search uses: the first a flood from the members' starts finds
+/// (far more than the region of `pibt_group`, about 80 cells, ever holds).
+pub const MAX_CELLS: usize = NONE as usize;
 
 /// A state of the search as the set of states seen holds it: the members' cells, the member
 /// that moves next, and the cells held at the start of the step (all `NONE` when a step
@@ -75,15 +79,13 @@ struct Seen {
 }
 
 impl Hash for Seen {
+    #[inline]
     fn hash<H: Hasher>(&self, state: &mut H) {
-        for config in [&self.cells, &self.base] {
-            for pair in config.chunks(2) {
-                let low = u64::from(pair[0]);
-                let high = pair.get(1).map_or(0, |&c| u64::from(c) << 32);
-                state.write_u64(low | high);
-            }
-        }
-        state.write_u8(self.next);
+        // Two bytes a cell, the whole state in two words.
+        const _: () = assert!(MAX_MEMBERS <= 7, "a state's cells fit in 112 bits");
+        let pack = |c: &Config| c.iter().enumerate().fold(0u128, |word, (i, &x)| word | u128::from(x) << (16 * i));
+        state.write_u128(pack(&self.cells));
+        state.write_u128(pack(&self.base) | u128::from(self.next) << 112);
     }
 }
 
@@ -135,46 +137,69 @@ pub fn search_growing(
     (if over { Outcome::OverBudget } else { Outcome::NoPlan }, members.len())
 }
 
+/// The cells the members can reach through the region (their starts among them), numbered in
+/// the order a flood from the starts finds them, each with its region neighbours in
+/// `neighbours6` order.
+struct Local {
+    cells: Vec<Cell>,
+    /// Each room cell's number among `cells` (`NONE`: not among them).
+    number: Vec<u16>,
+    adjacent: Vec<Vec<u16>>,
+}
+
+impl Local {
+    /// The cells, and the members' starts among them; `None` when a start lies outside the room.
+    fn flood(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member]) -> Option<(Local, Config)> {
+        let mut cells: Vec<Cell> = Vec::new();
+        let mut number = vec![NONE; room.cell_count()];
+        let mut intern = |c: Cell, cells: &mut Vec<Cell>| -> Option<u16> {
+            let i = room.index(c)?;
+            if number[i] == NONE {
+                if cells.len() == MAX_CELLS {
+                    return None;
+                }
+                number[i] = cells.len() as u16;
+                cells.push(c);
+            }
+            Some(number[i])
+        };
+        let mut start = [NONE; MAX_MEMBERS];
+        for (k, m) in members.iter().enumerate() {
+            start[k] = intern(m.start, &mut cells)?;
+        }
+        let mut adjacent: Vec<Vec<u16>> = Vec::new();
+        while adjacent.len() < cells.len() {
+            let here = cells[adjacent.len()];
+            let next: Vec<u16> = here
+                .neighbours6()
+                .into_iter()
+                .filter(|&c| room.contains(c) && region(c))
+                .filter_map(|c| intern(c, &mut cells))
+                .collect();
+            adjacent.push(next);
+        }
+        Some((Local { cells, number, adjacent }, start))
+    }
+}
+
 /// [`search`], and how many expansions it made.
 fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member], bounds: Bounds) -> (Outcome, usize) {
     let n = members.len();
     assert!((1..=MAX_MEMBERS).contains(&n), "a group search plans for 1 to {MAX_MEMBERS} members, not {n}");
-    // The cells the members can reach through the region (their starts among them), numbered in
-    // the order a flood from the starts finds them, each with its region neighbours in
-    // `neighbours6` order.
-    let mut cells: Vec<Cell> = Vec::new();
-    let mut number = vec![NONE; room.cell_count()];
-    let mut intern = |c: Cell, cells: &mut Vec<Cell>| -> Option<u32> {
-        let i = room.index(c)?;
-        if number[i] == NONE {
-            number[i] = cells.len() as u32;
-            cells.push(c);
-        }
-        Some(number[i])
-    };
-    let mut start = [NONE; MAX_MEMBERS];
-    for (k, m) in members.iter().enumerate() {
-        let Some(i) = intern(m.start, &mut cells) else { return (Outcome::NoPlan, 0) };
-        start[k] = i;
-    }
-    let mut adjacent: Vec<Vec<u32>> = Vec::new();
-    while adjacent.len() < cells.len() {
-        let here = cells[adjacent.len()];
-        let next: Vec<u32> = here
-            .neighbours6()
-            .into_iter()
-            .filter(|&c| room.contains(c) && region(c))
-            .filter_map(|c| intern(c, &mut cells))
-            .collect();
-        adjacent.push(next);
-    }
+    let Some((local, start)) = Local::flood(room, region, members) else { return (Outcome::NoPlan, 0) };
+    let Local { cells, number, adjacent } = local;
     let distance: Vec<Vec<u32>> = members
         .iter()
         .map(|m| match m.goal {
-            Some(g) => {
-                let field = DistanceField::new(room, g, |c| region(c));
-                cells.iter().map(|&c| field.steps(c)).collect()
-            }
+            // A goal among the cells: a flood over them alone. Any other (outside the region,
+            // or a cell of it the members cannot reach): the room's field through the region.
+            Some(g) => match room.index(g).map(|i| number[i]).filter(|&i| i != NONE) {
+                Some(source) => steps_from(&adjacent, source),
+                None => {
+                    let field = DistanceField::new(room, g, |c| region(c));
+                    cells.iter().map(|&c| field.steps(c)).collect()
+                }
+            },
             None => vec![0; cells.len()],
         })
         .collect();
@@ -182,7 +207,7 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
         return (Outcome::NoPlan, 0);
     }
     // A goal the flood did not reach is never entered: the search then ends without a plan.
-    let goal: Vec<Option<u32>> =
+    let goal: Vec<Option<u16>> =
         members.iter().map(|m| m.goal.map(|g| room.index(g).map_or(NONE, |i| number[i]))).collect();
     let heuristic = |c: &Config| (0..n).map(|k| distance[k][c[k] as usize]).sum::<u32>();
     let done = |c: &Config| (0..n).all(|k| goal[k].is_none_or(|g| g == c[k]));
@@ -193,12 +218,13 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
     nodes.push(Node { cells: start, next: 0, base: 0, parent: 0, cost: 0, steps: 0 });
     let mut open = BinaryHeap::with_capacity(room_for);
     // (f, h, insertion order) smallest first: deterministic on every platform.
-    open.push(Reverse((heuristic(&start), heuristic(&start), 0usize)));
+    open.push(Reverse((heuristic(&start), heuristic(&start), 0u32)));
     // Only inserted into, never iterated: the hasher cannot change the search.
     let mut seen: HashSet<Seen, FixedState> = HashSet::with_capacity_and_hasher(room_for, FixedState::default());
     seen.insert(Seen { cells: start, next: 0, base: [NONE; MAX_MEMBERS] });
     let mut expansions = 0;
-    while let Some(Reverse((_, _, at))) = open.pop() {
+    while let Some(Reverse((_, h_node, at))) = open.pop() {
+        let at = at as usize;
         let node = nodes[at];
         if node.next == 0 && done(&node.cells) {
             return (Outcome::Plan(unwind(&nodes, at, n, &cells)), expansions);
@@ -228,13 +254,33 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
             if !seen.insert(Seen { cells, next, base: base_cells }) {
                 continue;
             }
-            let h = heuristic(&cells);
-            let index = nodes.len();
+            // Only member k moved: its distance changes, the others' stay.
+            let h = h_node - distance[k][usize::from(here)] + distance[k][usize::from(to)];
+            let index = nodes.len() as u32;
             nodes.push(Node { cells, next, base, parent: at as u32, cost, steps });
             open.push(Reverse((cost + 2 * h, h, index)));
         }
     }
     (Outcome::NoPlan, expansions)
+}
+
+/// The steps from every cell of the search to `source` through the cells, moving only into
+/// cells of the region (those `adjacent` lists): the distances [`DistanceField`] gives to a goal
+/// among them, without a pass over the whole room.
+fn steps_from(adjacent: &[Vec<u16>], source: u16) -> Vec<u32> {
+    let mut steps = vec![DistanceField::UNREACHABLE; adjacent.len()];
+    steps[usize::from(source)] = 0;
+    let mut queue = std::collections::VecDeque::from([source]);
+    while let Some(here) = queue.pop_front() {
+        let d = steps[usize::from(here)] + 1;
+        for &next in &adjacent[usize::from(here)] {
+            if steps[usize::from(next)] == DistanceField::UNREACHABLE {
+                steps[usize::from(next)] = d;
+                queue.push_back(next);
+            }
+        }
+    }
+    steps
 }
 
 /// The configurations at the step boundaries from the root to `at`.
@@ -307,6 +353,27 @@ mod tests {
         distinct.sort_unstable();
         distinct.dedup();
         assert_eq!(distinct.len(), hashes.len(), "{hashes:x?}");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_distances_over_the_searched_cells_are_those_of_the_room_field(
+            free in proptest::collection::vec(proptest::bool::weighted(0.7), 5 * 4 * 3),
+            starts in proptest::collection::vec(0..60usize, 1..=MAX_MEMBERS),
+        ) {
+            let room = Room { size: [5, 4, 3], cell: 1.0 };
+            let region = |c: Cell| room.index(c).is_some_and(|i| free[i]);
+            let members: Vec<Member> =
+                starts.iter().map(|&i| member(0, room.cell_at_index(i), None)).collect();
+            let (local, _) = Local::flood(room, &region, &members).expect("every start is in the room");
+            for (g, &goal) in local.cells.iter().enumerate() {
+                let field = DistanceField::new(room, goal, region);
+                let steps = steps_from(&local.adjacent, g as u16);
+                for (c, &cell) in local.cells.iter().enumerate() {
+                    proptest::prop_assert_eq!(steps[c], field.steps(cell), "from {:?} to {:?}", cell, goal);
+                }
+            }
+        }
     }
 
     #[test]
@@ -395,6 +462,12 @@ mod tests {
             member(1, Cell::new(1, 0, 0), Some(Cell::new(4, 0, 0))),
         ];
         assert_eq!(expansions(room, &region, &stuck), 50, "every state of the region, then no plan");
+        // A goal beside the region but not in it (a cell another UAV holds): the members are
+        // led towards it until every state of the region has been tried.
+        let (room, region) = corridor(5, &[]);
+        let beside = [member(0, Cell::new(0, 0, 0), Some(Cell::new(2, 1, 0)))];
+        assert_eq!(search(room, &region, &beside, Bounds::DEFAULT), Outcome::NoPlan);
+        assert_eq!(expansions(room, &region, &beside), 5);
     }
 
     #[test]
