@@ -7,7 +7,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use anyhow::{ensure, Result};
+use anyhow::{ensure, Context, Result};
 use swarm_common::run_folder::{EVENTS_FILE, TRAJECTORY_FILE};
 use swarm_common::summary::{EventKind, Status};
 use swarm_tests::{launch, repo, run_id, summary};
@@ -116,10 +116,17 @@ fn in_real_time_the_paper_scenario_in_continuous_motion_keeps_every_sphere_insid
     // tick late and are flown late, and no UAV leaves its cells for it.
     let output =
         run(&repo().join("scenarios/paper.toml"), &out, &["--motion", "continuous", "--realtime", "--speed", "4"])?;
-    ensure!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
-    let s = summary(&out)?;
-    ensure!(s.status == Status::Success && s.collisions.is_empty(), "{:?}: {}", s.status, s.reason);
-    ensure!(s.containment.violations == 0, "{} late commands: {:?}", s.late_commands, s.containment);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let s = summary(&out).with_context(|| format!("launch run: {}: {stderr}", output.status))?;
+    let late = s.late_commands;
+    ensure!(s.containment.violations == 0, "{late} late commands: {:?} ({:?}: {})", s.containment, s.status, s.reason);
+    ensure!(
+        s.status == Status::Success && s.collisions.is_empty(),
+        "{:?}: {} ({late} late commands)",
+        s.status,
+        s.reason
+    );
+    ensure!(output.status.success(), "launch run: {}: {stderr}", output.status);
     ensure!(s.sim_time_s <= 0.3 * STOP_MAKESPAN_S, "makespan {} s", s.sim_time_s);
     eprintln!("continuous, real time ×4: {} ticks, {} late commands", s.ticks, s.late_commands);
     Ok(())
