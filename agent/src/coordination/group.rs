@@ -188,27 +188,26 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
     assert!((1..=MAX_MEMBERS).contains(&n), "a group search plans for 1 to {MAX_MEMBERS} members, not {n}");
     let Some((local, start)) = Local::flood(room, region, members) else { return (Outcome::NoPlan, 0) };
     let Local { cells, number, adjacent } = local;
+    // A goal the flood did not reach (`NONE`) is never entered: the search then ends without a plan.
+    let goal: Vec<Option<u16>> =
+        members.iter().map(|m| m.goal.map(|g| room.index(g).map_or(NONE, |i| number[i]))).collect();
     let distance: Vec<Vec<u32>> = members
         .iter()
-        .map(|m| match m.goal {
+        .zip(&goal)
+        .map(|(m, &goal)| match (m.goal, goal) {
             // A goal among the cells: a flood over them alone. Any other (outside the region,
             // or a cell of it the members cannot reach): the room's field through the region.
-            Some(g) => match room.index(g).map(|i| number[i]).filter(|&i| i != NONE) {
-                Some(source) => steps_from(&adjacent, source),
-                None => {
-                    let field = DistanceField::new(room, g, |c| region(c));
-                    cells.iter().map(|&c| field.steps(c)).collect()
-                }
-            },
-            None => vec![0; cells.len()],
+            (Some(_), Some(source)) if source != NONE => steps_from(&adjacent, source),
+            (Some(g), _) => {
+                let field = DistanceField::new(room, g, |c| region(c));
+                cells.iter().map(|&c| field.steps(c)).collect()
+            }
+            (None, _) => vec![0; cells.len()],
         })
         .collect();
     if (0..n).any(|k| distance[k][start[k] as usize] == DistanceField::UNREACHABLE) {
         return (Outcome::NoPlan, 0);
     }
-    // A goal the flood did not reach is never entered: the search then ends without a plan.
-    let goal: Vec<Option<u16>> =
-        members.iter().map(|m| m.goal.map(|g| room.index(g).map_or(NONE, |i| number[i]))).collect();
     let heuristic = |c: &Config| (0..n).map(|k| distance[k][c[k] as usize]).sum::<u32>();
     let done = |c: &Config| (0..n).all(|k| goal[k].is_none_or(|g| g == c[k]));
 
