@@ -86,13 +86,19 @@ def find_batch_row(run_dir, batch_csvs=()):
     return None
 
 
-def export(run_dir, out_dir, batch_csvs=()):
+def load_run(run_dir):
+    """A run folder's scenario and summary, the room's size, its obstacle cells and its free cells."""
     with open(os.path.join(run_dir, "scenario.toml"), "rb") as f:
         scn = tomllib.load(f)
     with open(os.path.join(run_dir, "summary.json")) as f:
         summ = json.load(f)
     (X, Y, Z), obs = obstacle_cells(scn)
     free = {(x, y, z) for x in range(X) for y in range(Y) for z in range(Z)} - obs
+    return scn, summ, (X, Y, Z), obs, free
+
+
+def export(run_dir, out_dir, batch_csvs=()):
+    scn, summ, (X, Y, Z), obs, free = load_run(run_dir)
 
     uavs = sorted(summ["uavs"], key=lambda u: u["id"])
     assert [u["id"] for u in uavs] == list(range(len(uavs))), "uav ids not 0..N-1"

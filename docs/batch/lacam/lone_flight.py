@@ -26,10 +26,9 @@ import os
 import subprocess
 import sys
 import tempfile
-import tomllib
 
 from check import bfs
-from export import find_batch_row, obstacle_cells
+from export import find_batch_row, load_run
 
 
 def toml_value(v):
@@ -81,12 +80,7 @@ MOTIONS = ("stop", "continuous")
 
 
 def run_row(run_dir, launch, work, lacam):
-    with open(os.path.join(run_dir, "scenario.toml"), "rb") as f:
-        scn = tomllib.load(f)
-    with open(os.path.join(run_dir, "summary.json")) as f:
-        summ = json.load(f)
-    (X, Y, Z), obs = obstacle_cells(scn)
-    free = {(x, y, z) for x in range(X) for y in range(Y) for z in range(Z)} - obs
+    scn, summ, _, _, free = load_run(run_dir)
     dist = {}
     for u in summ["uavs"]:
         d = bfs(free, tuple(u["goal"]))
