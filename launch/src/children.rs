@@ -21,6 +21,33 @@ pub fn log_tail(path: &Path) -> String {
     lines[lines.len().saturating_sub(12)..].join("\n")
 }
 
+/// Makes the process `command` starts receive SIGTERM when the thread that starts it ends, as
+/// when launch is killed with SIGKILL and has no chance to stop its children itself: they then
+/// stop as on a Ctrl-C instead of flying on unattended. Start the command from a thread that
+/// outlives the child (the main thread, or one that waits for it).
+pub fn stop_with_parent(command: &mut Command) -> &mut Command {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: getpid(2) has no memory effects.
+        let parent = unsafe { libc::getpid() };
+        // SAFETY: the closure runs between fork and exec and only makes two system calls,
+        // prctl(2) and getppid(2), both async-signal-safe; it allocates nothing.
+        unsafe {
+            command.pre_exec(move || {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                // The parent may have died before the request took effect.
+                if libc::getppid() != parent {
+                    return Err(std::io::Error::other("launch exited while starting this process"));
+                }
+                Ok(())
+            });
+        }
+    }
+    command
+}
+
 /// A started child process with a name for messages. Dropping it stops the process
 /// (SIGTERM, then SIGKILL after a grace period) and reaps it.
 pub struct Proc {
@@ -33,7 +60,7 @@ impl Proc {
         let log_file = File::create(log).with_context(|| format!("creating log file {}", log.display()))?;
         // In a process group of its own, a child does not get the terminal's Ctrl-C: launch
         // stops the world first (it writes its files and tells the agents), then the agents.
-        let child = Command::new(exe)
+        let child = stop_with_parent(&mut Command::new(exe))
             .process_group(0)
             .args(args)
             .stdin(Stdio::null())

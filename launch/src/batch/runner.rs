@@ -144,7 +144,9 @@ impl Runner<'_> {
             no_trajectory: screening,
             ..RunArgs::new(scenario.to_owned())
         };
-        let mut child = Command::new(&self.exe)
+        // Started from this worker thread, which waits for it: a batch killed outright takes
+        // its runs with it.
+        let mut child = crate::children::stop_with_parent(&mut Command::new(&self.exe))
             .arg("run")
             .args(run.to_args())
             .stdin(Stdio::null())
