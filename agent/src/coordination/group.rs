@@ -8,8 +8,7 @@
 //! every step can be flown at once under the commit check: nobody follows anybody, nobody
 //! swaps, and no two members meet in a cell.
 
-use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashSet};
+use std::collections::HashSet;
 use std::hash::{Hash, Hasher};
 
 use foldhash::fast::FixedState;
@@ -52,7 +51,7 @@ pub struct Bounds {
 
 impl Bounds {
     /// What `pibt_group` searches with: tens of microseconds for a search that finds a plan
-    /// with the few in the way, up to about 2 ms for one that spends the whole budget
+    /// with the few in the way, up to about 1.5 ms for one that spends the whole budget
     /// (agent/benches/coordination.rs).
     pub const DEFAULT: Bounds = Bounds { expansions: 4000, steps: 32 };
 }
@@ -215,14 +214,14 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
     let room_for = bounds.expansions.min(512) * 4;
     let mut nodes = Vec::with_capacity(room_for);
     nodes.push(Node { cells: start, next: 0, base: 0, parent: 0, cost: 0, steps: 0 });
-    let mut open = BinaryHeap::with_capacity(room_for);
     // (f, h, insertion order) smallest first: deterministic on every platform.
-    open.push(Reverse((heuristic(&start), heuristic(&start), 0u32)));
+    let mut open = Open::with_capacity(room_for);
+    open.push(heuristic(&start), heuristic(&start), 0);
     // Only inserted into, never iterated: the hasher cannot change the search.
     let mut seen: HashSet<Seen, FixedState> = HashSet::with_capacity_and_hasher(room_for, FixedState::default());
     seen.insert(Seen { cells: start, next: 0, base: [NONE; MAX_MEMBERS] });
     let mut expansions = 0;
-    while let Some(Reverse((_, h_node, at))) = open.pop() {
+    while let Some((at, h_node)) = open.pop() {
         let at = at as usize;
         let node = nodes[at];
         if node.next == 0 && done(&node.cells) {
@@ -241,7 +240,9 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
         let here = node.cells[k];
         let stays_free = goal[k].is_none_or(|g| g == here);
         let options = std::iter::once(here).chain(
-            adjacent[here as usize].iter().copied().filter(|c| !held[..n].contains(c) && !node.cells[..n].contains(c)),
+            // Whole arrays: the slots past the members hold `NONE`, never a cell's number, and a
+            // fixed length compares faster than `..n`.
+            adjacent[here as usize].iter().copied().filter(|c| !held.contains(c) && !node.cells.contains(c)),
         );
         for to in options {
             let mut cells = node.cells;
@@ -257,10 +258,100 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
             let h = h_node - distance[k][usize::from(here)] + distance[k][usize::from(to)];
             let index = nodes.len() as u32;
             nodes.push(Node { cells, next, base, parent: at as u32, cost, steps });
-            open.push(Reverse((cost + 2 * h, h, index)));
+            open.push(cost + 2 * h, h, index);
         }
     }
     (Outcome::NoPlan, expansions)
+}
+
+/// The open list of the search: node indices by `(f, h)`, smallest first, and within one
+/// `(f, h)` first in, first out, which is the order a binary heap of `(f, h, insertion number)`
+/// pops in, without its logarithmic pushes and pops (f and h are small integers). The nodes of
+/// one `(f, h)` are chained through `after`, so a push allocates nothing most of the time.
+#[derive(Default)]
+struct Open {
+    /// `by_f[f].by_h[h]`: the nodes queued with that f and h.
+    by_f: Vec<Level>,
+    /// No node is queued below this f.
+    lowest_f: usize,
+    len: usize,
+    /// `after[node]`: the node queued after it with the same f and h.
+    after: Vec<u32>,
+}
+
+#[derive(Default)]
+struct Level {
+    by_h: Vec<Fifo>,
+    /// No node of this f is queued below this h.
+    lowest_h: usize,
+    len: usize,
+}
+
+/// The first and last node of a chain; `first` is `NOBODY` when it is empty.
+#[derive(Clone, Copy)]
+struct Fifo {
+    first: u32,
+    last: u32,
+}
+
+const NOBODY: u32 = u32::MAX;
+const EMPTY: Fifo = Fifo { first: NOBODY, last: NOBODY };
+
+impl Open {
+    fn with_capacity(nodes: usize) -> Self {
+        Open { after: Vec::with_capacity(nodes), ..Open::default() }
+    }
+
+    fn push(&mut self, f: u32, h: u32, node: u32) {
+        let (f, h, at) = (f as usize, h as usize, node as usize);
+        if self.after.len() <= at {
+            self.after.resize(at + 1, NOBODY);
+        }
+        self.after[at] = NOBODY;
+        if self.by_f.len() <= f {
+            self.by_f.resize_with(f + 1, Level::default);
+        }
+        let level = &mut self.by_f[f];
+        if level.by_h.len() <= h {
+            level.by_h.resize(h + 1, EMPTY);
+        }
+        let fifo = &mut level.by_h[h];
+        if fifo.first == NOBODY {
+            fifo.first = node;
+        } else {
+            self.after[fifo.last as usize] = node;
+        }
+        fifo.last = node;
+        level.len += 1;
+        self.len += 1;
+        if level.len == 1 || h < level.lowest_h {
+            level.lowest_h = h;
+        }
+        if self.len == 1 || f < self.lowest_f {
+            self.lowest_f = f;
+        }
+    }
+
+    /// The first node of the lowest `(f, h)`, and its h.
+    fn pop(&mut self) -> Option<(u32, u32)> {
+        if self.len == 0 {
+            return None;
+        }
+        while self.by_f[self.lowest_f].len == 0 {
+            self.lowest_f += 1;
+        }
+        let level = &mut self.by_f[self.lowest_f];
+        while level.by_h[level.lowest_h].first == NOBODY {
+            level.lowest_h += 1;
+        }
+        let h = level.lowest_h;
+        let fifo = &mut level.by_h[h];
+        let node = fifo.first;
+        fifo.first = self.after[node as usize];
+        level.len -= 1;
+        self.len -= 1;
+        Some((node, h as u32))
+    }
 }
 
 /// The steps from every cell of the search to `source` through the cells, moving only into
@@ -372,6 +463,30 @@ mod tests {
                     proptest::prop_assert_eq!(steps[c], field.steps(cell), "from {:?} to {:?}", cell, goal);
                 }
             }
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_open_list_pops_in_the_order_of_a_heap_of_f_h_and_insertion_number(
+            steps in proptest::collection::vec((proptest::bool::weighted(0.6), 0..40u32, 0..20u32), 1..300),
+        ) {
+            use std::cmp::Reverse;
+            let mut open = Open::default();
+            let mut heap = std::collections::BinaryHeap::new();
+            for (index, &(push, f, h)) in steps.iter().enumerate() {
+                if push {
+                    open.push(f, h, index as u32);
+                    heap.push(Reverse((f, h, index as u32)));
+                } else {
+                    let want = heap.pop().map(|Reverse((_, h, index))| (index, h));
+                    proptest::prop_assert_eq!(open.pop(), want);
+                }
+            }
+            while let Some(Reverse((_, h, index))) = heap.pop() {
+                proptest::prop_assert_eq!(open.pop(), Some((index, h)));
+            }
+            proptest::prop_assert_eq!(open.pop(), None);
         }
     }
 
