@@ -37,9 +37,10 @@ pub fn stop_with_parent(command: &mut Command) -> &mut Command {
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
                     return Err(std::io::Error::last_os_error());
                 }
-                // The parent may have died before the request took effect.
+                // The parent may have died before the request took effect. (A raw OS error, not
+                // a message: nothing may allocate between fork and exec.)
                 if libc::getppid() != parent {
-                    return Err(std::io::Error::other("launch exited while starting this process"));
+                    return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
                 }
                 Ok(())
             });
