@@ -139,18 +139,33 @@ pub fn search_growing(
 /// The cells the members can reach through the region (their starts among them), numbered in
 /// the order a flood from the starts finds them, each with its region neighbours in
 /// `neighbours6` order.
+#[derive(Default)]
 struct Local {
     cells: Vec<Cell>,
-    /// Each room cell's number among `cells` (`NONE`: not among them).
+    /// Each room cell's number among `cells` (`NONE`: not among them), for `room`.
     number: Vec<u16>,
+    room: Option<Room>,
     adjacent: Vec<Vec<u16>>,
 }
 
 impl Local {
-    /// The cells, and the members' starts among them; `None` when a start lies outside the room.
-    fn flood(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member]) -> Option<(Local, Config)> {
-        let mut cells: Vec<Cell> = Vec::new();
-        let mut number = vec![NONE; room.cell_count()];
+    /// Floods anew (the last flood's cells forgotten, its buffers kept); the members' starts
+    /// among the cells, or `None` when a start lies outside the room.
+    fn flood(&mut self, room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member]) -> Option<Config> {
+        match self.room {
+            Some(last) if last == room => {
+                for &c in &self.cells {
+                    self.number[last.index(c).expect("a flooded cell is in its room")] = NONE;
+                }
+            }
+            _ => {
+                self.number.clear();
+                self.number.resize(room.cell_count(), NONE);
+                self.room = Some(room);
+            }
+        }
+        self.cells.clear();
+        let Local { cells, number, adjacent, .. } = self;
         let mut intern = |c: Cell, cells: &mut Vec<Cell>| -> Option<u16> {
             let i = room.index(c)?;
             if number[i] == NONE {
@@ -164,29 +179,67 @@ impl Local {
         };
         let mut start = [NONE; MAX_MEMBERS];
         for (k, m) in members.iter().enumerate() {
-            start[k] = intern(m.start, &mut cells)?;
+            start[k] = intern(m.start, cells)?;
         }
-        let mut adjacent: Vec<Vec<u16>> = Vec::new();
-        while adjacent.len() < cells.len() {
-            let here = cells[adjacent.len()];
-            let next: Vec<u16> = here
-                .neighbours6()
-                .into_iter()
-                .filter(|&c| room.contains(c) && region(c))
-                .filter_map(|c| intern(c, &mut cells))
-                .collect();
-            adjacent.push(next);
+        let mut at = 0;
+        while at < cells.len() {
+            if adjacent.len() == at {
+                adjacent.push(Vec::new());
+            }
+            let mut next = std::mem::take(&mut adjacent[at]);
+            next.clear();
+            for c in cells[at].neighbours6() {
+                if room.contains(c) && region(c) {
+                    if let Some(i) = intern(c, cells) {
+                        next.push(i);
+                    }
+                }
+            }
+            adjacent[at] = next;
+            at += 1;
         }
-        Some((Local { cells, number, adjacent }, start))
+        adjacent.truncate(cells.len());
+        Some(start)
     }
+}
+
+/// The buffers of a search, kept from one search to the next on the same thread: a search that
+/// spends its whole budget would otherwise spend a tenth of it growing them. Each search clears
+/// them (keeping their capacity) before it starts; nothing in them carries over.
+#[derive(Default)]
+struct Scratch {
+    local: Local,
+    nodes: Vec<Node>,
+    open: Open,
+    seen: HashSet<Seen, FixedState>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::Cell<Scratch> = std::cell::Cell::new(Scratch::default());
 }
 
 /// [`search`], and how many expansions it made.
 fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member], bounds: Bounds) -> (Outcome, usize) {
     let n = members.len();
     assert!((1..=MAX_MEMBERS).contains(&n), "a group search plans for 1 to {MAX_MEMBERS} members, not {n}");
-    let Some((local, start)) = Local::flood(room, region, members) else { return (Outcome::NoPlan, 0) };
-    let Local { cells, number, adjacent } = local;
+    // Taken, not borrowed: a search inside `region` (there is none) would start with empty buffers.
+    let mut scratch = SCRATCH.take();
+    let found = search_in(&mut scratch, room, region, members, bounds);
+    SCRATCH.set(scratch);
+    found
+}
+
+fn search_in(
+    scratch: &mut Scratch,
+    room: Room,
+    region: &dyn Fn(Cell) -> bool,
+    members: &[Member],
+    bounds: Bounds,
+) -> (Outcome, usize) {
+    let n = members.len();
+    let Scratch { local, nodes, open, seen } = scratch;
+    let Some(start) = local.flood(room, region, members) else { return (Outcome::NoPlan, 0) };
+    let Local { cells, number, adjacent, .. } = &*local;
     // A goal the flood did not reach (`NONE`) is never entered: the search then ends without a plan.
     let goal: Vec<Option<u16>> =
         members.iter().map(|m| m.goal.map(|g| room.index(g).map_or(NONE, |i| number[i]))).collect();
@@ -212,13 +265,17 @@ fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member],
 
     // Room for the children of the first expansions: most searches end within them.
     let room_for = bounds.expansions.min(512) * 4;
-    let mut nodes = Vec::with_capacity(room_for);
+    nodes.clear();
+    nodes.reserve(room_for);
     nodes.push(Node { cells: start, next: 0, base: 0, parent: 0, cost: 0, steps: 0 });
     // (f, h, insertion order) smallest first: deterministic on every platform.
-    let mut open = Open::with_capacity(room_for);
+    open.clear();
+    open.reserve(room_for);
     open.push(heuristic(&start), heuristic(&start), 0);
-    // Only inserted into, never iterated: the hasher cannot change the search.
-    let mut seen: HashSet<Seen, FixedState> = HashSet::with_capacity_and_hasher(room_for, FixedState::default());
+    // Only inserted into, never iterated: the hasher (and the capacity left by the last
+    // search) cannot change the search.
+    seen.clear();
+    seen.reserve(room_for);
     seen.insert(Seen { cells: start, next: 0, base: [NONE; MAX_MEMBERS] });
     let mut expansions = 0;
     while let Some((at, h_node)) = open.pop() {
@@ -298,8 +355,20 @@ const NOBODY: u32 = u32::MAX;
 const EMPTY: Fifo = Fifo { first: NOBODY, last: NOBODY };
 
 impl Open {
-    fn with_capacity(nodes: usize) -> Self {
-        Open { after: Vec::with_capacity(nodes), ..Open::default() }
+    /// Empties it, keeping its buffers.
+    fn clear(&mut self) {
+        for level in &mut self.by_f {
+            level.by_h.fill(EMPTY);
+            level.lowest_h = 0;
+            level.len = 0;
+        }
+        self.lowest_f = 0;
+        self.len = 0;
+        self.after.clear();
+    }
+
+    fn reserve(&mut self, nodes: usize) {
+        self.after.reserve(nodes);
     }
 
     fn push(&mut self, f: u32, h: u32, node: u32) {
@@ -455,7 +524,8 @@ mod tests {
             let region = |c: Cell| room.index(c).is_some_and(|i| free[i]);
             let members: Vec<Member> =
                 starts.iter().map(|&i| member(0, room.cell_at_index(i), None)).collect();
-            let (local, _) = Local::flood(room, &region, &members).expect("every start is in the room");
+            let mut local = Local::default();
+            local.flood(room, &region, &members).expect("every start is in the room");
             for (g, &goal) in local.cells.iter().enumerate() {
                 let field = DistanceField::new(room, goal, region);
                 let steps = steps_from(&local.adjacent, g as u16);
@@ -463,6 +533,41 @@ mod tests {
                     proptest::prop_assert_eq!(steps[c], field.steps(cell), "from {:?} to {:?}", cell, goal);
                 }
             }
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn a_search_after_others_on_the_same_thread_finds_what_a_first_search_finds(
+            size in proptest::sample::select(vec![[5u32, 4, 3], [4, 4, 2], [7, 2, 1]]),
+            free in proptest::collection::vec(proptest::bool::weighted(0.75), 60),
+            picked in proptest::sample::subsequence((0..60usize).collect::<Vec<_>>(), 2..=12),
+            expansions in 0..400usize,
+        ) {
+            // The cases run one after the other on this thread, each on the buffers the last
+            // one left; a thread of its own starts a search with none.
+            let room = Room { size, cell: 1.0 };
+            let cells = room.cell_count();
+            let region = |c: Cell| room.index(c).is_some_and(|i| free[i]);
+            let picked: Vec<usize> = picked.into_iter().filter(|&i| i < cells).collect();
+            let n = (picked.len() / 2).clamp(1, MAX_MEMBERS);
+            let members: Vec<Member> = (0..n)
+                .map(|k| {
+                    let goal = picked.get(n + k).map(|&g| room.cell_at_index(g));
+                    member(k as UavId, room.cell_at_index(picked.get(k).copied().unwrap_or(0)), goal)
+                })
+                .collect();
+            let bounds = Bounds { expansions, steps: 12 };
+            let here = search_counted(room, &region, &members, bounds);
+            let free = free.clone();
+            let members_fresh = members.clone();
+            let fresh = std::thread::spawn(move || {
+                let region = |c: Cell| room.index(c).is_some_and(|i| free[i]);
+                search_counted(room, &region, &members_fresh, bounds)
+            })
+            .join()
+            .expect("the search on a thread of its own");
+            proptest::prop_assert_eq!(here, fresh);
         }
     }
 
