@@ -249,7 +249,7 @@ fn search_in(
         .map(|(m, &goal)| match (m.goal, goal) {
             // A goal among the cells: a flood over them alone. Any other (outside the region,
             // or a cell of it the members cannot reach): the room's field through the region.
-            (Some(_), Some(source)) if source != NONE => steps_from(&adjacent, source),
+            (Some(_), Some(source)) if source != NONE => steps_from(adjacent, source),
             (Some(g), _) => {
                 let field = DistanceField::new(room, g, |c| region(c));
                 cells.iter().map(|&c| field.steps(c)).collect()
@@ -282,7 +282,7 @@ fn search_in(
         let at = at as usize;
         let node = nodes[at];
         if node.next == 0 && done(&node.cells) {
-            return (Outcome::Plan(unwind(&nodes, at, n, &cells)), expansions);
+            return (Outcome::Plan(unwind(nodes, at, n, cells)), expansions);
         }
         if expansions == bounds.expansions {
             return (Outcome::OverBudget, expansions);
