@@ -170,7 +170,8 @@ fn making_way(c: &mut Criterion) {
 /// 27 free cells round a junction in front of a dead end three cells long, 10 × 10 × 4 room,
 /// 100 UAVs, seed 10): six members, the leader's goal at the far end of the dead end and a
 /// member parked on the cell before it. Searched as the policy does (the two in the way first):
-/// a plan of nine steps. Searched with all six at once: over budget, the most a search costs.
+/// a plan of nine steps. Searched with all six at once: over budget, the most a search costs,
+/// on the buffers of the searches before it and, once, on a thread of its own.
 fn group_search(c: &mut Criterion) {
     use swarm_agent::coordination::group::{search, search_growing, Bounds, Member, Outcome};
     let room = Room { size: [10, 10, 4], cell: 1.0 };
@@ -228,6 +229,28 @@ fn group_search(c: &mut Criterion) {
     c.bench_function("pibt_group: group search, all six at once (over budget: 4,000 expansions)", |b| {
         b.iter(|| black_box(search(room, &region, black_box(&members), Bounds::DEFAULT)))
     });
+    // The search keeps its buffers from one search to the next on a thread: a UAV in a process
+    // of its own meets this cost in the first search of its run that spends the whole budget.
+    c.bench_function(
+        "pibt_group: group search, over budget as a thread's first search (its buffers grown from none)",
+        |b| {
+            b.iter_custom(|iterations| {
+                (0..iterations)
+                    .map(|_| {
+                        std::thread::scope(|s| {
+                            s.spawn(|| {
+                                let started = std::time::Instant::now();
+                                black_box(search(room, &region, black_box(&members), Bounds::DEFAULT));
+                                started.elapsed()
+                            })
+                            .join()
+                            .expect("the search")
+                        })
+                    })
+                    .sum()
+            })
+        },
+    );
 }
 
 criterion_group!(benches, decision, making_way, group_search);

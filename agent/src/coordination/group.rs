@@ -8,10 +8,10 @@
 //! every step can be flown at once under the commit check: nobody follows anybody, nobody
 //! swaps, and no two members meet in a cell.
 
-use std::collections::HashSet;
-use std::hash::{Hash, Hasher};
+use std::hash::{BuildHasher, Hash, Hasher};
 
 use foldhash::fast::FixedState;
+use hashbrown::hash_table::{Entry, HashTable};
 
 use swarm_common::graph::DistanceField;
 use swarm_common::grid::{Cell, Room};
@@ -67,8 +67,8 @@ const NONE: u16 = u16::MAX;
 /// (far more than the region of `pibt_group`, about 80 cells, ever holds).
 pub const MAX_CELLS: usize = NONE as usize;
 
-/// A state of the search as the set of states seen holds it: the members' cells, the member
-/// that moves next, and the cells held at the start of the step (all `NONE` when a step
+/// A state of the search as the set of states seen tells states apart: the members' cells, the
+/// member that moves next, and the cells held at the start of the step (all `NONE` when a step
 /// begins). Hashed as whole words, not as a slice of bytes: the set is the search's main cost.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Seen {
@@ -211,7 +211,9 @@ struct Scratch {
     local: Local,
     nodes: Vec<Node>,
     open: Open,
-    seen: HashSet<Seen, FixedState>,
+    /// The states seen, each as the index of its node: four bytes an entry keep small the
+    /// memory that a search spending its whole budget touches all over.
+    seen: HashTable<u32>,
 }
 
 thread_local! {
@@ -274,9 +276,15 @@ fn search_in(
     open.push(heuristic(&start), heuristic(&start), 0);
     // Only inserted into, never iterated: the hasher (and the capacity left by the last
     // search) cannot change the search.
+    let hasher = FixedState::default();
+    let state_of = |nodes: &[Node], i: u32| {
+        let node = &nodes[i as usize];
+        let base = if node.next == 0 { [NONE; MAX_MEMBERS] } else { nodes[node.base as usize].cells };
+        Seen { cells: node.cells, next: node.next, base }
+    };
     seen.clear();
-    seen.reserve(room_for);
-    seen.insert(Seen { cells: start, next: 0, base: [NONE; MAX_MEMBERS] });
+    seen.reserve(room_for, |&i| hasher.hash_one(state_of(nodes, i)));
+    seen.insert_unique(hasher.hash_one(state_of(nodes, 0)), 0, |&i| hasher.hash_one(state_of(nodes, i)));
     let mut expansions = 0;
     while let Some((at, h_node)) = open.pop() {
         let at = at as usize;
@@ -308,12 +316,21 @@ fn search_in(
             let cost = node.cost + u32::from(to != here || !stays_free);
             let steps = node.steps + u32::from(next == 0);
             let base_cells = if next == 0 { [NONE; MAX_MEMBERS] } else { held };
-            if !seen.insert(Seen { cells, next, base: base_cells }) {
-                continue;
+            let state = Seen { cells, next, base: base_cells };
+            let index = nodes.len() as u32;
+            let nodes_now: &[Node] = nodes;
+            match seen.entry(
+                hasher.hash_one(state),
+                |&i| state_of(nodes_now, i) == state,
+                |&i| hasher.hash_one(state_of(nodes_now, i)),
+            ) {
+                Entry::Occupied(_) => continue,
+                Entry::Vacant(slot) => {
+                    slot.insert(index);
+                }
             }
             // Only member k moved: its distance changes, the others' stay.
             let h = h_node - distance[k][usize::from(here)] + distance[k][usize::from(to)];
-            let index = nodes.len() as u32;
             nodes.push(Node { cells, next, base, parent: at as u32, cost, steps });
             open.push(cost + 2 * h, h, index);
         }
