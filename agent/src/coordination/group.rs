@@ -51,7 +51,7 @@ pub struct Bounds {
 
 impl Bounds {
     /// What `pibt_group` searches with: tens of microseconds for a search that finds a plan
-    /// with the few in the way, up to about 1.5 ms for one that spends the whole budget
+    /// with the few in the way, below 1 ms for one that spends the whole budget
     /// (agent/benches/coordination.rs).
     pub const DEFAULT: Bounds = Bounds { expansions: 4000, steps: 32 };
 }
