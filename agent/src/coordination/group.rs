@@ -204,8 +204,9 @@ impl Local {
 }
 
 /// The buffers of a search, kept from one search to the next on the same thread: a search that
-/// spends its whole budget would otherwise spend a tenth of it growing them. Each search clears
-/// them (keeping their capacity) before it starts; nothing in them carries over.
+/// spends its whole budget on new buffers takes about half as long again, growing them
+/// (agent/benches/coordination.rs). Each search clears them (keeping their capacity) before it
+/// starts; nothing in them carries over.
 #[derive(Default)]
 struct Scratch {
     local: Local,
