@@ -186,16 +186,14 @@ impl Local {
             if adjacent.len() == at {
                 adjacent.push(Vec::new());
             }
-            let mut next = std::mem::take(&mut adjacent[at]);
-            next.clear();
+            adjacent[at].clear();
             for c in cells[at].neighbours6() {
                 if room.contains(c) && region(c) {
                     if let Some(i) = intern(c, cells) {
-                        next.push(i);
+                        adjacent[at].push(i);
                     }
                 }
             }
-            adjacent[at] = next;
             at += 1;
         }
         adjacent.truncate(cells.len());
@@ -223,8 +221,6 @@ thread_local! {
 
 /// [`search`], and how many expansions it made.
 fn search_counted(room: Room, region: &dyn Fn(Cell) -> bool, members: &[Member], bounds: Bounds) -> (Outcome, usize) {
-    let n = members.len();
-    assert!((1..=MAX_MEMBERS).contains(&n), "a group search plans for 1 to {MAX_MEMBERS} members, not {n}");
     // Taken, not borrowed: a search inside `region` (there is none) would start with empty buffers.
     let mut scratch = SCRATCH.take();
     let found = search_in(&mut scratch, room, region, members, bounds);
@@ -240,6 +236,7 @@ fn search_in(
     bounds: Bounds,
 ) -> (Outcome, usize) {
     let n = members.len();
+    assert!((1..=MAX_MEMBERS).contains(&n), "a group search plans for 1 to {MAX_MEMBERS} members, not {n}");
     let Scratch { local, nodes, open, seen } = scratch;
     let Some(start) = local.flood(room, region, members) else { return (Outcome::NoPlan, 0) };
     let Local { cells, number, adjacent, .. } = &*local;
@@ -577,11 +574,9 @@ mod tests {
                 .collect();
             let bounds = Bounds { expansions, steps: 12 };
             let here = search_counted(room, &region, &members, bounds);
-            let free = free.clone();
-            let members_fresh = members.clone();
             let fresh = std::thread::spawn(move || {
                 let region = |c: Cell| room.index(c).is_some_and(|i| free[i]);
-                search_counted(room, &region, &members_fresh, bounds)
+                search_counted(room, &region, &members, bounds)
             })
             .join()
             .expect("the search on a thread of its own");
